@@ -1,0 +1,115 @@
+/*
+ * kanegen public kernels (copied verbatim into every generated model), written once against the
+ * model-specific functions of <model>_model.h: joint_kinematics, body_inertia, joint_forces,
+ * applied_wrenches and base_acceleration. KG_SCALAR / KG_FN as in kg_tree.h.
+ *
+ * Units: SI. q in m or rad, u = dq/dt, t in s, p the parameter vector, inputs the input channels
+ * (loads in N or N m, ground acceleration in m/s^2).
+ */
+
+/* generalized mass matrix M(q, t), row-major KG_NQ x KG_NQ (kg, kg m, kg m^2) */
+static void KG_FN(mass_matrix)(const KG_SCALAR *q, const double *p, double t, KG_SCALAR *M)
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9];
+    KG_FN(joint_kinematics)(q, 0, t, p, &J);
+    KG_FN(body_inertia)(p, mass, h, Io);
+    KG_FN(crba)(&J, mass, h, (const KG_SCALAR (*)[9])Io, M);
+}
+
+/* generalized forces by kind: terms[k * KG_NQ + r] for the k-th entry of KG_KINDS */
+static void KG_FN(forcing_terms)(const KG_SCALAR *q, const KG_SCALAR *u, double t, const double *p,
+                                 const KG_SCALAR *inputs, KG_SCALAR *terms)
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
+    KG_SCALAR a_base[3], g[3], zero3[3] = {0, 0, 0}, tau[KG_NQ];
+    KG_SCALAR joint[4][KG_NQ];
+    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(body_inertia)(p, mass, h, Io);
+    KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
+    KG_FN(base_acceleration)(p, inputs, a_base, g);
+    KG_FN(joint_forces)(q, u, p, joint);
+    for (int k = 0; k < KG_NKIND; ++k) {
+        KG_SCALAR *out = &terms[k * KG_NQ];
+        const int kind = KG_KINDS[k];
+        if (kind <= KG_KIND_APPLIED) {
+            KG_SCALAR a0[3];
+            for (int a = 0; a < 3; ++a)
+                a0[a] = kind == KG_KIND_GRAVITY ? -g[a] : (kind == KG_KIND_BASE ? a_base[a] : zero3[a]);
+            KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io,
+                        kind == KG_KIND_VELOCITY ? u : 0, 0, a0,
+                        kind == KG_KIND_APPLIED ? (const KG_SCALAR (*)[6])f_ext : 0,
+                        kind == KG_KIND_VELOCITY, tau, 0, 0);
+            for (int r = 0; r < KG_NQ; ++r) out[r] = -tau[r];
+        } else {
+            for (int r = 0; r < KG_NQ; ++r) out[r] = joint[kind - KG_KIND_SPRING][r];
+        }
+    }
+}
+
+/* total generalized force F(q, u, t) of M du/dt = F, one tree pass (N or N m) */
+static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, const double *p,
+                           const KG_SCALAR *inputs, KG_SCALAR *F)
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
+    KG_SCALAR a_base[3], g[3], a0[3], joint[4][KG_NQ];
+    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(body_inertia)(p, mass, h, Io);
+    KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
+    KG_FN(base_acceleration)(p, inputs, a_base, g);
+    KG_FN(joint_forces)(q, u, p, joint);
+    for (int a = 0; a < 3; ++a) a0[a] = a_base[a] - g[a];
+    KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, 0, a0,
+                (const KG_SCALAR (*)[6])f_ext, 1, F, 0, 0);
+    for (int r = 0; r < KG_NQ; ++r)
+        F[r] = -F[r] + joint[0][r] + joint[1][r] + joint[2][r] + joint[3][r];
+}
+
+/* first-order form x = (q, u): dx/dt = (u, M^-1 F) */
+static void KG_FN(rhs)(double t, const KG_SCALAR *x, const double *p, const KG_SCALAR *inputs,
+                       KG_SCALAR *dx)
+{
+    KG_SCALAR M[KG_NQ * KG_NQ];
+    KG_FN(mass_matrix)(x, p, t, M);
+    KG_FN(forcing)(x, x + KG_NQ, t, p, inputs, dx + KG_NQ);
+    KG_FN(ltdl)(M);
+    KG_FN(ltdl_solve)(M, dx + KG_NQ);
+    for (int r = 0; r < KG_NQ; ++r) dx[r] = x[KG_NQ + r];
+}
+
+/*
+ * Body states in ground (base) axes: origin position (m) and rotation relative to the base,
+ * velocity (omega; v of the origin) relative to the base, and absolute acceleration
+ * (alpha; classical acceleration of the origin, including the ground's acceleration).
+ */
+static void KG_FN(body_states)(const KG_SCALAR *q, const KG_SCALAR *u, const KG_SCALAR *qdd, double t,
+                               const double *p, const KG_SCALAR *inputs, KG_SCALAR (*pos)[3],
+                               KG_SCALAR (*R)[9], KG_SCALAR (*vel)[6], KG_SCALAR (*acc)[6])
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], a_base[3], g[3], tau[KG_NQ];
+    KG_SCALAR v[KG_NB][6], a[KG_NB][6];
+    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(body_inertia)(p, mass, h, Io);
+    KG_FN(base_acceleration)(p, inputs, a_base, g);
+    KG_FN(global_frames)(&J, R, pos);
+    KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, qdd, a_base, 0, 1,
+                tau, v, a);
+    for (int i = 0; i < KG_NB; ++i) {
+        KG_SCALAR wv[3];
+        KG_FN(cross3)(v[i], &v[i][3], wv);  /* classical = spatial + omega x v */
+        for (int c = 0; c < 3; ++c) {
+            vel[i][c] = R[i][3 * c] * v[i][0] + R[i][3 * c + 1] * v[i][1] + R[i][3 * c + 2] * v[i][2];
+            vel[i][3 + c] = R[i][3 * c] * v[i][3] + R[i][3 * c + 1] * v[i][4] + R[i][3 * c + 2] * v[i][5];
+        }
+        {
+            KG_SCALAR lin[3] = {a[i][3] + wv[0], a[i][4] + wv[1], a[i][5] + wv[2]};
+            for (int c = 0; c < 3; ++c) {
+                acc[i][c] = R[i][3 * c] * a[i][0] + R[i][3 * c + 1] * a[i][1] + R[i][3 * c + 2] * a[i][2];
+                acc[i][3 + c] = R[i][3 * c] * lin[0] + R[i][3 * c + 1] * lin[1] + R[i][3 * c + 2] * lin[2];
+            }
+        }
+    }
+}

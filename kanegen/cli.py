@@ -1,0 +1,216 @@
+"""The ``kanegen`` command: generate, build, simulate, info.
+
+A user error (bad model file, unknown name, failed build) prints one line ``kanegen: error: ...``
+and exits with status 1; ``--help`` on every subcommand.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import BuildError, KanegenError
+
+
+def _model_arg(value: str):
+    """A model file path or a bundled model name -> (description or None, loader target)."""
+    from .models import model_path
+    p = Path(value)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    bundled = model_path(value)
+    if bundled.is_file():
+        return bundled
+    from .errors import ModelError, did_you_mean
+    from .models import bundled_model_files
+    names = [f.stem for f in bundled_model_files()]
+    raise ModelError(f"no model file '{value}' and no bundled model of that name"
+                     f"{did_you_mean(value, names)}; bundled: {', '.join(names)}")
+
+
+def _default_out() -> Path:
+    """generated/ of the checkout when run inside it, else ./generated."""
+    repo = Path(__file__).resolve().parent.parent
+    if (repo / "generated").is_dir() and (repo / "setup.py").is_file():
+        return repo / "generated"
+    return Path("generated")
+
+
+def cmd_generate(args):
+    import time
+    from .codegen import generate
+    from .model import read_model
+    path = _model_arg(args.model)
+    t0 = time.perf_counter()
+    model = read_model(path)
+    out = Path(args.out) if args.out else _default_out()
+    folder = generate(model, out)
+    info = {"model": model.name, "folder": str(folder), "coordinates": len(model.coordinates),
+            "seconds": round(time.perf_counter() - t0, 3)}
+    if args.build:
+        from .build import build_folder
+        info["extension"] = str(build_folder(folder))
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"generated {folder} ({info['coordinates']} coordinates, {info['seconds']} s)")
+        if args.build:
+            print(f"built {info['extension']}")
+
+
+def cmd_build(args):
+    from .build import build_folder
+    from .codegen import generate
+    from .model import read_model
+    target = Path(args.model)
+    if target.is_dir():
+        folder = target
+    else:
+        model = read_model(_model_arg(args.model))
+        from .build import cache_root
+        folder = generate(model, Path(args.out) if args.out else cache_root() / "generated")
+    so = build_folder(folder)
+    print(json.dumps({"folder": str(folder), "extension": str(so)}) if args.json else f"built {so}")
+
+
+def _load(value):
+    from .build import load
+    path = Path(value)
+    if path.suffix == ".toml" or path.exists():
+        return load(path)
+    from .build import bundled_names
+    if value in bundled_names():
+        return load(value)
+    return load(_model_arg(value))
+
+
+def _parse_params(items):
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise KanegenError(f"--param expects NAME=VALUE, got '{item}'")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise KanegenError(f"--param {k}: '{v}' is not a number") from None
+    return out
+
+
+def cmd_simulate(args):
+    import numpy as np
+    from .runtime import simulate
+    model = _load(args.model)
+    params = _parse_params(args.param)
+    t0, t1 = args.t
+    x0 = None
+    if args.x0:
+        x0 = {}
+        for item in args.x0:
+            k, _, v = item.partition("=")
+            x0[k] = float(v)
+    t_eval = np.linspace(t0, t1, args.samples)
+    res = simulate(model, (t0, t1), x0=x0, params=params, t_eval=t_eval, method=args.method,
+                   linear=True if args.linear else None)
+    for out in (args.csv, args.plot):
+        if out:
+            Path(out).parent.mkdir(parents=True, exist_ok=True)
+    if args.csv:
+        res.to_csv(args.csv)
+    if args.plot:
+        res.plot(args.plot, coordinates=args.plot_coordinates)
+    summary = {"model": model.name, "samples": len(res.t), "t_end": float(res.t[-1]),
+               "method": args.method, "linear": res.info["linear"],
+               "max_abs": {c: float(np.max(np.abs(res.q[:, i])))
+                           for i, c in enumerate(res.coordinates)}}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"simulated {model.name}: {len(res.t)} samples to t = {res.t[-1]:g} s"
+              + (f", CSV {args.csv}" if args.csv else "") + (f", plot {args.plot}" if args.plot else ""))
+
+
+def cmd_info(args):
+    from .model import read_model
+    from .topology import build_topology
+    model = read_model(_model_arg(args.model))
+    topo = build_topology(model)
+    info = {"name": model.name, "description": model.description,
+            "coordinates": model.coordinates,
+            "parameters": {k: {"default": v, "unit": model.units.get(k, "")}
+                           for k, v in model.parameters.items()},
+            "inputs": model.inputs, "effects": list(model.effects),
+            "bodies": [{"name": b.name, "parent": b.parent, "joint": b.joint,
+                        "coordinates": [d.name for d in b.dofs]} for b in model.bodies],
+            "lower_body_L1": list(topo.lower_body)}
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return
+    print(f"{model.name}: {model.description}")
+    print(f"{len(model.bodies)} bodies, {len(model.coordinates)} coordinates, "
+          f"effects: {', '.join(model.effects)}")
+    print("tree (body <- parent: joint coordinates):")
+    for k, b in enumerate(model.bodies, 1):
+        print(f"  {k:3d} {b.name} <- {b.parent}: {b.joint} {' '.join(d.name for d in b.dofs)}")
+    print(f"L1 = {list(topo.lower_body)}")
+    print("parameters:")
+    for k, v in model.parameters.items():
+        print(f"  {k} = {v:g} {model.units.get(k, '')}")
+    print(f"inputs: {', '.join(model.inputs) or 'none'}")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
+    sub = ap.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="derive a model and write its generated sources")
+    g.add_argument("model", help="model TOML file or bundled model name")
+    g.add_argument("--out", help="folder to write <model>/ into (default: the repo's generated/)")
+    g.add_argument("--build", action="store_true", help="also compile into the build cache")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=cmd_generate)
+    b = sub.add_parser("build", help="generate (into the cache) and compile a model")
+    b.add_argument("model", help="model TOML file, bundled name, or generated folder")
+    b.add_argument("--out", help="folder for the generated sources (default: the cache)")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_build)
+    s = sub.add_parser("simulate", help="integrate a model; CSV and PNG out")
+    s.add_argument("model", help="bundled model name or model TOML file")
+    s.add_argument("--t", nargs=2, type=float, default=[0.0, 5.0], metavar=("T0", "T1"),
+                   help="time span (s)")
+    s.add_argument("--samples", type=int, default=501, help="output samples")
+    s.add_argument("--x0", nargs="*", metavar="COORD=VALUE",
+                   help="initial coordinates (others at equilibrium; COORD_rate for speeds)")
+    s.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    s.add_argument("--method", default="LSODA",
+                   help="solve_ivp method (LSODA: stiff/non-stiff switching with the exact Jacobian; RK45, DOP853, Radau, BDF)")
+    s.add_argument("--linear", action="store_true", help="integrate the linearised model")
+    s.add_argument("--csv", help="write t, q, u to this CSV file")
+    s.add_argument("--plot", help="write a PNG plot of the coordinates")
+    s.add_argument("--plot-coordinates", nargs="*", help="coordinates to plot")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_simulate)
+    i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
+    i.add_argument("model", help="model TOML file or bundled model name")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=cmd_info)
+    return ap
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except BuildError as exc:
+        print(f"kanegen: error: {exc}", file=sys.stderr)
+        return 1
+    except KanegenError as exc:
+        print(f"kanegen: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

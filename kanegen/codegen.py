@@ -1,0 +1,450 @@
+"""Stage 5: code generation — Kane's equations -> C kernels + Cython wrapper + listing.
+
+Writes ``<out>/<model>/``::
+
+    <model>.c          driver: sizes, tree arrays, input laws; instantiates the kernels for
+                       double and for double complex (complex-step derivatives)
+    <model>_model.h    model-specific symbolic parts (joint kinematics with CSE, inertia,
+                       joint forces, loads, gravity and base motion)
+    kg_tree.h, kg_equations.h, kg_laws.h   the generic tree assembly (copied from templates/)
+    _kernels.pyx       Cython wrapper with the model's metadata
+    __init__.py        ``model`` = CompiledModel of the kernels
+    equations.txt      readable per-body listing of every symbolic quantity (review diffs)
+
+All text comes from ``templates/``; output is byte-for-byte deterministic (no set or dict
+iteration on unordered data, symbols named after the model's own names, CSE per body).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from string import Template
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from . import __version__
+from .kane import FORCE_KINDS, KaneEquations, derive
+from .kinematics import coordinate_symbols
+from .model import ModelDescription
+
+TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_laws.h")
+
+
+def template_dir() -> Path:
+    """The templates/ folder: beside the package in a checkout, or installed with it."""
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "templates", here / "templates"):
+        if (cand / "kg_tree.h").is_file():
+            return cand
+    raise FileNotFoundError("kanegen templates not found (expected templates/kg_tree.h)")
+
+
+def _load(name: str) -> str:
+    return (template_dir() / name).read_text()
+
+
+def _snippets() -> dict:
+    text = _load("snippets.c.tmpl")
+    out, current = {}, None
+    for line in text.splitlines(keepends=True):
+        if line.startswith("@@ "):
+            current = line[3:].strip()
+            out[current] = ""
+        elif current:
+            out[current] += line
+    return {k: Template(v) for k, v in out.items()}
+
+
+class KanegenCPrinter(C99CodePrinter):
+    """C printer: parameters as p_<name>, math through KG_* macros (real or complex)."""
+
+    _MACROS = {"sin": "KG_SIN", "cos": "KG_COS", "tan": "KG_TAN", "tanh": "KG_TANH",
+               "exp": "KG_EXP", "log": "KG_LOG"}
+
+    def __init__(self, parameters, real=False):
+        super().__init__({"full_prec": True})
+        self.parameters = set(parameters)
+        self.real = real
+
+    def _print_Symbol(self, expr):
+        name = expr.name
+        if name in self.parameters:
+            return f"p_{name}"
+        return name
+
+    def _print_Function(self, expr):
+        fname = type(expr).__name__
+        if fname in self._MACROS:
+            call = fname if self.real else self._MACROS[fname]
+            return f"{call}({', '.join(self._print(a) for a in expr.args)})"
+        return super()._print_Function(expr)
+
+    _print_sin = _print_cos = _print_tan = _print_tanh = _print_exp = _print_log = _print_Function
+
+    def _print_Pow(self, expr):
+        b, e = expr.base, expr.exp
+        bs = self.parenthesize(b, 100)
+        sqrt = "sqrt" if self.real else "KG_SQRT"
+        if e == 2:
+            return f"{bs}*{bs}"
+        if e == 3:
+            return f"{bs}*{bs}*{bs}"
+        if e == -1:
+            return f"1.0/{bs}"
+        if e == -2:
+            return f"1.0/({bs}*{bs})"
+        if e == sp.Rational(1, 2):
+            return f"{sqrt}({self._print(b)})"
+        if e == -sp.Rational(1, 2):
+            return f"1.0/{sqrt}({self._print(b)})"
+        powf = "pow" if self.real else "KG_POW"
+        return f"{powf}({self._print(b)}, {self._print(e)})"
+
+    def _print_Float(self, expr):
+        # shortest repr that round-trips: stable and readable
+        return repr(float(expr))
+
+    def _print_Rational(self, expr):
+        return f"{float(expr.p)!r}/{float(expr.q)!r}"
+
+
+def _header_lines(model: ModelDescription, eqs: KaneEquations) -> list:
+    import Cython
+    return [f"source: {Path(model.source).name}  sha256 {model.source_hash}",
+            f"kanegen {__version__}, SymPy {sp.__version__}, Cython {Cython.__version__}",
+            f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, {len(model.parameters)} "
+            f"parameters, effects: {', '.join(model.effects) or 'none'}"]
+
+
+def _cse_block(exprs, printer, snippets, start=0):
+    """CSE over a list of expressions -> (C lines, reduced expressions, next index)."""
+    def names():
+        k = start
+        while True:
+            yield sp.Symbol(f"x{k}", real=True)
+            k += 1
+    gen = names()
+    repl, reduced = sp.cse(exprs, symbols=gen, order="canonical")
+    lines = [snippets["cse_line"].substitute(symbol=str(s), expr=printer.doprint(e))
+             for s, e in repl]
+    return lines, reduced, start + len(repl)
+
+
+def _law_call(law, snippets, printer, time, d1, d2, table_name=None):
+    if law.kind == "table":
+        return snippets["table_law_call"].substitute(time=time, table=table_name,
+                                                     n=len(law.table_t), d1=d1, d2=d2).strip()
+    args = ", ".join(printer.doprint(a) for a in law.args.values())
+    return snippets["law_call"].substitute(kind=law.kind, time=time, args=args, d1=d1,
+                                           d2=d2).strip()
+
+
+def _law_text(law) -> str:
+    if law.kind == "table":
+        return f"table of {len(law.table_t)} samples"
+    return f"{law.kind}(" + ", ".join(f"{k}={v}" for k, v in law.args.items()) + ")"
+
+
+def render(eqs: KaneEquations) -> dict:
+    """All generated files of one model as {file name: text}."""
+    model, topo = eqs.model, eqs.topology
+    name = model.name
+    sn = _snippets()
+    params = list(model.parameters)
+    pr = KanegenCPrinter(params)
+    pr_real = KanegenCPrinter(params, real=True)
+    header = _header_lines(model, eqs)
+    free_index = {c: i for i, c in enumerate(eqs.coordinates)}
+
+    def used(exprs):
+        syms = set()
+        for e in exprs:
+            syms |= {s.name for s in sp.sympify(e).free_symbols}
+        return syms
+
+    # --- joint kinematics ---------------------------------------------------------------
+    all_joint = []
+    for jk in eqs.joints:
+        all_joint += list(jk.E) + list(jk.r) + list(jk.S) + list(jk.v_prescribed) + list(jk.c)
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.prescribed is not None:
+                all_joint += list(d.prescribed.args.values())
+    used_j = used(all_joint)
+    param_locals_j = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_j)
+    presc_lines = ""
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.prescribed is not None:
+                q, u, ud = coordinate_symbols(d.name)
+                call = _law_call(d.prescribed, sn, pr_real, "t", f"u_{d.name}", f"ud_{d.name}",
+                                 table_name=d.name)
+                presc_lines += sn["prescribed_local"].substitute(name=d.name, call=call,
+                                                                 law=_law_text(d.prescribed))
+    coord_lines = ""
+    coord_u_lines = ""
+    for c in eqs.coordinates:
+        q, u, _ = coordinate_symbols(c)
+        if q.name in used_j:
+            coord_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
+        if u.name in used_j:
+            coord_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
+    blocks = ""
+    for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints)):
+        fields = [("E", list(jk.E)), ("r", list(jk.r)), ("vp", list(jk.v_prescribed)),
+                  ("c", list(jk.c))]
+        # S stored column by column: S[6*c + row]
+        S_flat = [jk.S[row, col] for col in range(jk.S.shape[1]) for row in range(6)]
+        fields.insert(2, ("S", S_flat))
+        flat = [e for _, lst in fields for e in lst]
+        lines, reduced, _ = _cse_block(flat, pr, sn)
+        parent = b.parent
+        blocks += sn["body_open"].substitute(number=k + 1, name=b.name, parent=parent,
+                                             joint=b.joint,
+                                             dofs=" ".join(d.name for d in b.dofs) or "no DOF")
+        blocks += "".join(lines)
+        pos = 0
+        for fname, lst in fields:
+            for i in range(len(lst)):
+                blocks += sn["body_assign"].substitute(field=fname, body=k, k=i,
+                                                       expr=pr.doprint(reduced[pos]))
+                pos += 1
+        blocks += sn["body_close"].template
+
+    # --- mass properties ----------------------------------------------------------------
+    inertia_exprs = []
+    for bi in eqs.inertia:
+        inertia_exprs += [bi.mass] + bi.h + bi.Io
+    used_i = used(inertia_exprs)
+    param_locals_i = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_i)
+    inertia_lines = ""
+    for k, bi in enumerate(eqs.inertia):
+        inertia_lines += sn["assign"].substitute(lhs=f"mass[{k}]", expr=pr.doprint(bi.mass))
+        for a in range(3):
+            inertia_lines += sn["assign"].substitute(lhs=f"h[{k}][{a}]", expr=pr.doprint(bi.h[a]))
+        for a in range(9):
+            inertia_lines += sn["assign"].substitute(lhs=f"Io[{k}][{a}]", expr=pr.doprint(bi.Io[a]))
+
+    # --- joint forces ---------------------------------------------------------------------
+    jf_rows = ("spring", "damper", "friction", "cubic_spring")
+    jf_exprs = [e for kind in jf_rows for e in eqs.joint_forces[kind]]
+    used_f = used(jf_exprs)
+    param_locals_f = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_f)
+    coord_u_lines = ""
+    for c in eqs.coordinates:
+        q, u, _ = coordinate_symbols(c)
+        if q.name in used_f:
+            coord_u_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
+        if u.name in used_f:
+            coord_u_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
+    jf_lines = ""
+    for r_i, kind in enumerate(jf_rows):
+        for i, e in enumerate(eqs.joint_forces[kind]):
+            jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][{i}]", expr=pr.doprint(e))
+
+    # --- loads and base motion ----------------------------------------------------------
+    body_index = {b.name: k for k, b in enumerate(model.bodies)}
+    load_lines = ""
+    if any(ld.frame == "ground" for ld in model.loads):
+        load_lines += sn["load_frames"].template
+    load_exprs = []
+    for i, ld in enumerate(model.loads):
+        load_exprs += list(ld.point)
+        load_lines += sn["load"].substitute(
+            name=ld.name, kind=ld.kind, body=ld.body, frame=ld.frame,
+            direction=", ".join(pr_real.doprint(sp.sympify(c)) for c in ld.direction),
+            point=", ".join(pr.doprint(c) for c in ld.point), body_index=body_index[ld.body],
+            rotation=f"R[{body_index[ld.body]}]" if ld.frame == "ground" else "0",
+            is_torque=int(ld.kind == "torque"), index=i)
+    used_l = used(load_exprs)
+    load_lines = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_l) + load_lines
+    g = model.gravity if "gravity" in model.effects else (0, 0, 0)
+    base_exprs = list(g)
+    base_lines = ""
+    n_in = len(model.inputs)
+    gm = model.ground_motion
+    for a in range(3):
+        acc = sp.sympify(gm.direction[a]) * sp.Symbol("GROUND_ACC") if gm else sp.Integer(0)
+        base_lines += sn["assign"].substitute(
+            lhs=f"a_base[{a}]", expr=pr.doprint(acc).replace("GROUND_ACC", f"inputs[{n_in - 1}]"))
+    for a in range(3):
+        base_lines += sn["assign"].substitute(lhs=f"g[{a}]", expr=pr.doprint(sp.sympify(g[a])))
+    used_b = used(base_exprs)
+    param_locals_b = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_b)
+
+    # --- input laws and tables ----------------------------------------------------------
+    laws = [(ld.name, ld.law) for ld in model.loads]
+    if gm:
+        laws.append(("ground_acceleration", gm.law))
+    tables, input_laws = "", ""
+    law_exprs = [a for _, law in laws for a in law.args.values()]
+    used_in = used(law_exprs)
+    input_laws += "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_in)
+    for i, (lname, law) in enumerate(laws):
+        if law.kind == "table":
+            tables += sn["table"].substitute(table=lname, n=len(law.table_t),
+                                             t=", ".join(repr(x) for x in law.table_t),
+                                             v=", ".join(repr(x) for x in law.table_v))
+        input_laws += sn["input_law"].substitute(
+            index=i, name=lname, call=_law_call(law, sn, pr_real, "t", "d1", "d2", lname))
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.prescribed is not None and d.prescribed.kind == "table":
+                law = d.prescribed
+                tables += sn["table"].substitute(table=d.name, n=len(law.table_t),
+                                                 t=", ".join(repr(x) for x in law.table_t),
+                                                 v=", ".join(repr(x) for x in law.table_v))
+
+    hdr_c = "\n".join(f" * {h}" for h in header)
+    subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
+    files = {}
+    files[f"{name}_model.h"] = Template(_load("model_part.h.tmpl")).substitute(
+        subs, parameter_locals_joint=param_locals_j, prescribed_locals=presc_lines,
+        coordinate_locals=coord_lines, body_blocks=blocks, parameter_locals_inertia=param_locals_i,
+        inertia_lines=inertia_lines, parameter_locals_forces=param_locals_f,
+        joint_force_lines=jf_lines, coordinate_locals_u=coord_u_lines, load_lines=load_lines,
+        parameter_locals_base=param_locals_b, base_lines=base_lines)
+    kind_codes = {"gravity": 0, "velocity": 1, "base_motion": 2, "applied": 3, "spring": 4,
+                  "damper": 5, "friction": 6, "cubic_spring": 7}
+    files[f"{name}.c"] = Template(_load("model.c.tmpl")).substitute(
+        subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n, n_parameters=max(len(params), 1),
+        n_inputs_alloc=max(n_in, 1), n_kinds=len(eqs.kinds),
+        kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
+        parent=", ".join(str(p - 1) for p in topo.lower_body),
+        dof_start=", ".join(map(str, topo.dof_start)),
+        dof_count=", ".join(map(str, topo.dof_count)),
+        dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
+        input_names=", ".join(model.inputs) or "none", input_laws=input_laws)
+    for fname in TEMPLATE_FILES:
+        files[fname] = _load(fname)
+    metadata = _metadata(eqs)
+    hdr_py = "\n".join(f"# {h}" for h in header)
+    files["_kernels.pyx"] = Template(_load("kernels.pyx.tmpl")).substitute(
+        subs, header_py=hdr_py, metadata=_py_literal(metadata))
+    files["__init__.py"] = Template(_load("package_init.py.tmpl")).substitute(
+        subs, header_py=hdr_py, description=model.description or f"Model {name}.")
+    files["equations.txt"] = Template(_load("equations.txt.tmpl")).substitute(
+        subs, header_txt="\n".join(f"# {h}" for h in header), body=listing(eqs))
+    return files
+
+
+def _metadata(eqs: KaneEquations) -> dict:
+    model = eqs.model
+    return {
+        "name": model.name,
+        "description": model.description,
+        "source": Path(model.source).name,
+        "source_hash": model.source_hash,
+        "kanegen_version": __version__,
+        "coordinates": list(eqs.coordinates),
+        "coordinate_kinds": [d.kind for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "coordinate_bodies": [b.name for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "parameters": list(model.parameters),
+        "defaults": [model.parameters[p] for p in model.parameters],
+        "units": [model.units.get(p, "") for p in model.parameters],
+        "inputs": list(model.inputs),
+        "bodies": [b.name for b in model.bodies],
+        "parents": [b.parent for b in model.bodies],
+        "lower_body": list(eqs.topology.lower_body),
+        "kinds": list(eqs.kinds),
+        "effects": list(model.effects),
+        "rest": [str(d.rest) for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "mass_centres": [[str(c) for c in b.mass_centre] for b in model.bodies],
+        "masses": [str(b.mass) for b in model.bodies],
+        "inertias": [[str(e) for row in b.inertia for e in row] for b in model.bodies],
+        "gravity": [str(g) for g in model.gravity],
+        "stiffness": [str(d.stiffness) for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "cubic_stiffness": [str(d.cubic_stiffness) for b in model.bodies for d in b.dofs
+                            if d.prescribed is None],
+    }
+
+
+def _py_literal(obj) -> str:
+    return json.dumps(obj, indent=4, sort_keys=False)
+
+
+def listing(eqs: KaneEquations) -> str:
+    """Per-body listing of every symbolic quantity the kernel uses (sympy str form)."""
+    model, topo = eqs.model, eqs.topology
+    out = ["[topology]",
+           "bodies: " + ", ".join(f"{k + 1} {n}" for k, n in enumerate(topo.names)),
+           f"L1 (lower body) = {list(topo.lower_body)}"]
+    for i, arr in enumerate(topo.lower_body_arrays(topo.depth())[1:], start=2):
+        out.append(f"L{i} = {list(arr)}")
+    out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
+    out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
+    out += ["", f"[force kinds] {', '.join(eqs.kinds)}", f"gravity = {list(model.gravity)}"]
+    for b, jk, bi in zip(model.bodies, eqs.joints, eqs.inertia):
+        out += ["", f"[body {b.name}] parent {b.parent}, joint {b.joint}: "
+                    + (" ".join(f"{d.name}({d.kind}{'*' if d.prescribed else ''})" for d in b.dofs)
+                       or "fixed")]
+        for d in b.dofs:
+            if d.prescribed:
+                out.append(f"prescribed {d.name} = {_law_text(d.prescribed)}")
+        for i in range(3):
+            out.append(f"E[{i}] = {[jk.E[i, j] for j in range(3)]}")
+        out.append(f"r = {list(jk.r)}")
+        for c, cname in enumerate(jk.free):
+            out.append(f"S[{cname}] = {list(jk.S[:, c])}")
+        if any(e != 0 for e in jk.v_prescribed):
+            out.append(f"v_prescribed = {list(jk.v_prescribed)}")
+        out.append(f"c = {list(jk.c)}")
+        out.append(f"mass = {bi.mass}; h = {bi.h}")
+        out.append(f"Io = {bi.Io}")
+    out += ["", "[joint forces]"]
+    for i, c in enumerate(eqs.coordinates):
+        terms = [f"{k}: {eqs.joint_forces[k][i]}" for k in ("spring", "damper", "friction",
+                                                          "cubic_spring")
+                 if eqs.joint_forces[k][i] != 0]
+        out.append(f"{c}: " + ("; ".join(terms) or "none"))
+    if model.loads:
+        out += ["", "[loads]"]
+        for ld in model.loads:
+            out.append(f"{ld.name}: {ld.kind} on {ld.body} at {list(ld.point)} along "
+                       f"{list(ld.direction)} ({ld.frame} axes), {_law_text(ld.law)}")
+    if model.ground_motion:
+        gm = model.ground_motion
+        out += ["", "[ground motion]",
+                f"acceleration along {list(gm.direction)}: {_law_text(gm.law)}"]
+    return "\n".join(out) + "\n"
+
+
+def generate(model: ModelDescription, out_dir, eqs: KaneEquations | None = None) -> Path:
+    """Derive and write ``out_dir/<model>/``; returns that folder. Files are replaced only
+    when their content changes (keeps build caches and timestamps stable)."""
+    eqs = eqs or derive(model)
+    files = render(eqs)
+    folder = Path(out_dir) / model.name
+    folder.mkdir(parents=True, exist_ok=True)
+    for fname in sorted(files):
+        path = folder / fname
+        data = files[fname]
+        if not path.exists() or path.read_text() != data:
+            path.write_text(data)
+    return folder
+
+
+def code_hash(folder) -> str:
+    """sha256 over the generated sources of a model folder (the build cache key)."""
+    h = hashlib.sha256()
+    folder = Path(folder)
+    for path in sorted(folder.iterdir()):
+        if (path.suffix in (".c", ".h", ".pyx", ".py", ".txt") and path.is_file()
+                and path.name != "_kernels.c"):  # _kernels.c is Cython's output, not ours
+            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()

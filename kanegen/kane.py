@@ -1,0 +1,104 @@
+"""Stage 4: Kane's equations of motion, in tree form.
+
+With generalized speeds u = dq/dt, Kane's equations read ``F_r + F_r* = 0`` for every free
+coordinate r, i.e. ``M(q) du/dt = F(q, u, t)`` with
+
+* ``M_rs = sum_k m_k v_k^r . v_k^s + omega_k^r . I_k . omega_k^s`` (generalized inertia),
+* ``F_r = sum_k v_k^r . (R_k - m_k a_k^0) + omega_k^r . (T_k - I_k alpha_k^0 - omega_k x I_k omega_k)
+  + joint forces``,
+
+v_k^r, omega_k^r being the partial velocities and partial angular velocities of body k.
+Because the model is a tree, v_k^r is the joint column S_r of the body that owns DOF r,
+shifted outward to body k; the sums over k therefore collapse body by body along the tree.
+This module collects everything symbolic that enters those sums -- the joint-local kinematics
+(:mod:`kanegen.kinematics`), the mass properties, the applied loads and the joint forces, each
+force sorted by kind -- into :class:`KaneEquations`; the generated kernel performs the sums
+numerically (``templates/kg_tree.h``). Nothing here expands the global mass matrix, which is
+what keeps a 78-DOF tree at seconds instead of hours.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .kinematics import JointKinematics, coordinate_symbols, model_kinematics
+from .model import ModelDescription
+from .topology import Topology, build_topology
+
+# Generalized-force kinds, in the order of the rows of ``forcing_terms``.
+FORCE_KINDS = ("gravity", "velocity", "base_motion", "applied", "spring", "damper", "friction",
+               "cubic_spring")
+FORCE_KIND_DOC = {
+    "gravity": "weight of every body (effect: gravity)",
+    "velocity": "Coriolis, centrifugal and gyroscopic terms, and prescribed-motion terms",
+    "base_motion": "inertia forces of the prescribed ground acceleration",
+    "applied": "applied forces and torques (the model's loads)",
+    "spring": "linear joint springs -k (q - rest)",
+    "damper": "joint dampers -c u (effect: viscous_damping)",
+    "friction": "smoothed Coulomb friction -F tanh(u / v_s) (effect: coulomb_friction)",
+    "cubic_spring": "cubic joint springs -k3 (q - rest)^3 (effect: cubic_stiffness)",
+}
+
+
+@dataclass
+class BodyInertia:
+    mass: sp.Expr
+    h: list          # mass * mass centre, body axes (kg m)
+    Io: list         # inertia about the body origin, body axes, row-major (kg m^2)
+
+
+@dataclass
+class KaneEquations:
+    model: ModelDescription
+    topology: Topology
+    joints: list                  # JointKinematics per body
+    inertia: list                 # BodyInertia per body
+    joint_forces: dict            # kind -> list of expressions, one per free coordinate
+    kinds: tuple                  # force kinds present in this model
+    coordinates: list = field(default_factory=list)
+    parameters: list = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return len(self.coordinates)
+
+
+def body_inertia(body) -> BodyInertia:
+    """Mass, first moment and inertia about the body origin (parallel-axis theorem)."""
+    m = body.mass
+    c = sp.Matrix(body.mass_centre)
+    Ic = sp.Matrix(body.inertia)
+    Io = Ic + m * ((c.T * c)[0] * sp.eye(3) - c * c.T)
+    return BodyInertia(m, [sp.expand(m * ci) for ci in c], [sp.expand(e) for e in Io])
+
+
+def derive(model: ModelDescription) -> KaneEquations:
+    """Kane's equations of a validated model (bodies in parent-first order)."""
+    topo = build_topology(model)
+    joints = model_kinematics(model)
+    inertia = [body_inertia(b) for b in model.bodies]
+    effects = set(model.effects)
+    free = [d for b in model.bodies for d in b.dofs if d.prescribed is None]
+    forces = {k: [] for k in ("spring", "damper", "friction", "cubic_spring")}
+    for d in free:
+        q, u, _ = coordinate_symbols(d.name)
+        forces["spring"].append(-d.stiffness * (q - d.rest))
+        forces["damper"].append(-d.damping * u if "viscous_damping" in effects else sp.Integer(0))
+        forces["friction"].append(-d.friction * sp.tanh(u / d.friction_velocity)
+                                  if "coulomb_friction" in effects else sp.Integer(0))
+        forces["cubic_spring"].append(-d.cubic_stiffness * (q - d.rest) ** 3
+                                      if "cubic_stiffness" in effects else sp.Integer(0))
+    kinds = ["velocity"]
+    if "gravity" in effects and any(g != 0 for g in model.gravity):
+        kinds.append("gravity")
+    if model.ground_motion is not None:
+        kinds.append("base_motion")
+    if model.loads:
+        kinds.append("applied")
+    for k, exprs in forces.items():
+        if any(e != 0 for e in exprs):
+            kinds.append(k)
+    kinds = tuple(k for k in FORCE_KINDS if k in kinds)
+    return KaneEquations(model, topo, joints, inertia, forces, kinds,
+                         coordinates=[d.name for d in free], parameters=list(model.parameters))

@@ -1,0 +1,701 @@
+"""Stage 1 of the pipeline: the model description.
+
+A model is a tree of rigid bodies. Each body names its parent (or ``ground``) and its joint;
+a joint is an ordered list of primitive motions (translation along or rotation about an axis
+of the frame produced by the previous primitive), which covers revolute, prismatic,
+three body-fixed rotations, planar, free six-DOF and explicit DOF lists. Every number in a
+model may be a parameter expression (``"-l1/2"``); parameters carry defaults.
+
+The same description comes from a TOML file (:func:`read_model`) or from the Python API
+(:class:`Model`). Units are SI throughout: m, kg, kg m^2, s, rad, N, N m.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sympy as sp
+
+from .errors import ModelError, did_you_mean
+
+GROUND = "ground"
+IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
+EFFECTS = ("large_motion", "gravity", "viscous_damping", "coulomb_friction", "cubic_stiffness")
+
+# Joint types as primitive lists: (kind, axis-name) with kind 't' translation, 'r' rotation.
+JOINT_TYPES = ("revolute", "prismatic", "rotations", "planar", "free", "fixed", "dofs")
+
+
+@dataclass(frozen=True)
+class Law:
+    """A time law: ``kind`` in LAW_KINDS with its parameter expressions (SymPy)."""
+    kind: str
+    args: dict
+    table_t: tuple = ()
+    table_v: tuple = ()
+
+
+# Each law kind with its arguments (name -> default or None if required).
+LAW_KINDS = {
+    "constant": {"value": None},
+    "harmonic": {"amplitude": None, "frequency": None, "phase": 0, "offset": 0},
+    "pulse": {"amplitude": None, "start": 0, "duration": None},
+    "sweep": {"amplitude": None, "f_start": None, "f_end": None, "duration": None, "start": 0},
+    "table": {},
+    # prescribed motions (position laws): q = initial + rate t; smooth spin-up to rate.
+    "constant_rate": {"rate": None, "initial": 0},
+    "spin_up": {"rate": None, "duration": None, "initial": 0},
+}
+
+
+@dataclass
+class Dof:
+    """One generalized coordinate of a joint, with its diagonal joint spring and damper.
+
+    stiffness in N/m or N m/rad, damping in N s/m or N m s/rad, rest in m or rad,
+    cubic_stiffness in N/m^3 or N m/rad^3, friction (Coulomb force level) in N or N m,
+    friction_velocity (smoothing speed of tanh) in m/s or rad/s.
+    A DOF with ``prescribed`` set is driven by that position law and is not a coordinate.
+    """
+    name: str
+    kind: str            # 't' or 'r'
+    axis: tuple          # unit vector (floats) in the frame before this primitive
+    stiffness: sp.Expr = sp.Integer(0)
+    damping: sp.Expr = sp.Integer(0)
+    rest: sp.Expr = sp.Integer(0)
+    cubic_stiffness: sp.Expr = sp.Integer(0)
+    friction: sp.Expr = sp.Integer(0)
+    friction_velocity: sp.Expr = sp.Float(1e-3)
+    prescribed: Law | None = None
+
+
+@dataclass
+class Body:
+    """A rigid body: joint to its parent, mass properties in body axes.
+
+    location: joint origin in the parent frame (m); orientation: fixed rotation of the joint
+    frame relative to the parent (body-fixed x, y, z angles, rad), applied before the joint's
+    own motion (e.g. a thigh pitched forward in a seated posture); mass_centre: body frame (m);
+    inertia: 3x3 about the mass centre in body axes (kg m^2).
+    """
+    name: str
+    parent: str
+    joint: str
+    dofs: list
+    location: tuple
+    mass: sp.Expr
+    mass_centre: tuple
+    inertia: tuple       # 3x3 nested tuples of expressions
+    orientation: tuple = (0, 0, 0)   # fixed joint-frame rotation in the parent (rad, x-y-z)
+
+
+@dataclass
+class Load:
+    """A force (N) or torque (N m) on a body: magnitude law times a fixed direction."""
+    name: str
+    body: str
+    kind: str            # 'force' or 'torque'
+    point: tuple         # point of application in the body frame (m)
+    direction: tuple     # unit vector
+    frame: str           # 'ground' or 'body': where direction is fixed
+    law: Law
+
+
+@dataclass
+class GroundMotion:
+    """Prescribed translation of the ground (base) frame: acceleration (m/s^2) along direction."""
+    direction: tuple
+    law: Law             # acceleration law
+
+
+@dataclass
+class ModelDescription:
+    name: str
+    description: str = ""
+    parameters: dict = field(default_factory=dict)     # name -> default float (insertion order)
+    units: dict = field(default_factory=dict)          # name -> unit string
+    gravity: tuple = (sp.Integer(0), sp.Integer(0), sp.Integer(0))
+    bodies: list = field(default_factory=list)
+    loads: list = field(default_factory=list)
+    ground_motion: GroundMotion | None = None
+    effects: tuple = ()
+    source: str = "<python>"
+    source_hash: str = ""
+
+    # -- convenience ------------------------------------------------------------------
+    @property
+    def coordinates(self) -> list:
+        """Names of the generalized coordinates, in tree (body) order."""
+        return [d.name for b in self.bodies for d in b.dofs if d.prescribed is None]
+
+    @property
+    def inputs(self) -> list:
+        """Names of the input channels: each load, and the ground acceleration."""
+        names = [ld.name for ld in self.loads]
+        if self.ground_motion is not None:
+            names.append("ground_acceleration")
+        return names
+
+    def body(self, name: str) -> Body:
+        for b in self.bodies:
+            if b.name == name:
+                return b
+        raise ModelError(f"no body named '{name}'{did_you_mean(name, [b.name for b in self.bodies])}",
+                         self.source)
+
+    def symbols(self) -> dict:
+        return {n: sp.Symbol(n, real=True) for n in self.parameters}
+
+
+# ----------------------------------------------------------------------------------------
+# Parsing helpers shared by the TOML reader and the Python API
+# ----------------------------------------------------------------------------------------
+class _Ctx:
+    """Where we are while reading, for error messages."""
+
+    def __init__(self, source: str, parameters: dict):
+        self.source = source
+        self.symbols = {n: sp.Symbol(n, real=True) for n in parameters}
+        self.body = None
+
+    def error(self, message, key=None):
+        return ModelError(message, self.source, self.body, key)
+
+    def expr(self, value, key) -> sp.Expr:
+        """A number or a parameter expression, checked for unknown names."""
+        if isinstance(value, bool):
+            raise self.error(f"expected a number or a parameter expression, got {value!r}", key)
+        if isinstance(value, (int, float)):
+            if not math.isfinite(value):
+                raise self.error(f"expected a finite number, got {value!r}", key)
+            return sp.Integer(value) if isinstance(value, int) else sp.Float(value)
+        if isinstance(value, sp.Basic):
+            expr = value
+        elif isinstance(value, str):
+            try:
+                expr = sp.parse_expr(value, local_dict=dict(self.symbols), evaluate=True)
+            except Exception as exc:  # SymPy raises many kinds; report as one clear line
+                raise self.error(f"cannot read expression {value!r}: {exc}", key) from None
+        else:
+            raise self.error(f"expected a number or a parameter expression, got {value!r}", key)
+        unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in self.symbols)
+        if unknown:
+            raise self.error(f"unknown parameter '{unknown[0]}'"
+                             f"{did_you_mean(unknown[0], self.symbols)}; declare it under "
+                             "[parameters]", key)
+        return expr.subs({sp.Symbol(str(s)): self.symbols[str(s)] for s in expr.free_symbols})
+
+    def vector(self, value, key, n=3) -> tuple:
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise self.error(f"expected a list of {n} numbers or expressions, got {value!r}", key)
+        return tuple(self.expr(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+    def axis(self, value, key) -> tuple:
+        if isinstance(value, str):
+            name = value.lower().lstrip("+")
+            sign = -1 if name.startswith("-") else 1
+            name = name.lstrip("-")
+            if name not in AXES:
+                raise self.error(f"expected an axis 'x', 'y', 'z' or a 3-vector, got {value!r}", key)
+            return tuple(sp.Integer(sign * c) for c in AXES[name])
+        if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(
+                isinstance(c, (int, float)) and not isinstance(c, bool) for c in value):
+            raise self.error(f"expected an axis 'x', 'y', 'z' or a list of 3 numbers, got {value!r}", key)
+        vec = [sp.nsimplify(c) if isinstance(c, int) else sp.Float(c) for c in value]
+        norm = sp.sqrt(sum(c ** 2 for c in vec))
+        if norm == 0:
+            raise self.error("axis must not be the zero vector", key)
+        return tuple(c / norm for c in vec)
+
+    def law(self, value, key) -> Law:
+        if not isinstance(value, dict):
+            raise self.error("expected a time law table such as {type = \"harmonic\", "
+                             "amplitude = 1.0, frequency = 2.0}", key)
+        kind = value.get("type")
+        if kind not in LAW_KINDS:
+            raise self.error(f"unknown law type {kind!r}{did_you_mean(str(kind), LAW_KINDS)}; "
+                             f"expected one of {', '.join(LAW_KINDS)}", f"{key}.type")
+        spec = LAW_KINDS[kind]
+        if kind == "table":
+            _check_keys(self, value, {"type", "t", "value"}, key)
+            t, v = value.get("t"), value.get("value")
+            if not isinstance(t, list) or not isinstance(v, list) or len(t) != len(v) or len(t) < 2:
+                raise self.error("a table law needs lists 't' and 'value' of equal length >= 2", key)
+            try:
+                tt = tuple(float(x) for x in t)
+                vv = tuple(float(x) for x in v)
+            except (TypeError, ValueError):
+                raise self.error("table 't' and 'value' must be numbers", key) from None
+            if any(b <= a for a, b in zip(tt, tt[1:])):
+                raise self.error("table 't' must be strictly increasing", f"{key}.t")
+            return Law("table", {}, tt, vv)
+        _check_keys(self, value, set(spec) | {"type"}, key)
+        args = {}
+        for name, default in spec.items():
+            if name in value:
+                args[name] = self.expr(value[name], f"{key}.{name}")
+            elif default is None:
+                raise self.error(f"law '{kind}' needs '{name}'", key)
+            else:
+                args[name] = sp.sympify(default)
+        return Law(kind, args)
+
+
+def _check_keys(ctx: _Ctx, table: dict, allowed, key=None):
+    for k in table:
+        if k not in allowed:
+            where = f"{key}.{k}" if key else k
+            raise ctx.error(f"unknown key{did_you_mean(k, allowed)}; expected one of "
+                            f"{', '.join(sorted(allowed))}", where)
+
+
+def _primitives(ctx: _Ctx, spec: dict) -> list:
+    """Joint spec -> list of (kind, axis vector, default suffix)."""
+    jtype = spec.get("joint", "fixed")
+    if jtype not in JOINT_TYPES:
+        raise ctx.error(f"unknown joint type {jtype!r}{did_you_mean(str(jtype), JOINT_TYPES)}; "
+                        f"expected one of {', '.join(JOINT_TYPES)}", "joint")
+
+    def named(kind, ax):
+        return (kind, ctx.axis(ax, "axis"), f"{kind}{ax}" if isinstance(ax, str) else kind)
+
+    if jtype == "revolute":
+        return [named("r", spec.get("axis", "z"))]
+    if jtype == "prismatic":
+        return [named("t", spec.get("axis", "x"))]
+    if jtype in ("rotations", "free"):
+        seq = str(spec.get("sequence", "xyz")).lower().replace("1", "x").replace("2", "y").replace("3", "z")
+        if len(seq) != 3 or any(c not in AXES for c in seq) or seq[0] == seq[1] or seq[1] == seq[2]:
+            raise ctx.error(f"rotation sequence must be three axes with no two consecutive equal "
+                            f"(e.g. 'xyz', '123', 'zxz'), got {spec.get('sequence')!r}", "sequence")
+        rots = [named("r", c) for c in seq]
+        if jtype == "rotations":
+            return rots
+        return [named("t", "x"), named("t", "y"), named("t", "z")] + rots
+    if jtype == "planar":
+        normal = str(spec.get("normal", "z")).lower()
+        if normal not in AXES:
+            raise ctx.error(f"planar normal must be 'x', 'y' or 'z', got {normal!r}", "normal")
+        inplane = [a for a in "xyz" if a != normal]
+        return [named("t", inplane[0]), named("t", inplane[1]), named("r", normal)]
+    if jtype == "dofs":
+        lst = spec.get("dofs")
+        if not isinstance(lst, list) or not lst:
+            raise ctx.error("joint 'dofs' needs a list such as dofs = [\"tz\", \"ry\"]", "dofs")
+        out = []
+        for item in lst:
+            if not (isinstance(item, str) and len(item) == 2 and item[0] in "tr" and item[1] in AXES):
+                raise ctx.error(f"each DOF is 't' or 'r' followed by x, y or z, got {item!r}", "dofs")
+            out.append(named(item[0], item[1]))
+        return out
+    return []  # fixed
+
+
+BODY_KEYS = {"name", "parent", "joint", "axis", "sequence", "normal", "dofs", "coordinates",
+             "location", "orientation", "mass", "mass_centre", "inertia", "dof",
+             "description"}
+DOF_KEYS = {"stiffness", "damping", "rest", "cubic_stiffness", "friction", "friction_velocity",
+            "prescribed"}
+
+
+def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
+    if not isinstance(spec, dict):
+        raise ctx.error(f"body #{index + 1} must be a table", "body")
+    name = spec.get("name")
+    ctx.body = name if isinstance(name, str) else f"#{index + 1}"
+    if not isinstance(name, str) or not IDENTIFIER.match(name) or name == GROUND:
+        raise ctx.error("every body needs a name made of letters, digits and '_' "
+                        f"(not starting with a digit, not '{GROUND}'), got {name!r}", "name")
+    _check_keys(ctx, spec, BODY_KEYS)
+    parent = spec.get("parent")
+    if not isinstance(parent, str):
+        raise ctx.error(f"expected the parent body's name or '{GROUND}'", "parent")
+    prims = _primitives(ctx, spec)
+    coords = spec.get("coordinates")
+    if coords is None:
+        coords = [f"{name}_{suffix}" for _, _, suffix in prims]
+        if len(set(coords)) != len(coords):
+            coords = [f"{name}_q{i + 1}" for i in range(len(prims))]
+    if not isinstance(coords, list) or len(coords) != len(prims):
+        raise ctx.error(f"'coordinates' must list {len(prims)} names for a "
+                        f"{spec.get('joint', 'fixed')} joint", "coordinates")
+    for c in coords:
+        if not isinstance(c, str) or not IDENTIFIER.match(c):
+            raise ctx.error(f"coordinate names must be identifiers, got {c!r}", "coordinates")
+    dof_specs = spec.get("dof", {})
+    if not isinstance(dof_specs, dict):
+        raise ctx.error("'dof' must be a table of coordinate name -> settings", "dof")
+    for k in dof_specs:
+        if k not in coords:
+            raise ctx.error(f"no coordinate '{k}' on this body{did_you_mean(k, coords)}; "
+                            f"its coordinates are {', '.join(coords) or 'none'}", f"dof.{k}")
+    dofs = []
+    for (kind, axis, _), cname in zip(prims, coords):
+        d = Dof(cname, kind, axis)
+        ds = dof_specs.get(cname, {})
+        if not isinstance(ds, dict):
+            raise ctx.error("expected a table of settings", f"dof.{cname}")
+        _check_keys(ctx, ds, DOF_KEYS, f"dof.{cname}")
+        for key in DOF_KEYS - {"prescribed"}:
+            if key in ds:
+                setattr(d, key, ctx.expr(ds[key], f"dof.{cname}.{key}"))
+        if "prescribed" in ds:
+            d.prescribed = ctx.law(ds["prescribed"], f"dof.{cname}.prescribed")
+            if d.prescribed.kind not in ("constant_rate", "spin_up", "harmonic", "constant"):
+                raise ctx.error("a prescribed coordinate needs a position law: constant, harmonic, "
+                                "constant_rate or spin_up", f"dof.{cname}.prescribed")
+        dofs.append(d)
+    location = ctx.vector(spec.get("location", [0, 0, 0]), "location")
+    if "mass" not in spec:
+        raise ctx.error("missing 'mass' (kg); a massless body is written mass = 0", "mass")
+    mass = ctx.expr(spec["mass"], "mass")
+    if mass.is_number and float(mass) < 0:
+        raise ctx.error(f"mass must be >= 0 kg, got {float(mass)}", "mass")
+    mass_centre = ctx.vector(spec.get("mass_centre", [0, 0, 0]), "mass_centre")
+    inertia = _read_inertia(ctx, spec.get("inertia", [0, 0, 0]))
+    orientation = ctx.vector(spec.get("orientation", [0, 0, 0]), "orientation")
+    return Body(name, parent, spec.get("joint", "fixed"), dofs, location, mass, mass_centre, inertia,
+                orientation)
+
+
+def _read_inertia(ctx: _Ctx, value) -> tuple:
+    z = sp.Integer(0)
+    if isinstance(value, (list, tuple)) and len(value) == 3 and not any(
+            isinstance(v, (list, tuple)) for v in value):
+        d = ctx.vector(value, "inertia")
+        rows = ((d[0], z, z), (z, d[1], z), (z, z, d[2]))
+    elif isinstance(value, (list, tuple)) and len(value) == 3:
+        rows = tuple(ctx.vector(r, f"inertia[{i}]") for i, r in enumerate(value))
+        for i in range(3):
+            for j in range(i):
+                if sp.simplify(rows[i][j] - rows[j][i]) != 0:
+                    raise ctx.error("full inertia matrix must be symmetric", "inertia")
+    else:
+        raise ctx.error("expected principal moments [Ixx, Iyy, Izz] or a 3x3 matrix (kg m^2, "
+                        "about the mass centre, body axes)", "inertia")
+    return rows
+
+
+def check_inertia(ctx_source: str, body: Body, values: dict):
+    """Physical checks on numeric mass properties (positive mass, triangle inequality)."""
+    num = {sp.Symbol(k, real=True): v for k, v in values.items()}
+    m = float(body.mass.subs(num))
+    if m < 0:
+        raise ModelError(f"mass must be >= 0 kg, got {m}", ctx_source, body.name, "mass")
+    import numpy as np
+    inertia = np.array([[float(e.subs(num)) for e in row] for row in body.inertia])
+    ev = np.linalg.eigvalsh(inertia)
+    tol = 1e-12 * max(1.0, abs(ev).max())
+    if ev.min() < -tol:
+        raise ModelError(f"inertia has a negative principal moment ({ev.min():g} kg m^2)",
+                         ctx_source, body.name, "inertia")
+    a, b, c = ev
+    if a + b < c - tol or a + c < b - tol or b + c < a - tol:
+        raise ModelError(f"principal moments {a:g}, {b:g}, {c:g} kg m^2 break the triangle "
+                         "inequality (no rigid body has them)", ctx_source, body.name, "inertia")
+
+
+TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "load", "ground_motion",
+            "effects"}
+
+
+def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "") -> ModelDescription:
+    """Build and validate a :class:`ModelDescription` from the TOML structure."""
+    pctx = _Ctx(source, {})
+    _check_keys(pctx, data, TOP_KEYS)
+    name = data.get("name")
+    if not isinstance(name, str) or not IDENTIFIER.match(name):
+        raise pctx.error(f"the model needs a name made of letters, digits and '_', got {name!r}",
+                         "name")
+    params, units = {}, {}
+    raw = data.get("parameters", {})
+    if not isinstance(raw, dict):
+        raise pctx.error("[parameters] must be a table of name = value", "parameters")
+    for pname, pval in raw.items():
+        if not IDENTIFIER.match(pname) or pname in ("t", "pi", "E", "I"):
+            raise pctx.error(f"parameter name {pname!r} must be an identifier and not t, pi, E or I",
+                             f"parameters.{pname}")
+        if isinstance(pval, dict):
+            _check_keys(pctx, pval, {"value", "unit", "doc"}, f"parameters.{pname}")
+            units[pname] = str(pval.get("unit", ""))
+            pval = pval.get("value")
+        if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval):
+            raise pctx.error(f"parameter default must be a finite number, got {pval!r}",
+                             f"parameters.{pname}")
+        params[pname] = float(pval)
+    ctx = _Ctx(source, params)
+    model = ModelDescription(name=name, description=str(data.get("description", "")),
+                             parameters=params, units=units, source=source,
+                             source_hash=source_hash)
+    model.gravity = ctx.vector(data.get("gravity", [0, 0, 0]), "gravity")
+    bodies = data.get("body", [])
+    if not isinstance(bodies, list) or not bodies:
+        raise ctx.error("a model needs at least one [[body]]", "body")
+    model.bodies = [_read_body(ctx, b, i) for i, b in enumerate(bodies)]
+    ctx.body = None
+    for i, ld in enumerate(data.get("load", [])):
+        ctx.body = None
+        _check_keys(ctx, ld, {"name", "body", "kind", "point", "direction", "frame", "law"},
+                    f"load[{i}]")
+        lname = ld.get("name", f"load{i + 1}")
+        if not isinstance(lname, str) or not IDENTIFIER.match(lname):
+            raise ctx.error(f"load name must be an identifier, got {lname!r}", f"load[{i}].name")
+        kind = ld.get("kind", "force")
+        if kind not in ("force", "torque"):
+            raise ctx.error(f"load kind must be 'force' or 'torque', got {kind!r}", f"load[{i}].kind")
+        frame = ld.get("frame", "ground")
+        if frame not in ("ground", "body"):
+            raise ctx.error(f"load frame must be 'ground' or 'body', got {frame!r}",
+                            f"load[{i}].frame")
+        if "law" not in ld:
+            raise ctx.error("a load needs a time law, e.g. law = {type = \"constant\", value = 1}",
+                            f"load[{i}].law")
+        model.loads.append(Load(lname, str(ld.get("body")), kind,
+                                ctx.vector(ld.get("point", [0, 0, 0]), f"load[{i}].point"),
+                                ctx.axis(ld.get("direction", "z"), f"load[{i}].direction"),
+                                frame, ctx.law(ld["law"], f"load[{i}].law")))
+    gm = data.get("ground_motion")
+    if gm is not None:
+        _check_keys(ctx, gm, {"direction", "acceleration", "displacement"}, "ground_motion")
+        if ("acceleration" in gm) == ("displacement" in gm):
+            raise ctx.error("give exactly one of 'acceleration' or 'displacement' (a law)",
+                            "ground_motion")
+        if "acceleration" in gm:
+            law = ctx.law(gm["acceleration"], "ground_motion.acceleration")
+        else:
+            law = ctx.law(gm["displacement"], "ground_motion.displacement")
+            if law.kind != "harmonic":
+                raise ctx.error("a displacement law must be harmonic (it is differentiated twice); "
+                                "give other motions as 'acceleration'", "ground_motion.displacement")
+            w = 2 * sp.pi * law.args["frequency"]
+            law = Law("harmonic", {"amplitude": -law.args["amplitude"] * w ** 2,
+                                   "frequency": law.args["frequency"],
+                                   "phase": law.args["phase"], "offset": sp.Integer(0)})
+        model.ground_motion = GroundMotion(ctx.axis(gm.get("direction", "z"),
+                                                    "ground_motion.direction"), law)
+    effects = data.get("effects")
+    if effects is None:
+        effects = list(default_effects(model))
+    if not isinstance(effects, list):
+        raise ctx.error(f"'effects' must be a list drawn from {', '.join(EFFECTS)}", "effects")
+    for e in effects:
+        if e not in EFFECTS:
+            raise ctx.error(f"unknown effect {e!r}{did_you_mean(str(e), EFFECTS)}; "
+                            f"known effects: {', '.join(EFFECTS)}", "effects")
+    model.effects = tuple(e for e in EFFECTS if e in effects)
+    validate(model)
+    return model
+
+
+def default_effects(model: ModelDescription) -> tuple:
+    """Effects a model has when its file does not list them: what its data imply."""
+    eff = ["large_motion"]
+    if any(g != 0 for g in model.gravity):
+        eff.append("gravity")
+    dofs = [d for b in model.bodies for d in b.dofs]
+    if any(d.damping != 0 for d in dofs):
+        eff.append("viscous_damping")
+    if any(d.friction != 0 for d in dofs):
+        eff.append("coulomb_friction")
+    if any(d.cubic_stiffness != 0 for d in dofs):
+        eff.append("cubic_stiffness")
+    return tuple(eff)
+
+
+def validate(model: ModelDescription):
+    """Tree checks: unique names, known parents, no cycles; numeric mass properties."""
+    src = model.source
+    names = [b.name for b in model.bodies]
+    seen = set()
+    for b in model.bodies:
+        if b.name in seen:
+            raise ModelError("duplicate body name", src, b.name, "name")
+        seen.add(b.name)
+    for b in model.bodies:
+        if b.parent != GROUND and b.parent not in seen:
+            raise ModelError(f"unknown parent '{b.parent}'{did_you_mean(b.parent, names + [GROUND])}; "
+                             f"expected a body name or '{GROUND}'", src, b.name, "parent")
+        if b.parent == b.name:
+            raise ModelError("a body cannot be its own parent", src, b.name, "parent")
+    parent = {b.name: b.parent for b in model.bodies}
+    for b in model.bodies:
+        path, node = [b.name], b.parent
+        while node != GROUND:
+            if node in path:
+                cycle = " -> ".join(path[path.index(node):] + [node])
+                raise ModelError(f"the parents form a cycle ({cycle}); a model must be a tree",
+                                 src, b.name, "parent")
+            path.append(node)
+            node = parent[node]
+    coords = {}
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.name in coords or d.name in model.parameters:
+                raise ModelError(f"coordinate name '{d.name}' is used twice (also by "
+                                 f"{coords.get(d.name, 'a parameter')})", src, b.name, "coordinates")
+            coords[d.name] = b.name
+    bodies = set(names)
+    for ld in model.loads:
+        if ld.body not in bodies:
+            raise ModelError(f"load '{ld.name}' is on unknown body '{ld.body}'"
+                             f"{did_you_mean(ld.body, names)}", src, None, "load.body")
+    if not model.coordinates:
+        raise ModelError("the model has no free coordinates (all joints fixed or prescribed)", src)
+    for b in model.bodies:
+        check_inertia(src, b, model.parameters)
+    # a body with no mass anywhere below it makes the mass matrix singular
+    subtree_mass = {n: 0.0 for n in names}
+    num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
+    masses = {b.name: float(b.mass.subs(num)) for b in model.bodies}
+    order = topological_order(model)
+    for n in reversed(order):
+        subtree_mass[n] += masses[n]
+        if parent[n] != GROUND:
+            subtree_mass[parent[n]] += subtree_mass[n]
+    for b in model.bodies:
+        if b.dofs and subtree_mass[b.name] <= 0.0:
+            raise ModelError("this body and all bodies it carries have zero mass, so its "
+                             "coordinates have no inertia (singular mass matrix)", src, b.name,
+                             "mass")
+
+
+def topological_order(model: ModelDescription) -> list:
+    """Body names with every parent before its children, keeping the file's order wherever
+    it already is parent-first (so body numbers match the user's numbering)."""
+    placed, order = {GROUND}, []
+    pending = [b for b in model.bodies]
+    while pending:
+        for i, b in enumerate(pending):
+            if b.parent in placed:
+                order.append(b.name)
+                placed.add(b.name)
+                del pending[i]
+                break
+        else:  # validate() rejects cycles and unknown parents before we get here
+            raise ModelError("bodies do not form a tree", model.source)
+    return order
+
+
+def read_model(path) -> ModelDescription:
+    """Read a model TOML file. Raises :class:`ModelError` naming the file on any problem."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror}", str(path)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ModelError(f"not valid TOML: {exc}", str(path)) from None
+    model = model_from_dict(data, str(path), hashlib.sha256(raw).hexdigest())
+    model.bodies = _reorder(model)
+    return model
+
+
+def _reorder(model: ModelDescription) -> list:
+    order = topological_order(model)
+    by_name = {b.name: b for b in model.bodies}
+    return [by_name[n] for n in order]
+
+
+class Model:
+    """Python API equivalent to a model file.
+
+    >>> m = Model("pendulum", parameters={"m": 1.0, "l": 1.0, "g": 9.81}, gravity=[0, 0, "-g"])
+    >>> m.add_body("bob", parent="ground", joint="revolute", axis="y", mass="m",
+    ...            mass_centre=[0, 0, "-l"])
+    >>> desc = m.describe()
+    >>> desc.coordinates
+    ['bob_ry']
+    """
+
+    def __init__(self, name, parameters=None, gravity=(0, 0, 0), description="", effects=None):
+        self._data = {"name": name, "description": description,
+                      "parameters": dict(parameters or {}), "gravity": list(gravity),
+                      "body": [], "load": []}
+        if effects is not None:
+            self._data["effects"] = list(effects)
+
+    def add_body(self, name, parent, joint="fixed", **keys):
+        """Add a body; keys as in the model file (axis, location, mass, mass_centre, inertia,
+        coordinates, dof={coord: {stiffness: ..., damping: ...}})."""
+        self._data["body"].append({"name": name, "parent": parent, "joint": joint, **keys})
+        return self
+
+    def add_load(self, name, body, law, kind="force", point=(0, 0, 0), direction="z",
+                 frame="ground"):
+        self._data["load"].append({"name": name, "body": body, "law": law, "kind": kind,
+                                   "point": list(point), "direction": direction, "frame": frame})
+        return self
+
+    def set_ground_motion(self, direction="z", acceleration=None, displacement=None):
+        gm = {"direction": direction}
+        if acceleration is not None:
+            gm["acceleration"] = acceleration
+        if displacement is not None:
+            gm["displacement"] = displacement
+        self._data["ground_motion"] = gm
+        return self
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in self._data.items() if v != [] or k == "body"}
+
+    def describe(self) -> ModelDescription:
+        import json
+        text = json.dumps(self.to_dict(), sort_keys=True, default=str)
+        desc = model_from_dict(self.to_dict(), "<python>", hashlib.sha256(text.encode()).hexdigest())
+        desc.bodies = _reorder(desc)
+        return desc
+
+
+def to_toml(data: dict) -> str:
+    """Serialise a model dictionary (as read from TOML, or :meth:`Model.to_dict`) to TOML text.
+
+    Handles the model file's structure: scalars, lists, inline tables and [[body]]/[[load]]
+    arrays of tables with their [body.dof] sub-tables. Key order is kept, so output is stable.
+    """
+    def scalar(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {scalar(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, sp.Basic):
+            return scalar(float(v)) if v.is_number else scalar(str(v))
+        raise TypeError(f"cannot write {v!r} to TOML")
+
+    lines = []
+    tables = {}
+    for k, v in data.items():
+        if isinstance(v, dict) and k in ("parameters", "ground_motion"):
+            tables[k] = v
+        elif isinstance(v, list) and k in ("body", "load"):
+            tables[k] = v
+        else:
+            lines.append(f"{k} = {scalar(v)}")
+    for k, v in tables.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{k}]"] + [f"{kk} = {scalar(vv)}" for kk, vv in v.items()]
+        else:
+            for item in v:
+                lines += ["", f"[[{k}]]"]
+                sub = {}
+                for kk, vv in item.items():
+                    if kk == "dof" and isinstance(vv, dict):
+                        sub[kk] = vv
+                    else:
+                        lines.append(f"{kk} = {scalar(vv)}")
+                for kk, vv in sub.items():
+                    lines.append(f"[{k}.{kk}]")
+                    lines += [f"{c} = {scalar(s)}" for c, s in vv.items()]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,411 @@
+"""Stage 7: runtime — a thin, checked Python face on the compiled kernels.
+
+:class:`CompiledModel` wraps a generated ``_kernels`` extension: names and defaults, the mass
+matrix and forcing (total and by kind), ``rhs`` in ``solve_ivp``'s argument order with its exact
+Jacobian (complex step through the same kernels), the linear matrices, body point kinematics and
+energies. :func:`simulate` integrates it. Units are SI; angles in rad.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, did_you_mean
+
+CS_STEP = 1e-30   # complex-step size: no subtractive cancellation, so it can be this small
+
+
+class CompiledModel:
+    """A compiled kanegen model.
+
+    Attributes: ``name``, ``coordinates`` (list of n names), ``parameters`` (name -> default),
+    ``inputs`` (input channel names), ``bodies``, ``kinds`` (generalized-force kinds),
+    ``effects``. State vectors are x = (q, u) with u = dq/dt.
+    """
+
+    def __init__(self, kernels):
+        self.kernels = kernels
+        meta = kernels.METADATA
+        self.metadata = meta
+        self.name = meta["name"]
+        self.description = meta["description"]
+        self.coordinates = list(meta["coordinates"])
+        self.parameters = dict(zip(meta["parameters"], meta["defaults"]))
+        self.units = dict(zip(meta["parameters"], meta["units"]))
+        self.inputs = list(meta["inputs"])
+        self.bodies = list(meta["bodies"])
+        self.kinds = list(meta["kinds"])
+        self.effects = list(meta["effects"])
+        self.n = len(self.coordinates)
+        self._n_in = max(len(self.inputs), 1)
+        self._p_default = np.array(meta["defaults"] or [0.0], dtype=float)
+
+    def __repr__(self):
+        return (f"<kanegen model '{self.name}': {self.n} coordinates, {len(self.bodies)} bodies, "
+                f"{len(self.parameters)} parameters, inputs {self.inputs}>")
+
+    # -- argument checking ---------------------------------------------------------------
+    def param_vector(self, params=None) -> np.ndarray:
+        """Parameter vector from defaults and a dict of overrides (or a full array)."""
+        if params is None:
+            return self._p_default.copy()
+        if isinstance(params, dict):
+            p = self._p_default.copy()
+            names = list(self.parameters)
+            for k, v in params.items():
+                if k not in self.parameters:
+                    raise InputError(f"model '{self.name}' has no parameter '{k}'"
+                                     f"{did_you_mean(k, names)}; parameters: {', '.join(names)}")
+                v = float(v)
+                if not np.isfinite(v):
+                    raise InputError(f"parameter '{k}' must be finite, got {v}")
+                p[names.index(k)] = v
+            return p
+        p = np.ascontiguousarray(params, dtype=float)
+        if p.shape != (len(self.parameters),):
+            raise InputError(f"expected {len(self.parameters)} parameter values "
+                             f"({', '.join(self.parameters)}), got shape {p.shape}")
+        return p if p.size else self._p_default.copy()
+
+    def _vec(self, x, n, what) -> np.ndarray:
+        if isinstance(x, dict):
+            names = self.coordinates
+            out = np.zeros(n)
+            for k, v in x.items():
+                if k not in names:
+                    raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, names)} in {what}")
+                out[names.index(k)] = v
+            return out
+        a = np.ascontiguousarray(x, dtype=float).ravel()
+        if a.shape != (n,):
+            raise InputError(f"{what} must have {n} entries ({', '.join(self.coordinates)}), "
+                             f"got {a.size}")
+        return a
+
+    def input_vector(self, t, p, inputs=None) -> np.ndarray:
+        """Input channels at time t: the model's time laws, or ``inputs`` (array, dict of
+        name -> value or callable of t, or a callable of t returning the array)."""
+        out = np.zeros(self._n_in)
+        if inputs is None or isinstance(inputs, dict):
+            self.kernels.inputs(float(t), p, out)
+        if inputs is None:
+            return out
+        if callable(inputs):
+            val = np.asarray(inputs(t), dtype=float).ravel()
+            if val.size != len(self.inputs):
+                raise InputError(f"inputs(t) must return {len(self.inputs)} values "
+                                 f"({', '.join(self.inputs)}), got {val.size}")
+            out[:val.size] = val
+            return out
+        if isinstance(inputs, dict):
+            for k, v in inputs.items():
+                if k not in self.inputs:
+                    raise InputError(f"model '{self.name}' has no input '{k}'"
+                                     f"{did_you_mean(k, self.inputs)}; inputs: "
+                                     f"{', '.join(self.inputs) or 'none'}")
+                out[self.inputs.index(k)] = v(t) if callable(v) else float(v)
+            return out
+        val = np.asarray(inputs, dtype=float).ravel()
+        if val.size != len(self.inputs):
+            raise InputError(f"expected {len(self.inputs)} input values, got {val.size}")
+        out[:val.size] = val
+        return out
+
+    # -- equations -------------------------------------------------------------------------
+    def mass_matrix(self, q, p=None, t=0.0) -> np.ndarray:
+        """Generalized mass matrix M(q) (n x n; kg, kg m, kg m^2)."""
+        out = np.empty((self.n, self.n))
+        self.kernels.mass_matrix(self._vec(q, self.n, "q"), self.param_vector(p), float(t), out)
+        return out
+
+    def forcing(self, q, u, t=0.0, p=None, inputs=None) -> np.ndarray:
+        """Generalized force F(q, u, t) of M du/dt = F (n; N or N m)."""
+        pv = self.param_vector(p)
+        out = np.empty(self.n)
+        self.kernels.forcing(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t), pv,
+                             self.input_vector(t, pv, inputs), out)
+        return out
+
+    def forcing_terms(self, q, u, t=0.0, p=None, inputs=None) -> dict:
+        """F split by kind (gravity, velocity, base_motion, applied, spring, damper, ...)."""
+        pv = self.param_vector(p)
+        out = np.empty((len(self.kinds), self.n))
+        self.kernels.forcing_terms(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t),
+                                   pv, self.input_vector(t, pv, inputs), out)
+        return {k: out[i].copy() for i, k in enumerate(self.kinds)}
+
+    def rhs(self, t, x, p=None, inputs=None) -> np.ndarray:
+        """dx/dt for x = (q, u): (u, M^-1 F)."""
+        pv = self.param_vector(p)
+        out = np.empty(2 * self.n)
+        self.kernels.rhs_inputs(float(t), self._vec(x, 2 * self.n, "x"), pv,
+                                self.input_vector(t, pv, inputs), out)
+        return out
+
+    def rhs_function(self, p=None, inputs=None):
+        """A fast ``f(t, x)`` for ``scipy.integrate.solve_ivp`` (nonlinear model)."""
+        pv = self.param_vector(p)
+        if inputs is None:
+            return self.kernels.Rhs(pv)
+        n2 = 2 * self.n
+        kern = self.kernels
+
+        def f(t, x):
+            out = np.empty(n2)
+            kern.rhs_inputs(t, np.ascontiguousarray(x, dtype=float), pv,
+                            self.input_vector(t, pv, inputs), out)
+            return out
+        return f
+
+    def jacobian(self, t, x, p=None, inputs=None) -> np.ndarray:
+        """d(rhs)/dx (2n x 2n), exact to rounding, by complex step through the kernels."""
+        pv = self.param_vector(p)
+        x = self._vec(x, 2 * self.n, "x")
+        inp = self.input_vector(t, pv, inputs).astype(complex)
+        J = np.empty((2 * self.n, 2 * self.n))
+        out = np.empty(2 * self.n, dtype=complex)
+        for j in range(2 * self.n):
+            xc = x.astype(complex)
+            xc[j] += 1j * CS_STEP
+            self.kernels.rhs_cs(float(t), xc, pv, inp, out)
+            J[:, j] = out.imag / CS_STEP
+        return J
+
+    def jacobian_function(self, p=None, inputs=None):
+        return lambda t, x: self.jacobian(t, x, p, inputs)
+
+    # -- linearisation -----------------------------------------------------------------------
+    def linearize(self, q0=None, p=None, t=0.0):
+        """Small-oscillation matrices about (q0, u = 0): M0 x'' + C x' + K x = B w(t).
+
+        K = -dF/dq, C = -dF/du, B = dF/dw (w the input channels), all exact (complex step).
+        q0 defaults to the static equilibrium (:meth:`equilibrium`).
+        """
+        from .linear import LinearModel
+        pv = self.param_vector(p)
+        q0 = self.equilibrium(p=pv, t=t) if q0 is None else self._vec(q0, self.n, "q0")
+        n = self.n
+        zero_in = np.zeros(self._n_in, dtype=complex)
+        K = np.empty((n, n))
+        C = np.empty((n, n))
+        B = np.empty((n, len(self.inputs)))
+        out = np.empty(n, dtype=complex)
+        u0 = np.zeros(n, dtype=complex)
+        for j in range(n):
+            qc = q0.astype(complex)
+            qc[j] += 1j * CS_STEP
+            self.kernels.forcing_cs(qc, u0, float(t), pv, zero_in, out)
+            K[:, j] = -out.imag / CS_STEP
+            uc = u0.copy()
+            uc[j] += 1j * CS_STEP
+            self.kernels.forcing_cs(q0.astype(complex), uc, float(t), pv, zero_in, out)
+            C[:, j] = -out.imag / CS_STEP
+        for j in range(len(self.inputs)):
+            ic = zero_in.copy()
+            ic[j] += 1j * CS_STEP
+            self.kernels.forcing_cs(q0.astype(complex), u0, float(t), pv, ic, out)
+            B[:, j] = out.imag / CS_STEP
+        M0 = self.mass_matrix(q0, pv, t)
+        return LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
+
+    def rest_position(self, p=None) -> np.ndarray:
+        """Coordinates at the springs' rest values (m or rad)."""
+        import sympy as sp
+        pv = self.param_vector(p)
+        subs = {sp.Symbol(k, real=True): v for k, v in zip(self.parameters, pv)}
+        return np.array([float(sp.sympify(r, locals={k: sp.Symbol(k, real=True)
+                                                     for k in self.parameters}).subs(subs))
+                         for r in self.metadata["rest"]])
+
+    def equilibrium(self, p=None, t=0.0, q_guess=None) -> np.ndarray:
+        """Static equilibrium F(q, 0, t) = 0 with zero inputs, from the rest position."""
+        from scipy.optimize import root
+        pv = self.param_vector(p)
+        q_start = self.rest_position(pv) if q_guess is None else self._vec(q_guess, self.n, "q")
+        zero_in = np.zeros(self._n_in)
+        out = np.empty(self.n)
+        u0 = np.zeros(self.n)
+
+        def residual(q):
+            self.kernels.forcing(np.ascontiguousarray(q), u0, float(t), pv, zero_in, out)
+            return out.copy()
+        r0 = residual(q_start)
+        if np.max(np.abs(r0)) == 0.0:
+            return q_start
+        scale = max(1.0, np.max(np.abs(r0)))
+        sol = root(residual, q_start, method="hybr", tol=1e-13)
+        if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8 * scale:
+            raise InputError(f"model '{self.name}': no static equilibrium found from the rest "
+                             f"position ({sol.message}); pass q0 explicitly")
+        return sol.x
+
+    # -- kinematics, energy ---------------------------------------------------------------
+    def body_states(self, q, u=None, qdd=None, t=0.0, p=None, inputs=None) -> dict:
+        """Per body, in ground axes: 'position' (nb x 3, m) and 'rotation' (nb x 3 x 3, body ->
+        ground) relative to the base; 'angular_velocity', 'velocity' of the body origin
+        relative to the base; 'angular_acceleration', 'acceleration' absolute (include the
+        ground's acceleration, not gravity)."""
+        nb = len(self.bodies)
+        pv = self.param_vector(p)
+        q = self._vec(q, self.n, "q")
+        u = np.zeros(self.n) if u is None else self._vec(u, self.n, "u")
+        qdd = np.zeros(self.n) if qdd is None else self._vec(qdd, self.n, "qdd")
+        pos, R = np.empty((nb, 3)), np.empty((nb, 9))
+        vel, acc = np.empty((nb, 6)), np.empty((nb, 6))
+        self.kernels.body_states(q, u, qdd, float(t), pv, self.input_vector(t, pv, inputs), pos,
+                                 R, vel, acc)
+        return {"position": pos, "rotation": R.reshape(nb, 3, 3), "angular_velocity": vel[:, :3],
+                "velocity": vel[:, 3:], "angular_acceleration": acc[:, :3],
+                "acceleration": acc[:, 3:]}
+
+    def body_point(self, body, point, q, u=None, qdd=None, t=0.0, p=None, inputs=None) -> dict:
+        """Position, velocity (relative to the base) and absolute acceleration of a point fixed
+        in a body (point in body axes, m), in ground axes."""
+        if body not in self.bodies:
+            raise InputError(f"model '{self.name}' has no body '{body}'"
+                             f"{did_you_mean(body, self.bodies)}")
+        k = self.bodies.index(body)
+        s = self.body_states(q, u, qdd, t, p, inputs)
+        R = s["rotation"][k]
+        c = R @ np.asarray(point, dtype=float)
+        w, al = s["angular_velocity"][k], s["angular_acceleration"][k]
+        return {"position": s["position"][k] + c,
+                "velocity": s["velocity"][k] + np.cross(w, c),
+                "acceleration": s["acceleration"][k] + np.cross(al, c) + np.cross(w, np.cross(w, c))}
+
+    def _body_numbers(self, p):
+        import sympy as sp
+        syms = {k: sp.Symbol(k, real=True) for k in self.parameters}
+        subs = {syms[k]: v for k, v in zip(self.parameters, p)}
+
+        def num(s):
+            return float(sp.sympify(s, locals=syms).subs(subs))
+        meta = self.metadata
+        masses = np.array([num(m) for m in meta["masses"]])
+        centres = np.array([[num(c) for c in mc] for mc in meta["mass_centres"]])
+        inertias = np.array([[num(e) for e in I] for I in meta["inertias"]]).reshape(-1, 3, 3)
+        gravity = np.array([num(g) for g in meta["gravity"]])
+        k = np.array([num(s) for s in meta["stiffness"]])
+        k3 = np.array([num(s) for s in meta["cubic_stiffness"]])
+        rest = np.array([num(s) for s in meta["rest"]])
+        return masses, centres, inertias, gravity, k, k3, rest
+
+    def energy(self, q, u, p=None, t=0.0) -> dict:
+        """'kinetic' (relative to the base), 'gravity' and 'spring' potential energies (J)."""
+        pv = self.param_vector(p)
+        masses, centres, inertias, gravity, k, k3, rest = self._body_numbers(pv)
+        s = self.body_states(q, u, None, t, pv)
+        T = V = 0.0
+        for b in range(len(self.bodies)):
+            R = s["rotation"][b]
+            c = R @ centres[b]
+            w = s["angular_velocity"][b]
+            vc = s["velocity"][b] + np.cross(w, c)
+            Ig = R @ inertias[b] @ R.T
+            T += 0.5 * masses[b] * vc @ vc + 0.5 * w @ Ig @ w
+            if "gravity" in self.effects:
+                V -= masses[b] * gravity @ (s["position"][b] + c)
+        dq = self._vec(q, self.n, "q") - rest
+        Vs = 0.5 * np.sum(k * dq ** 2)
+        if "cubic_stiffness" in self.effects:
+            Vs += 0.25 * np.sum(k3 * dq ** 4)
+        return {"kinetic": T, "gravity": V, "spring": Vs, "total": T + V + Vs}
+
+
+@dataclass
+class SimulationResult:
+    """Time history: t (s), q and u (len(t) x n), coordinate names."""
+    t: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    coordinates: list
+    model: str = ""
+    info: dict = field(default_factory=dict)
+
+    def __getitem__(self, name):
+        if name in self.coordinates:
+            return self.q[:, self.coordinates.index(name)]
+        if name.endswith("_rate") and name[:-5] in self.coordinates:
+            return self.u[:, self.coordinates.index(name[:-5])]
+        raise KeyError(f"no coordinate '{name}'{did_you_mean(name, self.coordinates)}")
+
+    def to_csv(self, path):
+        header = ",".join(["t"] + self.coordinates + [f"{c}_rate" for c in self.coordinates])
+        np.savetxt(path, np.column_stack([self.t, self.q, self.u]), delimiter=",",
+                   header=header, comments="", fmt="%.10g")
+
+    def plot(self, path=None, coordinates=None, title=None):
+        """Coordinates against time; saves a PNG when ``path`` is given."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        names = coordinates or self.coordinates[: min(len(self.coordinates), 8)]
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for nme in names:
+            ax.plot(self.t, self[nme], label=nme)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("coordinate (m or rad)")
+        ax.set_title(title or f"{self.model}: simulated coordinates")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, ncol=2)
+        fig.tight_layout()
+        if path:
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+        return fig
+
+
+def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, inputs=None,
+             method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf):
+    """Integrate a compiled model with ``scipy.integrate.solve_ivp``.
+
+    t_span (s); x0 = (q, u) array, or a dict {coordinate: q} (rates zero), or None for rest at
+    the static equilibrium; params: dict of overrides; inputs: see
+    :meth:`CompiledModel.input_vector`. ``linear=True`` (default: when the model lacks the
+    ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) about the equilibrium.
+    The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
+    explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
+    """
+    from scipy.integrate import solve_ivp
+    pv = model.param_vector(params)
+    n = model.n
+    if x0 is None:
+        x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
+    elif isinstance(x0, dict):
+        x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
+        for k, v in x0.items():
+            if k in model.coordinates:
+                x[model.coordinates.index(k)] = v
+            elif k.endswith("_rate") and k[:-5] in model.coordinates:
+                x[n + model.coordinates.index(k[:-5])] = v
+            else:
+                raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, model.coordinates)} "
+                                 "in x0")
+    else:
+        x = model._vec(x0, 2 * n, "x0")
+    if linear is None:
+        linear = "large_motion" not in model.effects
+    stiff = method in ("Radau", "BDF", "LSODA")
+    if linear:
+        lin = model.linearize(p=pv)
+        Minv = np.linalg.inv(lin.M)
+        A_q, A_u, Bm = -Minv @ lin.K, -Minv @ lin.C, Minv @ lin.B
+
+        def fun(t, y):
+            w = model.input_vector(t, pv, inputs)[:len(model.inputs)]
+            dq = y[:n] - lin.q0
+            return np.concatenate([y[n:], A_q @ dq + A_u @ y[n:] + Bm @ w])
+        jac_lin = np.block([[np.zeros((n, n)), np.eye(n)], [A_q, A_u]])
+        kw = {"jac": jac_lin} if stiff else {}
+        sol = solve_ivp(fun, t_span, x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        max_step=max_step, **kw)
+    else:
+        fun = model.rhs_function(pv, inputs)
+        kw = {"jac": model.jacobian_function(pv, inputs)} if stiff else {}
+        sol = solve_ivp(fun, t_span, x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        max_step=max_step, **kw)
+    if not sol.success:
+        raise InputError(f"integration failed: {sol.message}")
+    return SimulationResult(sol.t, sol.y[:n].T, sol.y[n:].T, list(model.coordinates), model.name,
+                            {"nfev": sol.nfev, "method": method, "linear": bool(linear)})

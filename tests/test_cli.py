@@ -1,0 +1,41 @@
+"""The kanegen console script."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from kanegen.cli import main
+
+
+def test_info_json(capsys):
+    assert main(["info", "human13", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert len(info["coordinates"]) == 78 and info["lower_body_L1"][10] == 10
+
+
+def test_generate_out(tmp_path, capsys):
+    assert main(["generate", "double_pendulum", "--out", str(tmp_path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (tmp_path / "double_pendulum" / "double_pendulum.c").is_file()
+    assert info["coordinates"] == 2
+
+
+def test_simulate_csv_and_plot(tmp_path, capsys):
+    csv, png = tmp_path / "h.csv", tmp_path / "h.png"
+    assert main(["simulate", "double_pendulum", "--t", "0", "1", "--x0", "theta1=0.3",
+                 "--csv", str(csv), "--plot", str(png), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["samples"] == 501 and csv.is_file() and png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["info", "no_such_model"], "no model file 'no_such_model'"),
+    (["simulate", "pendulum", "--param", "mass=2"], "no parameter 'mass'"),
+    (["simulate", "pendulum", "--param", "m=heavy"], "is not a number"),
+])
+def test_user_errors_are_one_line(argv, words):
+    proc = subprocess.run([sys.executable, "-m", "kanegen", *argv], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert words in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

@@ -1,0 +1,94 @@
+"""Runtime: argument checks, inputs, outputs, simulate, build cache."""
+import numpy as np
+import pytest
+
+import kanegen
+from kanegen.errors import BuildError, InputError
+
+
+def test_unknown_parameter_and_bad_shapes():
+    model = kanegen.load("double_pendulum")
+    with pytest.raises(InputError, match="no parameter 'l3'.*did you mean"):
+        model.mass_matrix([0, 0], p={"l3": 1.0})
+    with pytest.raises(InputError, match="must have 2 entries"):
+        model.mass_matrix([0, 0, 0])
+    with pytest.raises(InputError, match="must be finite"):
+        model.forcing([0, 0], [0, 0], p={"m1": float("nan")})
+
+
+def test_human_inputs_and_outputs():
+    model = kanegen.load("human13")
+    assert model.n == 78 and model.inputs == ["impulse", "ground_acceleration"]
+    p = model.param_vector({"impulse_force": 15.0})
+    w = model.input_vector(0.2, p)
+    a = 9.81 * np.sin(2 * np.pi * 4.85 * 0.2)
+    np.testing.assert_allclose(w, [15.0, a], rtol=1e-14)
+    assert model.input_vector(0.5, p)[0] == 0.0       # pulse over after 0.1 + 0.25 s
+    # at rest, a body's absolute acceleration is the seat's
+    q0 = model.equilibrium()
+    s = model.body_point("head", [0, 0, 0], q0, t=0.2, inputs={"ground_acceleration": 2.0})
+    assert s["acceleration"][2] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_simulate_result_and_csv(tmp_path):
+    model = kanegen.load("pendulum")
+    res = kanegen.simulate(model, (0, 1), x0={"bob_ry": 0.2}, t_eval=np.linspace(0, 1, 11))
+    assert res["bob_ry"][0] == pytest.approx(0.2)
+    res.to_csv(tmp_path / "out.csv")
+    header = (tmp_path / "out.csv").read_text().splitlines()[0]
+    assert header == "t,bob_ry,bob_ry_rate"
+    png = tmp_path / "plot.png"
+    res.plot(png)
+    assert png.stat().st_size > 1000
+
+
+def test_gravity_equilibrium_of_human_model():
+    model = kanegen.load("human13")
+    q0 = model.equilibrium()
+    F = model.forcing(q0, np.zeros(model.n), p=None, inputs=np.zeros(2))
+    assert np.max(np.abs(F)) < 1e-8
+    i = model.coordinates.index("lower_torso_tz")
+    total_mass = 11.76 + 2.69 + 17.36 + 0.88 + 4.42 + 2 * (9.68 + 4.42 + 2.22 + 2.15)
+    # the seat spring carries the whole body's weight
+    assert q0[i] == pytest.approx(-total_mass * 9.81 / 50000.0, rel=1e-6)
+
+
+def test_stiff_integrator_with_exact_jacobian():
+    model = kanegen.load("double_pendulum")
+    x0 = [0.5, 0.2, 0, 0]
+    a = kanegen.simulate(model, (0, 1), x0=x0, t_eval=[1.0], method="Radau", rtol=1e-10,
+                         atol=1e-12)
+    b = kanegen.simulate(model, (0, 1), x0=x0, t_eval=[1.0], method="DOP853", rtol=1e-11,
+                         atol=1e-13)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-7)
+
+
+def test_build_cache_is_keyed_on_generated_code(tmp_path):
+    from kanegen.build import build_folder
+    from kanegen.codegen import generate
+    from kanegen.model import read_model
+    from test_closed_form import SPRING_MASS
+    path = tmp_path / "two_mass.toml"
+    path.write_text(SPRING_MASS)
+    so1 = build_folder(generate(read_model(path), tmp_path / "gen"))
+    assert build_folder(tmp_path / "gen" / "two_mass") == so1        # reused, not rebuilt
+    path.write_text(SPRING_MASS.replace("k2 = 200.0", "k2 = 250.0"))
+    so2 = build_folder(generate(read_model(path), tmp_path / "gen"))
+    assert so2 != so1                                                  # changed model
+    model = kanegen.build.import_extension(so2, "two_mass")
+    assert model.METADATA["defaults"][3] == 250.0
+
+
+def test_compiler_error_is_shown(tmp_path):
+    from kanegen.build import build_folder
+    from kanegen.codegen import generate
+    from kanegen.model import read_model
+    from test_closed_form import SPRING_MASS
+    path = tmp_path / "broken.toml"
+    path.write_text(SPRING_MASS.replace('"two_mass"', '"broken"'))
+    folder = generate(read_model(path), tmp_path / "gen")
+    header = folder / "broken_model.h"
+    header.write_text(header.read_text().replace("J->E[0][0] =", "J->E[0][0] = undefined_name +"))
+    with pytest.raises(BuildError) as info:
+        build_folder(folder)
+    assert "undefined_name" in str(info.value) and "error" in str(info.value)

@@ -193,7 +193,7 @@ def render(eqs: KaneEquations) -> dict:
         if q.name in used_j:
             coord_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
         if u.name in used_j:
-            coord_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
+            coord_lines += sn["speed_local_masked"].substitute(name=c, index=free_index[c])
     blocks = ""
     for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints)):
         fields = [("E", list(jk.E)), ("r", list(jk.r)), ("vp", list(jk.v_prescribed)),
@@ -319,11 +319,13 @@ def render(eqs: KaneEquations) -> dict:
         inertia_lines=inertia_lines, parameter_locals_forces=param_locals_f,
         joint_force_lines=jf_lines, coordinate_locals_u=coord_u_lines, load_lines=load_lines,
         parameter_locals_base=param_locals_b, base_lines=base_lines)
-    kind_codes = {"gravity": 0, "velocity": 1, "base_motion": 2, "applied": 3, "spring": 4,
-                  "damper": 5, "friction": 6, "cubic_spring": 7}
+    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
+    velocity_kinds = {"centrifugal", "coriolis", "euler"}
+    has_prescribed = any(d.prescribed is not None for b in model.bodies for d in b.dofs)
+    single_pass = int(not has_prescribed or velocity_kinds <= set(eqs.kinds))
     files[f"{name}.c"] = Template(_load("model.c.tmpl")).substitute(
         subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n, n_parameters=max(len(params), 1),
-        n_inputs_alloc=max(n_in, 1), n_kinds=len(eqs.kinds),
+        n_inputs_alloc=max(n_in, 1), n_kinds=len(eqs.kinds), single_pass=single_pass,
         kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
         parent=", ".join(str(p - 1) for p in topo.lower_body),
         dof_start=", ".join(map(str, topo.dof_start)),

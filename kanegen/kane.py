@@ -27,11 +27,17 @@ from .model import ModelDescription
 from .topology import Topology, build_topology
 
 # Generalized-force kinds, in the order of the rows of ``forcing_terms``.
-FORCE_KINDS = ("gravity", "velocity", "base_motion", "applied", "spring", "damper", "friction",
-               "cubic_spring")
+FORCE_KINDS = ("gravity", "velocity", "centrifugal", "coriolis", "euler", "base_motion", "applied",
+               "spring", "damper", "friction", "cubic_spring")
 FORCE_KIND_DOC = {
     "gravity": "weight of every body (effect: gravity)",
-    "velocity": "Coriolis, centrifugal and gyroscopic terms, and prescribed-motion terms",
+    "velocity": "velocity products of the coordinates' own rates (quadratic in u: the "
+                "centrifugal, Coriolis and gyroscopic terms of the model's own motion)",
+    "centrifugal": "terms quadratic in the prescribed rotation rates (frame rotation; effect: "
+                   "centrifugal)",
+    "coriolis": "cross terms between the coordinates' rates and the prescribed rates (effect: "
+                "coriolis)",
+    "euler": "inertia forces of the prescribed accelerations (spin-up)",
     "base_motion": "inertia forces of the prescribed ground acceleration",
     "applied": "applied forces and torques (the model's loads)",
     "spring": "linear joint springs -k (q - rest)",
@@ -90,6 +96,9 @@ def derive(model: ModelDescription) -> KaneEquations:
         forces["cubic_spring"].append(-d.cubic_stiffness * (q - d.rest) ** 3
                                       if "cubic_stiffness" in effects else sp.Integer(0))
     kinds = ["velocity"]
+    if any(d.prescribed is not None for b in model.bodies for d in b.dofs):
+        kinds.append("euler")
+        kinds += [e for e in ("centrifugal", "coriolis") if e in effects]
     if "gravity" in effects and any(g != 0 for g in model.gravity):
         kinds.append("gravity")
     if model.ground_motion is not None:

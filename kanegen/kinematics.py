@@ -18,11 +18,12 @@ the tree assembly of Kane's equations happens in the generated kernel (see :mod:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .model import Body, ModelDescription
+from .model import Body, Dof, ModelDescription
 
 
 @dataclass
@@ -77,43 +78,67 @@ def _vec(frame, components):
 
 
 def joint_kinematics(body: Body) -> JointKinematics:
-    """Joint-local kinematics of one body (see module docstring)."""
+    """Joint-local kinematics of one body (see module docstring).
+
+    Joints of the same kind (primitive list, fixed orientation, prescribed pattern) share one
+    SymPy derivation with placeholder coordinates; only the names and the joint location differ
+    (the location enters r alone). A 13-segment tree of free joints derives three joints, not 13.
+    """
+    signature = (tuple((d.kind, tuple(d.axis), d.prescribed is None) for d in body.dofs),
+                 tuple(sp.sympify(a) for a in body.orientation))
+    E, r, wv_free, vp, c = _generic_joint(signature)
+    rename = {}
+    for i, d in enumerate(body.dofs):
+        for generic, actual in zip(_placeholders(i), coordinate_symbols(d.name)):
+            rename[generic] = actual
+    sub = lambda m: m.xreplace(rename)  # noqa: E731 -- plain symbol renaming
+    r = sub(r) + sp.Matrix(body.location)
+    free = [d.name for d in body.dofs if d.prescribed is None]
+    presc = [d.name for d in body.dofs if d.prescribed is not None]
+    return JointKinematics(body.name, free, presc, sub(E), r, sub(wv_free), sub(vp), sub(c))
+
+
+def _placeholders(i):
+    return (sp.Symbol(f"q_kgjoint{i}", real=True), sp.Symbol(f"u_kgjoint{i}", real=True),
+            sp.Symbol(f"ud_kgjoint{i}", real=True))
+
+
+@lru_cache(maxsize=None)
+def _generic_joint(signature):
+    prims, orientation = signature
+    dofs = [Dof(f"kgjoint{i}", kind, axis, prescribed=None if free else _PRESCRIBED)
+            for i, (kind, axis, free) in enumerate(prims)]
+    body = Body("kgjoint", "ground", "dofs", dofs, (0, 0, 0), sp.Integer(0), (0, 0, 0),
+                ((0, 0, 0),) * 3, orientation)
     t = me.dynamicsymbols._t
-    qd = [me.dynamicsymbols(f"kgq{i}") for i in range(len(body.dofs))]
+    qd = [me.dynamicsymbols(f"kgq{i}") for i in range(len(dofs))]
     P = me.ReferenceFrame("P")
     O = me.Point("O")
-    B, Q = build_joint_chain(body, qd, P, O, body.location, "B")
+    B, Q = build_joint_chain(body, qd, P, O, (0, 0, 0), "B")
     omega = B.ang_vel_in(P).to_matrix(B)
     r_vec = Q.pos_from(O)
     v = r_vec.dt(P).to_matrix(B)
-    E = B.dcm(P)
-    r = r_vec.to_matrix(P)
-    plain = {}
-    free, presc, S_cols, vp = [], [], [], sp.zeros(6, 1)
-    wv = omega.col_join(v)
-    for i, dof in enumerate(body.dofs):
-        q, u, ud = coordinate_symbols(dof.name)
-        plain[qd[i].diff(t)] = u
-    subs_q = {qd[i]: coordinate_symbols(d.name)[0] for i, d in enumerate(body.dofs)}
-    wv = wv.subs(plain).subs(subs_q)
-    E = E.subs(subs_q)
-    r = r.subs(subs_q)
-    qs = [coordinate_symbols(d.name) for d in body.dofs]
-    c = sp.zeros(6, 1)
-    for i, dof in enumerate(body.dofs):
+    qs = [_placeholders(i) for i in range(len(dofs))]
+    to_plain = {qd[i].diff(t): qs[i][1] for i in range(len(dofs))}
+    subs_q = {qd[i]: qs[i][0] for i in range(len(dofs))}
+    wv = omega.col_join(v).subs(to_plain).subs(subs_q)
+    E = B.dcm(P).subs(subs_q)
+    r = r_vec.to_matrix(P).subs(subs_q)
+    S_cols, vp, c = [], sp.zeros(6, 1), sp.zeros(6, 1)
+    for i, d in enumerate(dofs):
         q, u, ud = qs[i]
         col = wv.diff(u)
-        if dof.prescribed is None:
-            free.append(dof.name)
+        if d.prescribed is None:
             S_cols.append(col)
         else:
-            presc.append(dof.name)
             vp += col * u
             c += col * ud
         c += wv.diff(q) * u
     S = sp.Matrix.hstack(*S_cols) if S_cols else sp.zeros(6, 0)
-    simp = _tidy
-    return JointKinematics(body.name, free, presc, simp(E), simp(r), simp(S), simp(vp), simp(c))
+    return _tidy(E), _tidy(r), _tidy(S), _tidy(vp), _tidy(c)
+
+
+_PRESCRIBED = object()  # marks a prescribed primitive in a generic joint (law irrelevant here)
 
 
 def _tidy(m: sp.Matrix) -> sp.Matrix:

@@ -25,7 +25,8 @@ from .errors import ModelError, did_you_mean
 GROUND = "ground"
 IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
-EFFECTS = ("large_motion", "gravity", "viscous_damping", "coulomb_friction", "cubic_stiffness")
+EFFECTS = ("large_motion", "gravity", "centrifugal", "coriolis", "viscous_damping",
+           "coulomb_friction", "cubic_stiffness")
 
 # Joint types as primitive lists: (kind, axis-name) with kind 't' translation, 'r' rotation.
 JOINT_TYPES = ("revolute", "prismatic", "rotations", "planar", "free", "fixed", "dofs")
@@ -498,6 +499,8 @@ def default_effects(model: ModelDescription) -> tuple:
     if any(g != 0 for g in model.gravity):
         eff.append("gravity")
     dofs = [d for b in model.bodies for d in b.dofs]
+    if any(d.prescribed is not None for d in dofs):
+        eff += ["centrifugal", "coriolis"]   # a prescribed motion makes a moving frame
     if any(d.damping != 0 for d in dofs):
         eff.append("viscous_damping")
     if any(d.friction != 0 for d in dofs):

@@ -397,7 +397,7 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
             dq = y[:n] - lin.q0
             return np.concatenate([y[n:], A_q @ dq + A_u @ y[n:] + Bm @ w])
         jac_lin = np.block([[np.zeros((n, n)), np.eye(n)], [A_q, A_u]])
-        kw = {"jac": jac_lin} if stiff else {}
+        kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
         sol = solve_ivp(fun, t_span, x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
                         max_step=max_step, **kw)
     else:

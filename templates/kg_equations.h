@@ -12,9 +12,21 @@ static void KG_FN(mass_matrix)(const KG_SCALAR *q, const double *p, double t, KG
 {
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9];
-    KG_FN(joint_kinematics)(q, 0, t, p, &J);
+    KG_FN(joint_kinematics)(q, 0, 0, t, p, &J);
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(crba)(&J, mass, h, (const KG_SCALAR (*)[9])Io, M);
+}
+
+/* velocity-product generalized force of the speeds selected by mask (KG_SPEEDS_*) */
+static void KG_FN(velocity_pass)(const KG_SCALAR *q, const KG_SCALAR *u, int mask, double t,
+                                 const double *p, const KG_SCALAR *mass, const KG_SCALAR (*h)[3],
+                                 const KG_SCALAR (*Io)[9], KG_SCALAR *out)
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR zero3[3] = {0, 0, 0};
+    KG_FN(joint_kinematics)(q, u, mask, t, p, &J);
+    KG_FN(rnea)(&J, mass, h, Io, (mask & KG_SPEEDS_FREE) ? u : 0, 0, zero3, 0, out, 0, 0);
+    for (int r = 0; r < KG_NQ; ++r) out[r] = -out[r];
 }
 
 /* generalized forces by kind: terms[k * KG_NQ + r] for the k-th entry of KG_KINDS */
@@ -23,9 +35,9 @@ static void KG_FN(forcing_terms)(const KG_SCALAR *q, const KG_SCALAR *u, double 
 {
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
-    KG_SCALAR a_base[3], g[3], zero3[3] = {0, 0, 0}, tau[KG_NQ];
+    KG_SCALAR a_base[3], g[3], zero3[3] = {0, 0, 0}, tau[KG_NQ], va[KG_NQ], vb[KG_NQ];
     KG_SCALAR joint[4][KG_NQ];
-    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(joint_kinematics)(q, u, 0, t, p, &J);   /* positions only */
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
     KG_FN(base_acceleration)(p, inputs, a_base, g);
@@ -33,38 +45,68 @@ static void KG_FN(forcing_terms)(const KG_SCALAR *q, const KG_SCALAR *u, double 
     for (int k = 0; k < KG_NKIND; ++k) {
         KG_SCALAR *out = &terms[k * KG_NQ];
         const int kind = KG_KINDS[k];
-        if (kind <= KG_KIND_APPLIED) {
+        const KG_SCALAR (*hc)[3] = (const KG_SCALAR (*)[3])h;
+        const KG_SCALAR (*Ic)[9] = (const KG_SCALAR (*)[9])Io;
+        switch (kind) {
+        case KG_KIND_GRAVITY:
+        case KG_KIND_BASE:
+        case KG_KIND_APPLIED: {
             KG_SCALAR a0[3];
             for (int a = 0; a < 3; ++a)
                 a0[a] = kind == KG_KIND_GRAVITY ? -g[a] : (kind == KG_KIND_BASE ? a_base[a] : zero3[a]);
-            KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io,
-                        kind == KG_KIND_VELOCITY ? u : 0, 0, a0,
-                        kind == KG_KIND_APPLIED ? (const KG_SCALAR (*)[6])f_ext : 0,
-                        kind == KG_KIND_VELOCITY, tau, 0, 0);
+            KG_FN(rnea)(&J, mass, hc, Ic, 0, 0, a0,
+                        kind == KG_KIND_APPLIED ? (const KG_SCALAR (*)[6])f_ext : 0, tau, 0, 0);
             for (int r = 0; r < KG_NQ; ++r) out[r] = -tau[r];
-        } else {
+            break;
+        }
+        case KG_KIND_VELOCITY:
+            KG_FN(velocity_pass)(q, u, KG_SPEEDS_FREE, t, p, mass, hc, Ic, out);
+            break;
+        case KG_KIND_CENTRIFUGAL:
+            KG_FN(velocity_pass)(q, u, KG_SPEEDS_PRESCRIBED, t, p, mass, hc, Ic, out);
+            break;
+        case KG_KIND_CORIOLIS:  /* cross terms: V(u, w) - V(u, 0) - V(0, w) */
+            KG_FN(velocity_pass)(q, u, KG_SPEEDS_FREE | KG_SPEEDS_PRESCRIBED, t, p, mass, hc, Ic, out);
+            KG_FN(velocity_pass)(q, u, KG_SPEEDS_FREE, t, p, mass, hc, Ic, va);
+            KG_FN(velocity_pass)(q, u, KG_SPEEDS_PRESCRIBED, t, p, mass, hc, Ic, vb);
+            for (int r = 0; r < KG_NQ; ++r) out[r] -= va[r] + vb[r];
+            break;
+        case KG_KIND_EULER:
+            KG_FN(velocity_pass)(q, u, KG_ACCEL_PRESCRIBED, t, p, mass, hc, Ic, out);
+            break;
+        default:
             for (int r = 0; r < KG_NQ; ++r) out[r] = joint[kind - KG_KIND_SPRING][r];
         }
     }
 }
 
-/* total generalized force F(q, u, t) of M du/dt = F, one tree pass (N or N m) */
+/* total generalized force F(q, u, t) of M du/dt = F (N or N m): one tree pass when every
+   velocity term is in the model, else the sum of the kinds it has */
 static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, const double *p,
                            const KG_SCALAR *inputs, KG_SCALAR *F)
 {
+#if KG_SINGLE_PASS
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
     KG_SCALAR a_base[3], g[3], a0[3], joint[4][KG_NQ];
-    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(joint_kinematics)(q, u, KG_SPEEDS_ALL, t, p, &J);
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
     KG_FN(base_acceleration)(p, inputs, a_base, g);
     KG_FN(joint_forces)(q, u, p, joint);
     for (int a = 0; a < 3; ++a) a0[a] = a_base[a] - g[a];
     KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, 0, a0,
-                (const KG_SCALAR (*)[6])f_ext, 1, F, 0, 0);
+                (const KG_SCALAR (*)[6])f_ext, F, 0, 0);
     for (int r = 0; r < KG_NQ; ++r)
         F[r] = -F[r] + joint[0][r] + joint[1][r] + joint[2][r] + joint[3][r];
+#else
+    KG_SCALAR terms[KG_NKIND * KG_NQ];
+    KG_FN(forcing_terms)(q, u, t, p, inputs, terms);
+    for (int r = 0; r < KG_NQ; ++r) {
+        F[r] = 0;
+        for (int k = 0; k < KG_NKIND; ++k) F[r] += terms[k * KG_NQ + r];
+    }
+#endif
 }
 
 /* first-order form x = (q, u): dx/dt = (u, M^-1 F) */
@@ -91,11 +133,11 @@ static void KG_FN(body_states)(const KG_SCALAR *q, const KG_SCALAR *u, const KG_
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], a_base[3], g[3], tau[KG_NQ];
     KG_SCALAR v[KG_NB][6], a[KG_NB][6];
-    KG_FN(joint_kinematics)(q, u, t, p, &J);
+    KG_FN(joint_kinematics)(q, u, KG_SPEEDS_ALL, t, p, &J);
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(base_acceleration)(p, inputs, a_base, g);
     KG_FN(global_frames)(&J, R, pos);
-    KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, qdd, a_base, 0, 1,
+    KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, qdd, a_base, 0,
                 tau, v, a);
     for (int i = 0; i < KG_NB; ++i) {
         KG_SCALAR wv[3];

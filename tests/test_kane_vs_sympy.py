@@ -93,8 +93,9 @@ def test_mixed_model_matches_kanes_method(mixed):
 
 def test_force_kinds_add_up_to_forcing(mixed):
     model, _ = mixed
-    assert model.kinds == ["gravity", "velocity", "base_motion", "applied", "spring", "damper",
-                           "friction", "cubic_spring"]
+    assert model.kinds == ["gravity", "velocity", "centrifugal", "coriolis", "euler",
+                           "base_motion", "applied", "spring", "damper", "friction",
+                           "cubic_spring"]
     rng = np.random.default_rng(3)
     q, u = rng.normal(size=model.n), rng.normal(size=model.n)
     terms = model.forcing_terms(q, u, 0.7)

@@ -7,37 +7,37 @@
  * q_<coordinate> coordinates (m or rad), u_<coordinate> their rates, x<k> common subexpressions.
  */
 
-/* joint-local kinematics of every body (kanegen.kinematics), for coordinates q, speeds u
-   (u == 0: zero speeds) at time t */
-static void KG_FN(joint_kinematics)(const KG_SCALAR *q, const KG_SCALAR *u, double t,
+/* joint-local kinematics of every body (kanegen.kinematics), for coordinates q, speeds u at
+   time t; mask (KG_SPEEDS_*) selects which speeds and prescribed accelerations are included */
+static void KG_FN(joint_kinematics)(const KG_SCALAR *q, const KG_SCALAR *u, int mask, double t,
                                     const double *p, KG_FN(joints_t) *J)
 {
-    (void)q; (void)u; (void)t; (void)p;
+    (void)q; (void)u; (void)mask; (void)t; (void)p;
     const double p_l = p[1];  /* m */
     const KG_SCALAR q_link1_rx = q[0];
-    const KG_SCALAR u_link1_rx = u ? u[0] : 0;
+    const KG_SCALAR u_link1_rx = (u && (mask & KG_SPEEDS_FREE)) ? u[0] : 0;
     const KG_SCALAR q_link1_ry = q[1];
-    const KG_SCALAR u_link1_ry = u ? u[1] : 0;
+    const KG_SCALAR u_link1_ry = (u && (mask & KG_SPEEDS_FREE)) ? u[1] : 0;
     const KG_SCALAR q_link1_rz = q[2];
-    const KG_SCALAR u_link1_rz = u ? u[2] : 0;
+    const KG_SCALAR u_link1_rz = (u && (mask & KG_SPEEDS_FREE)) ? u[2] : 0;
     const KG_SCALAR q_link2_rx = q[3];
-    const KG_SCALAR u_link2_rx = u ? u[3] : 0;
+    const KG_SCALAR u_link2_rx = (u && (mask & KG_SPEEDS_FREE)) ? u[3] : 0;
     const KG_SCALAR q_link2_ry = q[4];
-    const KG_SCALAR u_link2_ry = u ? u[4] : 0;
+    const KG_SCALAR u_link2_ry = (u && (mask & KG_SPEEDS_FREE)) ? u[4] : 0;
     const KG_SCALAR q_link2_rz = q[5];
-    const KG_SCALAR u_link2_rz = u ? u[5] : 0;
+    const KG_SCALAR u_link2_rz = (u && (mask & KG_SPEEDS_FREE)) ? u[5] : 0;
     const KG_SCALAR q_link3_rx = q[6];
-    const KG_SCALAR u_link3_rx = u ? u[6] : 0;
+    const KG_SCALAR u_link3_rx = (u && (mask & KG_SPEEDS_FREE)) ? u[6] : 0;
     const KG_SCALAR q_link3_ry = q[7];
-    const KG_SCALAR u_link3_ry = u ? u[7] : 0;
+    const KG_SCALAR u_link3_ry = (u && (mask & KG_SPEEDS_FREE)) ? u[7] : 0;
     const KG_SCALAR q_link3_rz = q[8];
-    const KG_SCALAR u_link3_rz = u ? u[8] : 0;
+    const KG_SCALAR u_link3_rz = (u && (mask & KG_SPEEDS_FREE)) ? u[8] : 0;
     const KG_SCALAR q_link4_rx = q[9];
-    const KG_SCALAR u_link4_rx = u ? u[9] : 0;
+    const KG_SCALAR u_link4_rx = (u && (mask & KG_SPEEDS_FREE)) ? u[9] : 0;
     const KG_SCALAR q_link4_ry = q[10];
-    const KG_SCALAR u_link4_ry = u ? u[10] : 0;
+    const KG_SCALAR u_link4_ry = (u && (mask & KG_SPEEDS_FREE)) ? u[10] : 0;
     const KG_SCALAR q_link4_rz = q[11];
-    const KG_SCALAR u_link4_rz = u ? u[11] : 0;
+    const KG_SCALAR u_link4_rz = (u && (mask & KG_SPEEDS_FREE)) ? u[11] : 0;
     /* body 1 `link1`: parent `ground`, joint rotations (link1_rx link1_ry link1_rz) */
     {
         const KG_SCALAR x0 = KG_COS(q_link1_ry);

@@ -7,12 +7,12 @@
  * q_<coordinate> coordinates (m or rad), u_<coordinate> their rates, x<k> common subexpressions.
  */
 
-/* joint-local kinematics of every body (kanegen.kinematics), for coordinates q, speeds u
-   (u == 0: zero speeds) at time t */
-static void KG_FN(joint_kinematics)(const KG_SCALAR *q, const KG_SCALAR *u, double t,
+/* joint-local kinematics of every body (kanegen.kinematics), for coordinates q, speeds u at
+   time t; mask (KG_SPEEDS_*) selects which speeds and prescribed accelerations are included */
+static void KG_FN(joint_kinematics)(const KG_SCALAR *q, const KG_SCALAR *u, int mask, double t,
                                     const double *p, KG_FN(joints_t) *J)
 {
-    (void)q; (void)u; (void)t; (void)p;
+    (void)q; (void)u; (void)mask; (void)t; (void)p;
     const double p_l1 = p[2];  /* m */
     const KG_SCALAR q_theta1 = q[0];
     const KG_SCALAR q_theta2 = q[1];

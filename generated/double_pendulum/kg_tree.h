@@ -91,16 +91,17 @@ static inline void KG_FN(inertia_motion)(KG_SCALAR mass, const KG_SCALAR *h, con
 /*
  * Recursive Newton-Euler pass: tau = generalized inertia and gyroscopic forces minus applied
  * body wrenches, i.e. the negative of Kane's F_r* + F_r for the given speeds and accelerations.
- *   u      free speeds (NULL: zero, and prescribed speeds ignored)
+ *   u      free speeds (NULL: zero)
  *   qdd    free accelerations (NULL: zero)
  *   a0     linear acceleration of the base frame minus gravity, base axes (m/s^2)
  *   f_ext  applied wrench on each body, body axes at the body origin (NULL: none)
- *   with_joint_terms  include joint velocity products c (0 for gravity/base-only passes)
+ * The joint terms J->vp and J->c carry whichever speeds joint_kinematics was evaluated with
+ * (its mask), which is how the velocity-product terms are split into their kinds.
  * Optionally returns each body's spatial velocity and acceleration (v_out, a_out, may be NULL).
  */
 static void KG_FN(rnea)(const KG_FN(joints_t) *J, const KG_SCALAR *mass, const KG_SCALAR (*h)[3],
                         const KG_SCALAR (*Io)[9], const KG_SCALAR *u, const KG_SCALAR *qdd,
-                        const KG_SCALAR *a0, const KG_SCALAR (*f_ext)[6], int with_joint_terms,
+                        const KG_SCALAR *a0, const KG_SCALAR (*f_ext)[6],
                         KG_SCALAR *tau, KG_SCALAR (*v_out)[6], KG_SCALAR (*a_out)[6])
 {
     KG_SCALAR v[KG_NB][6], a[KG_NB][6], f[KG_NB][6];
@@ -111,7 +112,7 @@ static void KG_FN(rnea)(const KG_FN(joints_t) *J, const KG_SCALAR *mass, const K
         const KG_SCALAR *S = J->S[i];
         KG_SCALAR vj[6], tmp[6], Iv[6];
         for (int k = 0; k < 6; ++k)
-            vj[k] = (u && with_joint_terms) ? J->vp[i][k] : 0;
+            vj[k] = J->vp[i][k];
         for (int c = 0; c < KG_DOF_COUNT[i]; ++c) {
             const int d = KG_DOF_START[i] + c;
             for (int k = 0; k < 6; ++k) {
@@ -122,7 +123,7 @@ static void KG_FN(rnea)(const KG_FN(joints_t) *J, const KG_SCALAR *mass, const K
         KG_FN(x_motion)(J->E[i], J->r[i], p < 0 ? base_a : a[p], a[i]);
         for (int k = 0; k < 6; ++k) {
             v[i][k] += vj[k];
-            if (with_joint_terms) a[i][k] += J->c[i][k];
+            a[i][k] += J->c[i][k];
         }
         for (int c = 0; c < KG_DOF_COUNT[i]; ++c) {
             const int d = KG_DOF_START[i] + c;

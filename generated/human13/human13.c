@@ -15,9 +15,14 @@
 #define KG_NIN 2         /* input channels (at least 1 for C) */
 #define KG_NKIND 6        /* generalized-force kinds emitted */
 
-enum { KG_KIND_GRAVITY, KG_KIND_VELOCITY, KG_KIND_BASE, KG_KIND_APPLIED,
-       KG_KIND_SPRING, KG_KIND_DAMPER, KG_KIND_FRICTION, KG_KIND_CUBIC };
-static const int KG_KINDS[KG_NKIND] = {0, 1, 2, 3, 4, 5};
+enum { KG_KIND_GRAVITY, KG_KIND_VELOCITY, KG_KIND_CENTRIFUGAL, KG_KIND_CORIOLIS, KG_KIND_EULER,
+       KG_KIND_BASE, KG_KIND_APPLIED, KG_KIND_SPRING, KG_KIND_DAMPER, KG_KIND_FRICTION,
+       KG_KIND_CUBIC };
+/* which speeds joint_kinematics includes: the coordinates' rates, the prescribed coordinates'
+   rates, the prescribed accelerations (splits velocity products into their kinds) */
+enum { KG_SPEEDS_FREE = 1, KG_SPEEDS_PRESCRIBED = 2, KG_ACCEL_PRESCRIBED = 4, KG_SPEEDS_ALL = 7 };
+#define KG_SINGLE_PASS 1       /* 1: every velocity-product kind is in the model */
+static const int KG_KINDS[KG_NKIND] = {0, 1, 5, 6, 7, 8};
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
    coordinate tree used to factorise the mass matrix (-1 = none) */

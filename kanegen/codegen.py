@@ -251,6 +251,28 @@ def render(eqs: KaneEquations) -> dict:
         for i, e in enumerate(eqs.joint_forces[kind]):
             jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][{i}]", expr=pr.doprint(e))
 
+    # --- spring energy and rest positions ---------------------------------------------
+    spring_energy = sp.Integer(0)
+    rest_lines = ""
+    rest_exprs = []
+    for i, d in enumerate([d for b in model.bodies for d in b.dofs if d.prescribed is None]):
+        q = coordinate_symbols(d.name)[0]
+        spring_energy += d.stiffness * (q - d.rest) ** 2 / 2
+        if "cubic_stiffness" in model.effects:
+            spring_energy += d.cubic_stiffness * (q - d.rest) ** 4 / 4
+        rest_exprs.append(d.rest)
+        rest_lines += sn["assign"].substitute(lhs=f"q[{i}]", expr=pr.doprint(d.rest))
+    used_r = used(rest_exprs)
+    param_locals_r = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_r)
+    used_e = used([spring_energy])
+    coord_q_lines = "".join(sn["coordinate_local"].substitute(name=c, index=free_index[c])
+                            for c in eqs.coordinates
+                            if coordinate_symbols(c)[0].name in used_e)
+    if not used_e <= used_f | {coordinate_symbols(c)[0].name for c in eqs.coordinates}:
+        raise AssertionError("spring energy uses parameters the joint forces do not")
+
     # --- loads and base motion ----------------------------------------------------------
     body_index = {b.name: k for k, b in enumerate(model.bodies)}
     load_lines = ""
@@ -318,7 +340,9 @@ def render(eqs: KaneEquations) -> dict:
         coordinate_locals=coord_lines, body_blocks=blocks, parameter_locals_inertia=param_locals_i,
         inertia_lines=inertia_lines, parameter_locals_forces=param_locals_f,
         joint_force_lines=jf_lines, coordinate_locals_u=coord_u_lines, load_lines=load_lines,
-        parameter_locals_base=param_locals_b, base_lines=base_lines)
+        parameter_locals_base=param_locals_b, base_lines=base_lines,
+        coordinate_locals_q=coord_q_lines, spring_energy=pr.doprint(sp.expand(spring_energy)),
+        parameter_locals_rest=param_locals_r, rest_lines=rest_lines)
     kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
     velocity_kinds = {"centrifugal", "coriolis", "euler"}
     has_prescribed = any(d.prescribed is not None for b in model.bodies for d in b.dofs)

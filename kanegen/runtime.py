@@ -13,7 +13,6 @@ import numpy as np
 
 from .errors import InputError, did_you_mean
 
-CS_STEP = 1e-30   # complex-step size: no subtractive cancellation, so it can be this small
 
 
 class CompiledModel:
@@ -161,15 +160,9 @@ class CompiledModel:
     def jacobian(self, t, x, p=None, inputs=None) -> np.ndarray:
         """d(rhs)/dx (2n x 2n), exact to rounding, by complex step through the kernels."""
         pv = self.param_vector(p)
-        x = self._vec(x, 2 * self.n, "x")
-        inp = self.input_vector(t, pv, inputs).astype(complex)
         J = np.empty((2 * self.n, 2 * self.n))
-        out = np.empty(2 * self.n, dtype=complex)
-        for j in range(2 * self.n):
-            xc = x.astype(complex)
-            xc[j] += 1j * CS_STEP
-            self.kernels.rhs_cs(float(t), xc, pv, inp, out)
-            J[:, j] = out.imag / CS_STEP
+        self.kernels.rhs_jacobian(float(t), self._vec(x, 2 * self.n, "x"), pv,
+                                  self.input_vector(t, pv, inputs), J)
         return J
 
     def jacobian_function(self, p=None, inputs=None):
@@ -186,37 +179,17 @@ class CompiledModel:
         pv = self.param_vector(p)
         q0 = self.equilibrium(p=pv, t=t) if q0 is None else self._vec(q0, self.n, "q0")
         n = self.n
-        zero_in = np.zeros(self._n_in, dtype=complex)
-        K = np.empty((n, n))
-        C = np.empty((n, n))
-        B = np.empty((n, len(self.inputs)))
-        out = np.empty(n, dtype=complex)
-        u0 = np.zeros(n, dtype=complex)
-        for j in range(n):
-            qc = q0.astype(complex)
-            qc[j] += 1j * CS_STEP
-            self.kernels.forcing_cs(qc, u0, float(t), pv, zero_in, out)
-            K[:, j] = -out.imag / CS_STEP
-            uc = u0.copy()
-            uc[j] += 1j * CS_STEP
-            self.kernels.forcing_cs(q0.astype(complex), uc, float(t), pv, zero_in, out)
-            C[:, j] = -out.imag / CS_STEP
-        for j in range(len(self.inputs)):
-            ic = zero_in.copy()
-            ic[j] += 1j * CS_STEP
-            self.kernels.forcing_cs(q0.astype(complex), u0, float(t), pv, ic, out)
-            B[:, j] = out.imag / CS_STEP
+        K, C, B = np.empty((n, n)), np.empty((n, n)), np.empty((n, self._n_in))
+        self.kernels.linear_matrices(np.ascontiguousarray(q0, dtype=float), float(t), pv, K, C, B)
+        B = B[:, :len(self.inputs)].copy()
         M0 = self.mass_matrix(q0, pv, t)
         return LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
 
     def rest_position(self, p=None) -> np.ndarray:
         """Coordinates at the springs' rest values (m or rad)."""
-        import sympy as sp
-        pv = self.param_vector(p)
-        subs = {sp.Symbol(k, real=True): v for k, v in zip(self.parameters, pv)}
-        return np.array([float(sp.sympify(r, locals={k: sp.Symbol(k, real=True)
-                                                     for k in self.parameters}).subs(subs))
-                         for r in self.metadata["rest"]])
+        out = np.empty(self.n)
+        self.kernels.rest_position(self.param_vector(p), out)
+        return out
 
     def equilibrium(self, p=None, t=0.0, q_guess=None) -> np.ndarray:
         """Static equilibrium F(q, 0, t) = 0 with zero inputs, from the rest position."""
@@ -234,7 +207,12 @@ class CompiledModel:
         if np.max(np.abs(r0)) == 0.0:
             return q_start
         scale = max(1.0, np.max(np.abs(r0)))
-        sol = root(residual, q_start, method="hybr", tol=1e-13)
+        K, C, B = np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty((self.n, self._n_in))
+
+        def jac(q):  # dF/dq = -K, exact
+            self.kernels.linear_matrices(np.ascontiguousarray(q), float(t), pv, K, C, B)
+            return -K
+        sol = root(residual, q_start, jac=jac, method="hybr", tol=1e-13)
         if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8 * scale:
             raise InputError(f"model '{self.name}': no static equilibrium found from the rest "
                              f"position ({sol.message}); pass q0 explicitly")
@@ -274,43 +252,13 @@ class CompiledModel:
                 "velocity": s["velocity"][k] + np.cross(w, c),
                 "acceleration": s["acceleration"][k] + np.cross(al, c) + np.cross(w, np.cross(w, c))}
 
-    def _body_numbers(self, p):
-        import sympy as sp
-        syms = {k: sp.Symbol(k, real=True) for k in self.parameters}
-        subs = {syms[k]: v for k, v in zip(self.parameters, p)}
-
-        def num(s):
-            return float(sp.sympify(s, locals=syms).subs(subs))
-        meta = self.metadata
-        masses = np.array([num(m) for m in meta["masses"]])
-        centres = np.array([[num(c) for c in mc] for mc in meta["mass_centres"]])
-        inertias = np.array([[num(e) for e in I] for I in meta["inertias"]]).reshape(-1, 3, 3)
-        gravity = np.array([num(g) for g in meta["gravity"]])
-        k = np.array([num(s) for s in meta["stiffness"]])
-        k3 = np.array([num(s) for s in meta["cubic_stiffness"]])
-        rest = np.array([num(s) for s in meta["rest"]])
-        return masses, centres, inertias, gravity, k, k3, rest
-
     def energy(self, q, u, p=None, t=0.0) -> dict:
         """'kinetic' (relative to the base), 'gravity' and 'spring' potential energies (J)."""
-        pv = self.param_vector(p)
-        masses, centres, inertias, gravity, k, k3, rest = self._body_numbers(pv)
-        s = self.body_states(q, u, None, t, pv)
-        T = V = 0.0
-        for b in range(len(self.bodies)):
-            R = s["rotation"][b]
-            c = R @ centres[b]
-            w = s["angular_velocity"][b]
-            vc = s["velocity"][b] + np.cross(w, c)
-            Ig = R @ inertias[b] @ R.T
-            T += 0.5 * masses[b] * vc @ vc + 0.5 * w @ Ig @ w
-            if "gravity" in self.effects:
-                V -= masses[b] * gravity @ (s["position"][b] + c)
-        dq = self._vec(q, self.n, "q") - rest
-        Vs = 0.5 * np.sum(k * dq ** 2)
-        if "cubic_stiffness" in self.effects:
-            Vs += 0.25 * np.sum(k3 * dq ** 4)
-        return {"kinetic": T, "gravity": V, "spring": Vs, "total": T + V + Vs}
+        out = np.empty(3)
+        self.kernels.energy(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t),
+                            self.param_vector(p), out)
+        return {"kinetic": float(out[0]), "gravity": float(out[1]), "spring": float(out[2]),
+                "total": float(out.sum())}
 
 
 @dataclass
@@ -367,6 +315,17 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
     The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
     explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
     """
+    # Small dense matrices: one BLAS thread is faster, and on a 2-core machine BLAS threads
+    # that spin against the integrator made LSODA 9x slower (measured, human13).
+    import scipy.integrate  # noqa: F401 -- load SciPy's BLAS before limiting its threads
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear,
+                         max_step)
+
+
+def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear, max_step):
     from scipy.integrate import solve_ivp
     pv = model.param_vector(params)
     n = model.n

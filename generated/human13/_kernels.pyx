@@ -22,6 +22,12 @@ cdef extern from "human13.c":
     void kg_cs_rhs_d(double t, const double *x, const double *p, const double *inputs,
                      double *dx) nogil
     void kg_cs_mass_matrix_d(const double *q, const double *p, double t, double *M) nogil
+    void kg_energy(const double *q, const double *u, double t, const double *p, double *out) nogil
+    void kg_rest_position(const double *p, double *q) nogil
+    void kg_rhs_jacobian(double t, const double *x, const double *p, const double *inputs,
+                         double *jac) nogil
+    void kg_linear_matrices(const double *q0, double t, const double *p, double *K, double *C,
+                            double *B) nogil
 
 import numpy as np
 
@@ -1060,3 +1066,26 @@ def rhs_cs(double t, const double complex[::1] x, const double[::1] p,
 def mass_matrix_cs(const double complex[::1] q, const double[::1] p, double t,
                    double complex[:, ::1] out):
     kg_cs_mass_matrix_d(<const double *>&q[0], &p[0], t, <double *>&out[0, 0])
+
+
+def rhs_jacobian(double t, const double[::1] x, const double[::1] p, const double[::1] inp,
+                 double[:, ::1] out):
+    """d(rhs)/dx (2n x 2n), exact (complex step in C)."""
+    kg_rhs_jacobian(t, &x[0], &p[0], &inp[0], &out[0, 0])
+
+
+def linear_matrices(const double[::1] q0, double t, const double[::1] p, double[:, ::1] K,
+                    double[:, ::1] C, double[:, ::1] B):
+    """K = -dF/dq, C = -dF/du, B = dF/dw about (q0, u = 0); B has max(inputs, 1) columns."""
+    kg_linear_matrices(&q0[0], t, &p[0], &K[0, 0], &C[0, 0], &B[0, 0])
+
+
+def energy(const double[::1] q, const double[::1] u, double t, const double[::1] p,
+           double[::1] out):
+    """out = (kinetic, gravity potential, spring potential) in J, relative to the base."""
+    kg_energy(&q[0], &u[0], t, &p[0], &out[0])
+
+
+def rest_position(const double[::1] p, double[::1] out):
+    """Coordinates at the joint springs' rest values (m or rad)."""
+    kg_rest_position(&p[0], &out[0])

@@ -155,3 +155,30 @@ static void KG_FN(body_states)(const KG_SCALAR *q, const KG_SCALAR *u, const KG_
         }
     }
 }
+
+/* energies relative to the base frame (J): out[0] kinetic, out[1] gravity potential,
+   out[2] joint-spring potential */
+static void KG_FN(energy)(const KG_SCALAR *q, const KG_SCALAR *u, double t, const double *p,
+                          KG_SCALAR *out)
+{
+    KG_FN(joints_t) J;
+    KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], a_base[3], g[3], tau[KG_NQ];
+    KG_SCALAR v[KG_NB][6], R[KG_NB][9], pos[KG_NB][3], zero_in[KG_NIN], zero3[3] = {0, 0, 0};
+    for (int i = 0; i < KG_NIN; ++i) zero_in[i] = 0;
+    KG_FN(joint_kinematics)(q, u, KG_SPEEDS_FREE | KG_SPEEDS_PRESCRIBED, t, p, &J);
+    KG_FN(body_inertia)(p, mass, h, Io);
+    KG_FN(base_acceleration)(p, zero_in, a_base, g);
+    KG_FN(global_frames)(&J, R, pos);
+    KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, 0, zero3, 0,
+                tau, v, 0);
+    out[0] = out[1] = 0;
+    for (int i = 0; i < KG_NB; ++i) {
+        KG_SCALAR Iv[6], Rh[3];
+        KG_FN(inertia_motion)(mass[i], h[i], Io[i], v[i], Iv);
+        for (int k = 0; k < 6; ++k) out[0] += 0.5 * v[i][k] * Iv[k];
+        for (int a = 0; a < 3; ++a)
+            Rh[a] = R[i][3 * a] * h[i][0] + R[i][3 * a + 1] * h[i][1] + R[i][3 * a + 2] * h[i][2];
+        for (int a = 0; a < 3; ++a) out[1] -= g[a] * (mass[i] * pos[i][a] + Rh[a]);
+    }
+    out[2] = KG_FN(spring_energy)(q, p);
+}

@@ -108,3 +108,16 @@ static void KG_FN(base_acceleration)(const double *p, const KG_SCALAR *inputs, K
     g[1] = 0;
     g[2] = -p_g;
 }
+
+/* joint-spring potential energy (J) and rest position of every coordinate (m or rad) */
+static KG_SCALAR KG_FN(spring_energy)(const KG_SCALAR *q, const double *p)
+{
+    (void)q; (void)p;
+    return 0;
+}
+
+static void KG_FN(rest_position)(const double *p, KG_SCALAR *q)
+{
+    (void)p;
+    q[0] = 0;
+}

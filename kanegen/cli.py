@@ -160,6 +160,62 @@ def cmd_info(args):
     print(f"inputs: {', '.join(model.inputs) or 'none'}")
 
 
+def _frequencies(text):
+    import numpy as np
+    try:
+        a, b, n = text.split(":")
+        f = np.linspace(float(a), float(b), int(n))
+    except ValueError:
+        raise KanegenError(f"--f expects START:STOP:COUNT in Hz (e.g. 0.5:20:400), got '{text}'")
+    if f[0] < 0 or int(n) < 2:
+        raise KanegenError("--f: frequencies must be >= 0 Hz and COUNT >= 2")
+    return f
+
+
+def cmd_modes(args):
+    from .analysis import modes, plot_mode_shapes
+    model = _load(args.model)
+    lin = model.linearize(p=_parse_params(args.param))
+    md = modes(lin)
+    rows = md.table(args.count)
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        plot_mode_shapes(model, lin, md, args.plot, count=min(args.count, 8),
+                         p=_parse_params(args.param), plane=tuple(args.plane))
+    if args.json:
+        print(json.dumps({"model": model.name, "proportional_damping": md.proportional,
+                          "modes": rows}, indent=1))
+        return
+    n_osc = int(md.oscillatory.sum())
+    n_real = len(md.frequencies_hz) - n_osc
+    print(f"{model.name}: {n_osc} oscillatory modes"
+          + (f", {n_real} real roots of overdamped modes" if n_real else "")
+          + ("" if md.proportional else " (non-proportional damping: complex modes)"))
+    print(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'f_d (Hz)':>10}  dominant coordinate")
+    for r in rows:
+        print(f"{r['mode']:>4} {r['frequency_hz']:>10.4f} {r['damping_ratio']:>8.4f} "
+              f"{r['damped_frequency_hz']:>10.4f}  {r['dominant_coordinate']}")
+
+
+def cmd_frf(args):
+    from .analysis import frf, plot_frf
+    model = _load(args.model)
+    params = _parse_params(args.param)
+    lin = model.linearize(p=params)
+    f = _frequencies(args.f)
+    responses = [frf(model, f, args.input, out, lin=lin, p=params) for out in args.output]
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        plot_frf(responses, args.plot, title=f"{model.name}: response to {args.input}")
+    if args.json:
+        print(json.dumps([r.to_dict() for r in responses]))
+        return
+    for r in responses:
+        peaks = ", ".join(f"{fp:.3f} Hz: {m:.4g}" for fp, m in r.peaks())
+        print(f"{r.output} / {r.input} ({r.output_unit} per {r.input_unit}): "
+              f"peaks {peaks or 'none'}")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -190,6 +246,28 @@ def build_parser():
     s.add_argument("--plot-coordinates", nargs="*", help="coordinates to plot")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_simulate)
+    m = sub.add_parser("modes", help="natural frequencies, damping ratios, mode shapes")
+    m.add_argument("model", help="bundled model name or model TOML file")
+    m.add_argument("--count", type=int, default=12, help="modes to list")
+    m.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    m.add_argument("--plot", help="PNG of mode shapes drawn on the body tree")
+    m.add_argument("--plane", nargs=2, default=["x", "z"], choices=["x", "y", "z"],
+                   help="ground-axes plane of the mode-shape plot")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=cmd_modes)
+    r = sub.add_parser("frf", help="frequency response between an input and outputs")
+    r.add_argument("model", help="bundled model name or model TOML file")
+    r.add_argument("--input", required=True,
+                   help="model input (a load name, ground_acceleration), force:BODY[@X,Y,Z]:AXIS "
+                        "or torque:BODY:AXIS")
+    r.add_argument("--output", required=True, nargs="+",
+                   help="COORD[.velocity|.acceleration] or "
+                        "BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS")
+    r.add_argument("--f", default="0.5:20:400", help="START:STOP:COUNT in Hz")
+    r.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    r.add_argument("--plot", help="PNG Bode plot")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=cmd_frf)
     i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
     i.add_argument("model", help="model TOML file or bundled model name")
     i.add_argument("--json", action="store_true")

@@ -39,3 +39,16 @@ def test_user_errors_are_one_line(argv, words):
     assert proc.returncode == 1
     assert words in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_modes_and_frf_commands(tmp_path, capsys):
+    png = tmp_path / "modes.png"
+    assert main(["modes", "double_pendulum", "--json", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["modes"]) == 2 and png.stat().st_size > 1000
+    png = tmp_path / "frf.png"
+    assert main(["frf", "human13", "--input", "ground_acceleration", "--output",
+                 "head.acceleration.z", "--f", "0.5:20:50", "--json", "--plot", str(png)]) == 0
+    (resp,) = json.loads(capsys.readouterr().out)
+    assert len(resp["magnitude"]) == 50 and resp["magnitude"][0] == pytest.approx(1.0, abs=0.3)
+    assert main(["frf", "human13", "--input", "ground_acceleration", "--output", "head.z"]) == 1

@@ -4,7 +4,7 @@
     python3 benchmarks/bench_percall.py [--quick] [--sympy-limit SECONDS]
 
 Models: N-link 3D pendulum chains (``kanegen.models.chain(n)``: uniform rods, spherical joints as
-body-fixed x-y-z rotations, 3n DOF) for n = 1, 2, 4 (n = 8 for kanegen and Pinocchio only), and
+body-fixed x-y-z rotations, 3n DOF) for n = 1, 2, 3, 4 (n = 8 for kanegen and Pinocchio only), and
 the 78-DOF seated human ``human13`` (13 bodies on six-DOF joints).
 
 Baselines (each optional; a missing package gives a "not installed" entry):
@@ -50,8 +50,8 @@ from kanegen.model import read_model, to_toml  # noqa: E402
 from kanegen.models import chain, model_path  # noqa: E402
 
 US = 1e6
-CHAINS = (1, 2, 4, 8)          # kanegen and Pinocchio
-BASELINE_CHAINS = (1, 2, 4)    # lambdify, PyDy
+CHAINS = (1, 2, 3, 4, 8)       # kanegen and Pinocchio
+BASELINE_CHAINS = (1, 2, 3, 4) # lambdify, PyDy
 
 
 # ---------------------------------------------------------------------------------------------
@@ -113,10 +113,11 @@ def machine_info():
                 break
     except OSError:
         pass
-    try:
-        nproc = subprocess.run(["nproc"], capture_output=True, text=True).stdout.strip()
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OMP_THREAD_LIMIT")}
+    try:   # GNU nproc honours OMP_NUM_THREADS, which this script sets to 1
+        nproc = subprocess.run(["nproc"], capture_output=True, text=True, env=env).stdout.strip()
     except OSError:
-        nproc = str(os.cpu_count())
+        nproc = str(len(os.sched_getaffinity(0)))
     import Cython
     import sympy
     vers = [f"python {platform.python_version()}", f"numpy {np.__version__}",
@@ -134,7 +135,8 @@ def machine_info():
         vers.append("pinocchio not installed")
     return {"date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
             "nproc": nproc, "cpu": cpu, "versions": ", ".join(vers),
-            "platform": platform.platform()}
+            "platform": platform.platform(),
+            "load": " ".join(f"{x:.2f}" for x in os.getloadavg())}
 
 
 def fmt_us(v):
@@ -147,7 +149,7 @@ def fmt_us(v):
         return f"{v:,.0f}"
     if v >= 100:
         return f"{v:.0f}"
-    return f"{v:.3g}"
+    return f"{v:.1f}" if v >= 10 else f"{v:.2f}"
 
 
 def fmt_ratio(v):
@@ -427,19 +429,23 @@ def main(argv=None):
         for n in CHAINS:
             name = f"chain{n}"
             log(f"{name}: kanegen build")
-            kg, desc, t_build = kanegen_chain(n, work)
+            try:
+                kg, desc, t_build = kanegen_chain(n, work)
+            except Exception as exc:    # noqa: BLE001 - recorded in the table, go on
+                rows.append({"model": name, "dof": 3 * n, "kg": short_error(exc)})
+                continue
             q, u = random_state(desc, rng)
             x = np.concatenate([q, u])
             p = kg.param_vector()
             rhs_k = kg.rhs(0.0, x)
             row = {"model": name, "dof": kg.n, "kg": time_kanegen(kg, q, u, cfg)}
-            setup.append((name, "kanegen generate + compile (or cache hit)", t_build))
+            setup.append((name, "kanegen derive + generate + compile (compile skipped on a cache hit)", t_build))
             baseline = n in BASELINE_CHAINS
 
             # -- plain SymPy (reference derivation) + lambdify
             if baseline:
                 if sympy_over is not None:
-                    row["lam"] = f"derivation > {limit:.0f} s (n={sympy_over})"
+                    row["lam"] = f"skipped: derivation > {limit:.0f} s already at n={sympy_over}"
                 else:
                     log(f"{name}: SymPy reference derivation (limit {limit:.0f} s)")
                     t0 = time.perf_counter()
@@ -472,7 +478,7 @@ def main(argv=None):
                     rhs_p = f(x, 0.0, pv)
                     verif.append((name, "PyDy rhs vs kanegen rhs", rel_err(rhs_p, rhs_k)))
                     row["pydy"] = {"rhs": per_call(lambda: f(x, 0.0, pv), *cfg)}
-                    if isinstance(row.get("lam"), str) and row["lam"].startswith("derivation") \
+                    if isinstance(row.get("lam"), str) and "derivation >" in row["lam"] \
                             and not args.quick:
                         log(f"{name}: lambdify of the PyDy-style derivation")
                         t0 = time.perf_counter()
@@ -500,11 +506,20 @@ def main(argv=None):
                     row["pin"] = short_error(exc)
             rows.append(row)
 
-        # -- the 78-DOF seated human
-        log("human13: kanegen")
-        t0 = time.perf_counter()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+    # -- the 78-DOF seated human
+    log("human13: kanegen")
+    t0 = time.perf_counter()
+    try:
         kg = kanegen.load("human13")
-        setup.append(("human13", "kanegen load (bundled, compiled at install)", time.perf_counter() - t0))
+    except Exception as exc:    # noqa: BLE001 - recorded in the table
+        rows.append({"model": "human13", "dof": 78, "kg": short_error(exc)})
+        kg = None
+    if kg is not None:
+        setup.append(("human13", "kanegen load (bundled, compiled at install)",
+                      time.perf_counter() - t0))
         desc = read_model(model_path("human13"))
         assert desc.coordinates == kg.coordinates
         q, u = random_state(desc, rng)
@@ -517,7 +532,8 @@ def main(argv=None):
             try:
                 err, row["pin"] = verify_and_time_pinocchio(kg, desc, q, u, cfg)
                 verif.append(("human13", "Pinocchio crba vs kanegen M", err["M"]))
-                verif.append(("human13", "Pinocchio nle vs -(kanegen F gravity+velocity)", err["nle"]))
+                verif.append(("human13", "Pinocchio nle vs -(kanegen F gravity+velocity)",
+                              err["nle"]))
                 verif.append(("human13", "Pinocchio aba vs kanegen rhs", err["aba"]))
                 if "M_model_order" in err:
                     verif.append(("human13", "(info) Pinocchio crba with joints added in kanegen's "
@@ -525,8 +541,6 @@ def main(argv=None):
             except Exception as exc:    # noqa: BLE001
                 row["pin"] = short_error(exc)
         rows.append(row)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
 
     report(rows, verif, setup, info, cfg, limit, time.perf_counter() - t_start, args)
     return 0
@@ -537,6 +551,7 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
     P("# kanegen per-call benchmark\n")
     P(f"- date: {info['date']}")
     P(f"- machine: {info['cpu']}, nproc = {info['nproc']} ({info['platform']})")
+    P(f"- load average at start: {info['load']}")
     P(f"- software: {info['versions']}")
     P(f"- timing: best of {cfg[1]} loops of >= {cfg[0]} s, one Python call each "
       f"(`{'--quick' if args.quick else 'full'}` run); SymPy derivation limit {limit:.0f} s; "
@@ -552,6 +567,9 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
     P("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         kg = r["kg"]
+        if isinstance(kg, str):
+            P(f"| {r['model']} | {r['dof']} | kanegen {kg} |" + " |" * 11)
+            continue
         lam = r.get("lam")
         mark = ""
         if isinstance(lam, str) and "lam_alt" in r:
@@ -584,6 +602,8 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
     ratios = {}
     for r in rows:
         kg = r["kg"]
+        if isinstance(kg, str):
+            continue
         lam = r.get("lam_alt") if "lam_alt" in r else r.get("lam")
         lam_r = lam["rhs"] / kg["Rhs"] if isinstance(lam, dict) else None
         pyd = r.get("pydy")

@@ -332,6 +332,25 @@ def render(eqs: KaneEquations) -> dict:
                                                  t=", ".join(repr(x) for x in law.table_t),
                                                  v=", ".join(repr(x) for x in law.table_v))
 
+    # breakpoints of the input laws (pulse edges, sweep ends, table samples)
+    bp_lines, n_break, bp_exprs = "", 0, []
+    for lname, law in laws:
+        times = []
+        if law.kind == "pulse":
+            times = [law.args["start"], law.args["start"] + law.args["duration"]]
+        elif law.kind == "sweep":
+            times = [law.args["start"], law.args["start"] + law.args["duration"]]
+        elif law.kind == "table":
+            times = [sp.Float(x) for x in law.table_t]
+        for tt in times:
+            bp_exprs.append(tt)
+            bp_lines += sn["assign"].substitute(lhs="out[n++]", expr=pr_real.doprint(tt))
+            n_break += 1
+    used_bp = used(bp_exprs)
+    bp_lines = "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(params) if p in used_bp) + bp_lines
+
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
     files = {}
@@ -355,7 +374,8 @@ def render(eqs: KaneEquations) -> dict:
         dof_start=", ".join(map(str, topo.dof_start)),
         dof_count=", ".join(map(str, topo.dof_count)),
         dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
-        input_names=", ".join(model.inputs) or "none", input_laws=input_laws)
+        input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines)
     for fname in TEMPLATE_FILES:
         files[fname] = _load(fname)
     metadata = _metadata(eqs)

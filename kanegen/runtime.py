@@ -345,6 +345,12 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
         x = model._vec(x0, 2 * n, "x0")
     if linear is None:
         linear = "large_motion" not in model.effects
+    # restart the integrator at every discontinuity of the model's input laws: an adaptive
+    # step started at rest would otherwise step over a short pulse entirely
+    edges = []
+    if inputs is None:
+        edges = [b for b in model.kernels.breakpoints(pv) if t_span[0] < b < t_span[1]]
+    pieces = [t_span[0], *edges, t_span[1]]
     stiff = method in ("Radau", "BDF", "LSODA")
     if linear:
         lin = model.linearize(p=pv)
@@ -357,14 +363,30 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
             return np.concatenate([y[n:], A_q @ dq + A_u @ y[n:] + Bm @ w])
         jac_lin = np.block([[np.zeros((n, n)), np.eye(n)], [A_q, A_u]])
         kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
-        sol = solve_ivp(fun, t_span, x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-                        max_step=max_step, **kw)
     else:
         fun = model.rhs_function(pv, inputs)
         kw = {"jac": model.jacobian_function(pv, inputs)} if stiff else {}
-        sol = solve_ivp(fun, t_span, x, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+    ts, ys, nfev = [], [], 0
+    t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
+    for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
+        last = k == len(pieces) - 2
+        te = None
+        if t_eval is not None:
+            te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
+            if not last:  # also integrate to b to carry the state across the edge
+                te = np.append(te, b)
+        sol = solve_ivp(fun, (a, b), x, method=method, t_eval=te, rtol=rtol, atol=atol,
                         max_step=max_step, **kw)
-    if not sol.success:
-        raise InputError(f"integration failed: {sol.message}")
-    return SimulationResult(sol.t, sol.y[:n].T, sol.y[n:].T, list(model.coordinates), model.name,
-                            {"nfev": sol.nfev, "method": method, "linear": bool(linear)})
+        if not sol.success:
+            raise InputError(f"integration failed at t = {sol.t[-1]:g} s: {sol.message}")
+        nfev += sol.nfev
+        x = sol.y[:, -1].copy()
+        tt, yy = sol.t, sol.y
+        if not last:
+            tt, yy = tt[:-1], yy[:, :-1]
+        ts.append(tt)
+        ys.append(yy)
+    t_out, y_out = np.concatenate(ts), np.concatenate(ys, axis=1)
+    return SimulationResult(t_out, y_out[:n].T, y_out[n:].T, list(model.coordinates), model.name,
+                            {"nfev": nfev, "method": method, "linear": bool(linear),
+                             "restarts": len(pieces) - 2})

@@ -92,3 +92,16 @@ def test_compiler_error_is_shown(tmp_path):
     with pytest.raises(BuildError) as info:
         build_folder(folder)
     assert "undefined_name" in str(info.value) and "error" in str(info.value)
+
+
+def test_short_pulse_is_not_stepped_over():
+    """An adaptive step from rest must not jump a 0.25 s pulse: restart at its edges."""
+    model = kanegen.load("human13")
+    params = {"impulse_force": 15.0, "seat_acceleration": 0.0}
+    np.testing.assert_allclose(model.kernels.breakpoints(model.param_vector(params)), [0.1, 0.35])
+    t = np.linspace(0, 1.0, 201)
+    lin = kanegen.simulate(model, (0, 1.0), params=params, t_eval=t, linear=True)
+    nl = kanegen.simulate(model, (0, 1.0), params=params, t_eval=t)
+    z_lin, z_nl = lin["lower_torso_tz"], nl["lower_torso_tz"]
+    assert np.ptp(z_lin) > 1e-4 and len(lin.t) == len(t)
+    np.testing.assert_allclose(z_lin, z_nl, atol=1e-3 * np.ptp(z_nl))

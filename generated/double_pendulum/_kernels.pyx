@@ -22,6 +22,8 @@ cdef extern from "double_pendulum.c":
     void kg_cs_rhs_d(double t, const double *x, const double *p, const double *inputs,
                      double *dx) nogil
     void kg_cs_mass_matrix_d(const double *q, const double *p, double t, double *M) nogil
+    int KG_NBREAK
+    int kg_breakpoints(const double *p, double *out) nogil
     void kg_energy(const double *q, const double *u, double t, const double *p, double *out) nogil
     void kg_rest_position(const double *p, double *q) nogil
     void kg_rhs_jacobian(double t, const double *x, const double *p, const double *inputs,
@@ -240,3 +242,11 @@ def energy(const double[::1] q, const double[::1] u, double t, const double[::1]
 def rest_position(const double[::1] p, double[::1] out):
     """Coordinates at the joint springs' rest values (m or rad)."""
     kg_rest_position(&p[0], &out[0])
+
+
+def breakpoints(const double[::1] p):
+    """Sorted times (s) where an input law is discontinuous (pulse edges, sweep ends, tables)."""
+    out = np.empty(KG_NBREAK)
+    cdef double[::1] ov = out
+    cdef int n = kg_breakpoints(&p[0], &ov[0])
+    return np.unique(out[:n])

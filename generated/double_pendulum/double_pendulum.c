@@ -39,6 +39,16 @@ static void kg_inputs(double t, const double *p, double *inputs)
 
 }
 
+/* times (s) where an input law is discontinuous or changes form; the integrator restarts there
+   so a step never straddles a pulse edge */
+#define KG_NBREAK 1
+static int kg_breakpoints(const double *p, double *out)
+{
+    int n = 0;
+    (void)p; (void)out;
+    return n;
+}
+
 /* ---- real instantiation ---- */
 #define KG_SCALAR double
 #define KG_FN(name) kg_##name

@@ -46,6 +46,20 @@ static void kg_inputs(double t, const double *p, double *inputs)
 
 }
 
+/* times (s) where an input law is discontinuous or changes form; the integrator restarts there
+   so a step never straddles a pulse edge */
+#define KG_NBREAK 2
+static int kg_breakpoints(const double *p, double *out)
+{
+    int n = 0;
+    (void)p; (void)out;
+    const double p_impulse_start = p[4];  /* s */
+    const double p_impulse_duration = p[5];  /* s */
+    out[n++] = p_impulse_start;
+    out[n++] = p_impulse_duration + p_impulse_start;
+    return n;
+}
+
 /* ---- real instantiation ---- */
 #define KG_SCALAR double
 #define KG_FN(name) kg_##name

@@ -1,0 +1,223 @@
+"""Seat-to-head transmissibility of the 13-segment seated human (seed 002), side by side with
+the seed's reported peaks, with the sensitivity of the peaks to the values the seed does not
+print, the seed's impulse test and the ISO 2631-1 weighted accelerations.
+
+    python3 examples/human_transmissibility.py [--out out/human_transmissibility.png]
+
+Models compared (all from kanegen/models/human13.toml, same masses, inertias and Table 5):
+  trunk_chain  the 5 trunk segments, vertical translations only (the reference's check);
+  human13      the 78-DOF tree as the seed's arrays give it (legs hang on the pelvis);
+  legs_on_seat the same tree with the thighs carried by the seat instead of the pelvis.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import kanegen  # noqa: E402
+from kanegen.analysis import frf, spectrum, spectrum_peaks  # noqa: E402
+from kanegen.iso2631 import wk_response  # noqa: E402
+from kanegen.models import model_path  # noqa: E402
+
+HEAD_CG = "head@0.006,0,0.028"
+SEED = {"main_peak_hz": 4.85, "main_peak_value": 2.0, "second_peak_hz": 2.2,
+        "impulse_head_hz": 3.0, "impulse_torso_hz": 2.0}
+TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
+
+
+def variant_text(kind: str) -> str:
+    """Model file text of a study variant, derived from the bundled human13.toml."""
+    text = model_path("human13").read_text()
+    if kind == "human13":
+        return text
+    if kind == "legs_on_seat":
+        text = text.replace('name = "human13"', 'name = "human13_legs_on_seat"')
+        for side in ("a", "b"):
+            text = text.replace(f'name = "upper_leg_{side}"\nparent = "lower_torso"',
+                                f'name = "upper_leg_{side}"\nparent = "ground"')
+        return text
+    if kind == "trunk_chain":
+        text = text.replace('name = "human13"', 'name = "human13_trunk_chain"')
+        blocks = re.split(r"\n(?=\[\[body\]\]|\[\[load\]\]|\[ground_motion\])", text)
+        keep = []
+        for block in blocks:
+            if block.startswith("[[body]]"):
+                name = re.search(r'name = "(\w+)"', block).group(1)
+                if name not in TRUNK:
+                    continue
+                block = block.replace('joint = "free"\nsequence = "xyz"', 'joint = "dofs"\ndofs = ["tz"]')
+                block = "\n".join(line for line in block.splitlines()
+                                  if not re.match(rf"{name}_(tx|ty|rx|ry|rz) =", line))
+                # the vertical chain of the reference: segments stacked on one vertical line
+                block = re.sub(r"location = \[[^\]]*\]", "location = [0, 0, 0]", block)
+                block = re.sub(r"mass_centre = \[[^\]]*\]", "mass_centre = [0, 0, 0]", block)
+            keep.append(block)
+        return "\n".join(keep)
+    raise ValueError(kind)
+
+
+def load_variant(kind: str, folder: Path):
+    if kind == "human13":
+        return kanegen.load("human13")
+    path = folder / f"{kind}.toml"
+    path.write_text(variant_text(kind))
+    return kanegen.load(path, out_dir=folder / "generated")
+
+
+def transmissibility(model, f, params=None):
+    lin = model.linearize(p=params)
+    return frf(model, f, "ground_acceleration", f"{HEAD_CG}.acceleration.z"
+               if "head" in model.bodies else "head.acceleration.z", lin=lin, p=params), lin
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/human_transmissibility.png")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="kanegen-human-"))
+    f = np.linspace(0.5, 20.0, 800)
+
+    print("## Seat-to-head transmissibility, 0.5-20 Hz (|head acceleration| / |seat acceleration|)\n")
+    print("| model | DOF | main peak Hz | main peak | other peaks (Hz: value) |")
+    print("|---|---|---|---|---|")
+    curves = {}
+    models = {}
+    for kind in ("trunk_chain", "human13", "legs_on_seat"):
+        model = load_variant(kind, work)
+        models[kind] = model
+        H, lin = transmissibility(model, f)
+        curves[kind] = H
+        peaks = H.peaks(4)
+        others = ", ".join(f"{fp:.2f}: {v:.2f}" for fp, v in peaks[1:]) or "none"
+        print(f"| {kind} | {model.n} | {peaks[0][0]:.2f} | {peaks[0][1]:.2f} | {others} |")
+    print(f"| seed (simulation, Fig. 3) | 78 | {SEED['main_peak_hz']} | slightly over 2 | "
+          f"{SEED['second_peak_hz']}: (peak) |\n")
+
+    # sensitivity of the peaks to what the seed does not print
+    base = models["human13"]
+    print("## Sensitivity of the human13 peaks to unprinted values\n")
+    print("| parameter | value | main peak Hz | main peak | peaks 0.5-3 Hz (Hz: value) |")
+    print("|---|---|---|---|---|")
+    sweeps = {"k_seat_r": [250.0, 500.0, 2000.0, 8000.0], "k_lumbar_r": [525.0, 4200.0],
+              "k_hip_z": [2.5e4, 4e5], "c_seat_r": [2.0, 50.0], "k_seat_z": [40000.0, 60000.0]}
+    sens_rows = []
+    for name, values in sweeps.items():
+        for v in values:
+            H, _ = transmissibility(base, f, {name: v})
+            pk = H.peaks(5)
+            low = [(fp, m) for fp, m in pk if fp <= 3.0]
+            main = max(pk, key=lambda x: x[1] if x[0] > 3.0 else -1)
+            sens_rows.append((name, v, main, low))
+            print(f"| {name} | {v:g} | {main[0]:.2f} | {main[1]:.2f} | "
+                  f"{', '.join(f'{a:.2f}: {b:.2f}' for a, b in low) or 'none'} |")
+    print()
+
+    # impulse test: 15 N for 0.25 s on the lower torso, FFT of accelerations
+    print("## Impulse test (15 N for 0.25 s on the lower torso), FFT peaks below 8 Hz\n")
+    params = {"impulse_force": 15.0, "seat_acceleration": 0.0}
+    t = np.arange(0.0, 8.0, 1 / 200)
+    res = kanegen.simulate(base, (0, t[-1]), params=params, t_eval=t, linear=True)
+    p = base.param_vector(params)
+    acc = {name: np.empty_like(t) for name in ("head", "upper_torso", "lower_torso")}
+    for k, (tk, q, u) in enumerate(zip(t, res.q, res.u)):
+        x = np.concatenate([q, u])
+        qdd = base.rhs(tk, x, p)[base.n:]
+        for name in acc:
+            acc[name][k] = base.body_point(name, [0, 0, 0], q, u, qdd, tk, p)["acceleration"][2]
+    print("| segment | FFT peaks (Hz) | seed |")
+    print("|---|---|---|")
+    spectra = {}
+    for name, a in acc.items():
+        fs, mag = spectrum(t, a)
+        spectra[name] = (fs, mag)
+        pk = spectrum_peaks(fs, mag, f_max=8.0, count=3)
+        seed = SEED["impulse_head_hz"] if name == "head" else SEED["impulse_torso_hz"]
+        print(f"| {name} | {', '.join(f'{fp:.2f}' for fp, _ in pk)} | {seed} |")
+    print()
+
+    # ISO 2631-1 weighting at the main peak and at 4.85 Hz, 1 g seat
+    print("## ISO 2631-1 W_k weighted RMS for a 1 g (9.81 m/s^2 amplitude) seat\n")
+    print("| frequency Hz | seat a_w m/s^2 | head a_w m/s^2 | |W_k| |")
+    print("|---|---|---|---|")
+    Hh = curves["human13"]
+    for fq in (2.2, 4.85, 8.0):
+        wk = abs(wk_response(fq))
+        seat_w = 9.81 / np.sqrt(2) * wk
+        head_w = seat_w * np.interp(fq, Hh.frequencies_hz, Hh.magnitude)
+        print(f"| {fq} | {seat_w:.2f} | {head_w:.2f} | {wk:.3f} |")
+    print()
+
+    # relative displacements per 1 g, as in the seed's Figs. 4-5
+    lin = base.linearize()
+    g = 9.81
+    pelvis = frf(base, f, "ground_acceleration", "lower_torso.displacement.z", lin=lin)
+    neck = frf(base, f, "ground_acceleration", "neck.displacement.z", lin=lin)
+    table_pelvis = np.abs(pelvis.response) * g * 1000
+    pelvis_neck = np.abs(neck.response - pelvis.response) * g * 1000
+    print("## Relative vertical displacement per 1 g (mm): maximum over 1-20 Hz\n")
+    band = f >= 1.0
+    print(f"table-pelvis {table_pelvis[band].max():.1f} mm at "
+          f"{f[band][np.argmax(table_pelvis[band])]:.2f} Hz; pelvis-neck "
+          f"{pelvis_neck[band].max():.1f} mm at {f[band][np.argmax(pelvis_neck[band])]:.2f} Hz; "
+          f"pelvis-neck < table-pelvis at every frequency: "
+          f"{bool(np.all(pelvis_neck[band] < table_pelvis[band]))} (the seed reports it is)\n")
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    ax = axes[0][0]
+    for kind, H in curves.items():
+        ax.plot(H.frequencies_hz, H.magnitude, label=f"{kind} ({models[kind].n} DOF)")
+    ax.axvline(SEED["main_peak_hz"], color="k", ls="--", lw=0.8)
+    ax.axvline(SEED["second_peak_hz"], color="k", ls=":", lw=0.8)
+    ax.plot([SEED["main_peak_hz"]], [2.05], "k*", ms=10, label="seed: 'slightly over 2' at 4.85 Hz")
+    ax.axhspan(1.5, 2.5, xmin=0, xmax=1, color="g", alpha=0.06)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("head / seat vertical acceleration")
+    ax.set_title("seat-to-head transmissibility (dashed: seed peaks 4.85, 2.2 Hz)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[0][1]
+    for name in sweeps:
+        rows = [r for r in sens_rows if r[0] == name]
+        vals = [r[1] for r in rows]
+        ax.plot(vals, [r[2][0] for r in rows], "o-", label=f"{name} (main peak)")
+    ax.set_xscale("log")
+    ax.axhspan(0.9 * 4.85, 1.1 * 4.85, color="g", alpha=0.1, label="4.85 Hz +- 10%")
+    ax.set_xlabel("parameter value (SI)")
+    ax.set_ylabel("main peak frequency (Hz)")
+    ax.set_title("sensitivity of the main peak (human13)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax = axes[1][0]
+    for name, (fs, mag) in spectra.items():
+        ax.plot(fs, mag, label=name)
+    ax.set_xlim(0, 17.5)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("|FFT| of vertical acceleration (m/s^2)")
+    ax.set_title("impulse test: 15 N, 0.25 s on the lower torso")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[1][1]
+    ax.plot(f, table_pelvis, label="table - pelvis")
+    ax.plot(f, pelvis_neck, label="pelvis - neck")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("relative displacement per 1 g (mm)")
+    ax.set_title("relative displacements (seed Figs. 4-5)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

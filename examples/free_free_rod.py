@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -254,6 +255,7 @@ def main():
                  "dotted: the paper's finite-segment column vs its analytical column")
     ax.set_xticks(SEGMENTS)
     ax.set_xticklabels([str(n) for n in SEGMENTS])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()

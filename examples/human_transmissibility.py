@@ -12,7 +12,6 @@ Models compared (all from kanegen/models/human13.toml, same masses, inertias and
 from __future__ import annotations
 
 import argparse
-import re
 import tempfile
 from pathlib import Path
 
@@ -25,43 +24,11 @@ import numpy as np  # noqa: E402
 import kanegen  # noqa: E402
 from kanegen.analysis import frf, spectrum, spectrum_peaks  # noqa: E402
 from kanegen.iso2631 import wk_response  # noqa: E402
-from kanegen.models import model_path  # noqa: E402
+from kanegen.models.human import variant_text  # noqa: E402
 
 HEAD_CG = "head@0.006,0,0.028"
 SEED = {"main_peak_hz": 4.85, "main_peak_value": 2.0, "second_peak_hz": 2.2,
         "impulse_head_hz": 3.0, "impulse_torso_hz": 2.0}
-TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
-
-
-def variant_text(kind: str) -> str:
-    """Model file text of a study variant, derived from the bundled human13.toml."""
-    text = model_path("human13").read_text()
-    if kind == "human13":
-        return text
-    if kind == "legs_on_seat":
-        text = text.replace('name = "human13"', 'name = "human13_legs_on_seat"')
-        for side in ("a", "b"):
-            text = text.replace(f'name = "upper_leg_{side}"\nparent = "lower_torso"',
-                                f'name = "upper_leg_{side}"\nparent = "ground"')
-        return text
-    if kind == "trunk_chain":
-        text = text.replace('name = "human13"', 'name = "human13_trunk_chain"')
-        blocks = re.split(r"\n(?=\[\[body\]\]|\[\[load\]\]|\[ground_motion\])", text)
-        keep = []
-        for block in blocks:
-            if block.startswith("[[body]]"):
-                name = re.search(r'name = "(\w+)"', block).group(1)
-                if name not in TRUNK:
-                    continue
-                block = block.replace('joint = "free"\nsequence = "xyz"', 'joint = "dofs"\ndofs = ["tz"]')
-                block = "\n".join(line for line in block.splitlines()
-                                  if not re.match(rf"{name}_(tx|ty|rx|ry|rz) =", line))
-                # the vertical chain of the reference: segments stacked on one vertical line
-                block = re.sub(r"location = \[[^\]]*\]", "location = [0, 0, 0]", block)
-                block = re.sub(r"mass_centre = \[[^\]]*\]", "mass_centre = [0, 0, 0]", block)
-            keep.append(block)
-        return "\n".join(keep)
-    raise ValueError(kind)
 
 
 def load_variant(kind: str, folder: Path):

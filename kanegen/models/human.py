@@ -1,0 +1,49 @@
+"""Variants of the bundled 13-segment seated human (seed 002) for studies and tests.
+
+``variant_text(kind)`` returns model-file text derived from ``human13.toml``:
+
+* ``human13`` -- the bundled model (the seed's tree: legs on the pelvis, arms on the upper torso);
+* ``legs_on_seat`` -- the thighs carried by the seat (ground) instead of the pelvis, the
+  posture of a seated subject whose thighs rest on the cushion;
+* ``trunk_chain`` -- the five trunk segments with vertical translations only, stacked on one
+  vertical line (the 5-DOF chain of ../shared/reference, limbs omitted).
+"""
+from __future__ import annotations
+
+import re
+
+from . import model_path
+
+TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
+VARIANTS = ("human13", "legs_on_seat", "trunk_chain")
+
+
+def variant_text(kind: str) -> str:
+    """Model file text of a study variant, derived from the bundled human13.toml."""
+    text = model_path("human13").read_text()
+    if kind == "human13":
+        return text
+    if kind == "legs_on_seat":
+        text = text.replace('name = "human13"', 'name = "human13_legs_on_seat"')
+        for side in ("a", "b"):
+            text = text.replace(f'name = "upper_leg_{side}"\nparent = "lower_torso"',
+                                f'name = "upper_leg_{side}"\nparent = "ground"')
+        return text
+    if kind == "trunk_chain":
+        text = text.replace('name = "human13"', 'name = "human13_trunk_chain"')
+        blocks = re.split(r"\n(?=\[\[body\]\]|\[\[load\]\]|\[ground_motion\])", text)
+        keep = []
+        for block in blocks:
+            if block.startswith("[[body]]"):
+                name = re.search(r'name = "(\w+)"', block).group(1)
+                if name not in TRUNK:
+                    continue
+                block = block.replace('joint = "free"\nsequence = "xyz"', 'joint = "dofs"\ndofs = ["tz"]')
+                block = "\n".join(line for line in block.splitlines()
+                                  if not re.match(rf"{name}_(tx|ty|rx|ry|rz) =", line))
+                # the vertical chain of the reference: segments stacked on one vertical line
+                block = re.sub(r"location = \[[^\]]*\]", "location = [0, 0, 0]", block)
+                block = re.sub(r"mass_centre = \[[^\]]*\]", "mass_centre = [0, 0, 0]", block)
+            keep.append(block)
+        return "\n".join(keep)
+    raise ValueError(f"unknown human13 variant '{kind}'; expected one of {', '.join(VARIANTS)}")

@@ -1,0 +1,42 @@
+"""The seated human (seed 002): the vertical trunk chain against the reference's derived
+numbers, and the 78-DOF tree's transmissibility as a regression."""
+import numpy as np
+import pytest
+
+from kanegen.analysis import frf, modes
+from kanegen.models.human import variant_text
+
+
+@pytest.fixture(scope="module")
+def trunk_chain(build_model):
+    return build_model(variant_text("trunk_chain"), "human13_trunk_chain")
+
+
+def test_trunk_chain_matches_reference(trunk_chain):
+    """../shared/reference: 5-DOF serial vertical chain with Table 3 masses and Table 5 k, c:
+    undamped 4.798, 15.263, 21.253, 46.655, 85.739 Hz; head/seat peak 2.25 at 4.55 Hz."""
+    lin = trunk_chain.linearize()
+    f_u, _ = lin.undamped_modes()
+    np.testing.assert_allclose(f_u, [4.798, 15.263, 21.253, 46.655, 85.739], rtol=2e-4)
+    f = np.linspace(0.5, 20, 3901)
+    H = frf(trunk_chain, f, "ground_acceleration", "head.acceleration.z", lin=lin)
+    (fp, peak), = H.peaks(1)
+    assert fp == pytest.approx(4.55, abs=0.01) and peak == pytest.approx(2.25, abs=0.01)
+    # within the issue's window for the seed's 4.85 Hz, 'slightly over 2' peak
+    assert abs(fp / 4.85 - 1) < 0.10 and 1.5 < peak < 2.5
+
+
+def test_full_tree_regression():
+    """The 78-DOF tree with the bundled (documented, partly assumed) values. Regression only:
+    its main vertical peak sits at 3.6 Hz, below the seed's 4.85 Hz, because the legs and arms
+    (37 kg) load the seat spring too (see the README's study)."""
+    import kanegen
+    model = kanegen.load("human13")
+    lin = model.linearize()
+    f = np.linspace(0.5, 20, 800)
+    H = frf(model, f, "ground_acceleration", "head@0.006,0,0.028.acceleration.z", lin=lin)
+    peaks = dict(H.peaks(2))
+    main = max(fp for fp in peaks if fp > 3)
+    assert main == pytest.approx(3.58, abs=0.05)
+    md = modes(lin)
+    assert md.frequencies_hz[0] == pytest.approx(0.97, abs=0.01)    # trunk pitch on the seat

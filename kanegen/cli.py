@@ -216,6 +216,23 @@ def cmd_frf(args):
               f"peaks {peaks or 'none'}")
 
 
+def cmd_compare(args):
+    from .validation import compare
+    model = _load(args.model)
+    cmp = compare(model, args.data, params=_parse_params(args.param),
+                  linear=True if args.linear else None)
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        cmp.plot(args.plot)
+    if args.json:
+        d = cmp.to_dict()
+        print(json.dumps({"baseline": {"error": d["error"], "per_channel": d["per_channel"]},
+                          "failures": d["failures"], "bands": d["bands"],
+                          "dependence": d["dependence"]}, indent=1))
+    else:
+        print(cmp.summary())
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -268,6 +285,14 @@ def build_parser():
     r.add_argument("--plot", help="PNG Bode plot")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_frf)
+    c = sub.add_parser("compare", help="model vs measurement: errors per channel, where it fails")
+    c.add_argument("model", help="bundled model name or model TOML file")
+    c.add_argument("data", help="measurement CSV: t,<channel>,... or f,<ch>.re,<ch>.im,...")
+    c.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    c.add_argument("--linear", action="store_true", help="simulate the linearised model")
+    c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_compare)
     i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
     i.add_argument("model", help="model TOML file or bundled model name")
     i.add_argument("--json", action="store_true")

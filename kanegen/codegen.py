@@ -404,6 +404,8 @@ def _metadata(eqs: KaneEquations) -> dict:
         "defaults": [model.parameters[p] for p in model.parameters],
         "units": [model.units.get(p, "") for p in model.parameters],
         "inputs": list(model.inputs),
+        "outputs": [{"name": o.name, "body": o.body, "point": list(o.point),
+                     "quantity": o.quantity, "axis": o.axis} for o in model.outputs],
         "bodies": [b.name for b in model.bodies],
         "parents": [b.parent for b in model.bodies],
         "lower_body": list(eqs.topology.lower_body),

@@ -108,6 +108,17 @@ class Load:
 
 
 @dataclass
+class Output:
+    """A named measurable quantity: a body point's displacement/velocity (relative to the base)
+    or absolute acceleration along a ground axis, in m, m/s, m/s^2."""
+    name: str
+    body: str
+    point: tuple
+    quantity: str        # displacement | velocity | acceleration
+    axis: str            # x | y | z
+
+
+@dataclass
 class GroundMotion:
     """Prescribed translation of the ground (base) frame: acceleration (m/s^2) along direction."""
     direction: tuple
@@ -123,6 +134,7 @@ class ModelDescription:
     gravity: tuple = (sp.Integer(0), sp.Integer(0), sp.Integer(0))
     bodies: list = field(default_factory=list)
     loads: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
     ground_motion: GroundMotion | None = None
     effects: tuple = ()
     source: str = "<python>"
@@ -401,7 +413,7 @@ def check_inertia(ctx_source: str, body: Body, values: dict):
                          "inequality (no rigid body has them)", ctx_source, body.name, "inertia")
 
 
-TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "load", "ground_motion",
+TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "load", "output", "ground_motion",
             "effects"}
 
 
@@ -460,6 +472,28 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
                                 ctx.vector(ld.get("point", [0, 0, 0]), f"load[{i}].point"),
                                 ctx.axis(ld.get("direction", "z"), f"load[{i}].direction"),
                                 frame, ctx.law(ld["law"], f"load[{i}].law")))
+    for i, od in enumerate(data.get("output", [])):
+        ctx.body = None
+        key = f"output[{i}]"
+        if not isinstance(od, dict):
+            raise ctx.error("each [[output]] must be a table", key)
+        _check_keys(ctx, od, {"name", "body", "point", "quantity", "axis"}, key)
+        oname = od.get("name")
+        if not isinstance(oname, str) or not IDENTIFIER.match(oname):
+            raise ctx.error(f"output name must be an identifier, got {oname!r}", f"{key}.name")
+        quantity = od.get("quantity", "acceleration")
+        if quantity not in ("displacement", "velocity", "acceleration"):
+            raise ctx.error(f"quantity must be displacement, velocity or acceleration, got "
+                            f"{quantity!r}", f"{key}.quantity")
+        axis = od.get("axis", "z")
+        if axis not in AXES:
+            raise ctx.error(f"axis must be x, y or z, got {axis!r}", f"{key}.axis")
+        point = od.get("point", [0, 0, 0])
+        if not (isinstance(point, list) and len(point) == 3 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)):
+            raise ctx.error("point must be 3 numbers (m, body axes)", f"{key}.point")
+        model.outputs.append(Output(oname, str(od.get("body")), tuple(float(v) for v in point),
+                                    quantity, axis))
     gm = data.get("ground_motion")
     if gm is not None:
         _check_keys(ctx, gm, {"direction", "acceleration", "displacement"}, "ground_motion")
@@ -543,6 +577,15 @@ def validate(model: ModelDescription):
                                  f"{coords.get(d.name, 'a parameter')})", src, b.name, "coordinates")
             coords[d.name] = b.name
     bodies = set(names)
+    taken = set(model.coordinates) | set(model.inputs)
+    for od in model.outputs:
+        if od.body not in bodies:
+            raise ModelError(f"output '{od.name}' is on unknown body '{od.body}'"
+                             f"{did_you_mean(od.body, names)}", src, None, "output.body")
+        if od.name in taken:
+            raise ModelError(f"output name '{od.name}' is already a coordinate, input or output",
+                             src, None, "output.name")
+        taken.add(od.name)
     for ld in model.loads:
         if ld.body not in bodies:
             raise ModelError(f"load '{ld.name}' is on unknown body '{ld.body}'"
@@ -682,7 +725,7 @@ def to_toml(data: dict) -> str:
     for k, v in data.items():
         if isinstance(v, dict) and k in ("parameters", "ground_motion"):
             tables[k] = v
-        elif isinstance(v, list) and k in ("body", "load"):
+        elif isinstance(v, list) and k in ("body", "load", "output"):
             tables[k] = v
         else:
             lines.append(f"{k} = {scalar(v)}")

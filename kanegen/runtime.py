@@ -33,6 +33,7 @@ class CompiledModel:
         self.parameters = dict(zip(meta["parameters"], meta["defaults"]))
         self.units = dict(zip(meta["parameters"], meta["units"]))
         self.inputs = list(meta["inputs"])
+        self.outputs = {o["name"]: o for o in meta.get("outputs", [])}
         self.bodies = list(meta["bodies"])
         self.kinds = list(meta["kinds"])
         self.effects = list(meta["effects"])

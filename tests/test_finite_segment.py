@@ -30,7 +30,7 @@ def roots(f, count, lo=0.5):
     while len(out) < count:
         if f(x) * f(x + h) < 0:
             r = brentq(f, x, x + h, xtol=1e-14)
-            if abs(f(r)) < 1e-8:
+            if abs(f(r)) < min(abs(f(x)), abs(f(x + h))):   # a root, not a pole of tan
                 out.append(r)
         x += h
     return np.array(out)
@@ -156,6 +156,15 @@ def test_3d_beam_families(build_model):
                              ("axial", sec["EA"] / seg_len, sec["mass_per_length"] * seg_len)):
         w = 2 * np.sqrt(k / inertia) * np.sin(np.arange(1, 3) * np.pi / 6)
         np.testing.assert_allclose(2 * np.pi * fam[name], w, rtol=1e-9)
+    # a pinned tip: transverse translations held, axial restraint by the half-segment 2 EA/l
+    pinned = beam_frequencies(beam_linearize(model, tip="pinned"))
+    assert pinned["rigid_by_family"] == {"axial": 0, "bending_xz": 1, "bending_xy": 1,
+                                         "torsion": 1}
+    k, mass = sec["EA"] / seg_len, sec["mass_per_length"] * seg_len
+    K = k * np.array([[1.0, -1, 0], [-1, 2, -1], [0, -1, 1 + 2]])
+    w = np.sqrt(np.linalg.eigvalsh(K) / mass)
+    np.testing.assert_allclose(2 * np.pi * pinned["axial"], w, rtol=1e-9)
+    np.testing.assert_allclose(pinned["bending_xz"], pinned["bending_xy"], rtol=1e-9)
 
 
 def test_scaling_law(beam):

@@ -97,6 +97,7 @@ METADATA = {
         "m/s^2"
     ],
     "inputs": [],
+    "outputs": [],
     "bodies": [
         "link1",
         "link2",

@@ -73,6 +73,7 @@ METADATA = {
         "m/s^2"
     ],
     "inputs": [],
+    "outputs": [],
     "bodies": [
         "upper",
         "lower"

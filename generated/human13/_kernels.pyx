@@ -469,6 +469,7 @@ METADATA = {
         "impulse",
         "ground_acceleration"
     ],
+    "outputs": [],
     "bodies": [
         "lower_torso",
         "center_torso",

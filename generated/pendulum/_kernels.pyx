@@ -64,6 +64,7 @@ METADATA = {
         "m/s^2"
     ],
     "inputs": [],
+    "outputs": [],
     "bodies": [
         "bob"
     ],

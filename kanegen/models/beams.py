@@ -42,9 +42,9 @@ segment 1 to ground:
 A tree cannot close a loop, so a support at the tip (x = L) is not part of the returned
 :class:`~kanegen.Model` (whose tip is free): it is applied in the linear analysis by
 :func:`beam_linearize`, which reads the end conditions from the compiled model's description,
-imposes the tip's held translations as exact linear constraints (null-space projection) and
-adds the tip's half-segment rotational springs (2 EI/l, to ground) on the last segment's
-absolute angles. Nonlinear simulation of a model with a supported tip is not available; the
+imposes the tip's held transverse translations as exact linear constraints (null-space
+projection) and adds the tip's half-segment springs to ground: 2 EA/l on its axial
+displacement, 2 EI/l (2 GJ/l) on the last segment's absolute bending (torsion) angles. Nonlinear simulation of a model with a supported tip is not available; the
 tip is free there.
 
 ``plane=True`` (default) keeps the beam in the x-z plane (bending about y only, plus axial
@@ -284,10 +284,11 @@ def beam_linearize(model, p=None, q0=None, tip=None):
     """Linear model of a compiled finite-segment beam with its tip support imposed.
 
     ``tip`` (free | pinned | clamped | guided) defaults to the end conditions in the model's
-    description. pinned: the tip point's translations are held (exact constraints);
-    clamped: held, and the last segment's absolute bending (and torsion) angles get the tip's
-    half-segment springs 2 EI/l (2 GJ/l) to ground (with dampers eta k); guided: only the
-    rotational springs. Returns the :class:`~kanegen.linear.LinearModel` of
+    description. pinned: the tip point's transverse translations are held (exact constraints)
+    and its axial one by the tip's half-segment spring 2 EA/l to ground (held exactly when the
+    beam has no EA); clamped: as pinned, and the last segment's absolute bending (and torsion)
+    angles get the half-segment springs 2 EI/l (2 GJ/l) to ground; guided: only those
+    rotational springs. Each added spring k gets a damper eta k when the beam has eta. Returns the :class:`~kanegen.linear.LinearModel` of
     ``model.linearize`` for a free tip, else a :class:`ConstrainedLinearModel`.
     """
     import scipy.linalg as sla
@@ -315,8 +316,15 @@ def beam_linearize(model, p=None, q0=None, tip=None):
             K += k * np.outer(g, g)
             C += val.get("eta", 0.0) * k * np.outer(g, g)
     if tip in ("pinned", "clamped"):
-        G = Jv[[0, 2]] if info["plane"] else Jv
-        T = sla.null_space(G, rcond=1e-10)
+        held = [2] if info["plane"] else [1, 2]       # transverse: exact (segments are rigid)
+        if "EA" in val:   # axial: the tip's half segment of extension, 2 EA/l to ground
+            g = Jv[0]
+            k = 2.0 * val["EA"] / ell
+            K += k * np.outer(g, g)
+            C += val.get("eta", 0.0) * k * np.outer(g, g)
+        else:
+            held = [0] + held
+        T = sla.null_space(Jv[held], rcond=1e-10)
     else:
         T = np.eye(model.n)
     return ConstrainedLinearModel(T.T @ lin.M @ T, T.T @ C @ T, T.T @ K @ T, T.T @ lin.B,

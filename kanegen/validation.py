@@ -1,0 +1,446 @@
+"""Stage 9: validation — compare a model with measurements, and say where it fails.
+
+Measurement files (fixed formats, SI units, angles in rad):
+
+* time domain: CSV with header ``t,<channel>,...``; t in s, uniformly sampled, increasing;
+* frequency domain: CSV with header ``f,<channel>.re,<channel>.im,...``; f in Hz; each channel
+  one complex transfer function, named ``OUTPUT/INPUT`` (or ``OUTPUT`` when the model has one
+  input).
+
+A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
+a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
+
+:func:`compare` simulates the model with the data's inputs and initial state and returns a
+:class:`Comparison`: per channel the normalised RMS error rms(model - data) / rms(data), the
+worst time windows (or frequency ranges), the error per octave band, and how the error depends
+on amplitude and time.
+"""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, did_you_mean
+
+MIN_SAMPLES = 16
+MAX_ANGLE_RAD = 50.0   # larger angle samples almost always mean degrees were written
+
+
+@dataclass
+class Measurement:
+    """Measured data: ``x`` is t (s) or f (Hz); ``channels`` name -> samples (complex for FRF
+    data); ``inputs`` measured input channels name -> samples."""
+    kind: str                    # "time" or "frequency"
+    x: np.ndarray
+    channels: dict
+    inputs: dict = field(default_factory=dict)
+    source: str = ""
+
+
+def _fail(source, message, column=None, line=None):
+    where = source
+    if line is not None:
+        where += f": line {line}"
+    if column is not None:
+        where += f": column '{column}'"
+    return InputError(f"{where}: {message}")
+
+
+def read_measurement(path, model) -> Measurement:
+    """Read and check a measurement CSV against a compiled model's channels."""
+    path = Path(path)
+    src = str(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"{src}: cannot read measurement file: {exc.strerror}") from None
+    rows = list(csv.reader(text.splitlines()))
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise _fail(src, "empty file; expected a header 't,<channel>,...' or 'f,<ch>.re,<ch>.im'")
+    header = [h.strip() for h in rows[0]]
+    if header[0] not in ("t", "f"):
+        raise _fail(src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0]}'",
+                    line=1)
+    if len(set(header)) != len(header):
+        dup = next(h for h in header if header.count(h) > 1)
+        raise _fail(src, "column appears twice", dup, 1)
+    data = []
+    for ln, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise _fail(src, f"expected {len(header)} values, got {len(row)}", line=ln)
+        vals = []
+        for col, cell in zip(header, row):
+            cell = cell.strip()
+            try:
+                vals.append(float(cell) if cell else np.nan)
+            except ValueError:
+                raise _fail(src, f"'{cell}' is not a number", col, ln) from None
+        data.append(vals)
+    arr = np.array(data, dtype=float).reshape(-1, len(header))
+    if arr.shape[0] < MIN_SAMPLES:
+        raise _fail(src, f"only {arr.shape[0]} samples; at least {MIN_SAMPLES} are needed")
+    for j, col in enumerate(header):
+        bad = np.where(~np.isfinite(arr[:, j]))[0]
+        if len(bad) == arr.shape[0]:
+            raise _fail(src, "column is empty (no numeric values)", col)
+        if len(bad):
+            raise _fail(src, "NaN or empty value", col, int(bad[0]) + 2)
+    x = arr[:, 0]
+    d = np.diff(x)
+    if np.any(d <= 0):
+        k = int(np.argmax(d <= 0))
+        raise _fail(src, f"'{header[0]}' must increase strictly (value {x[k + 1]:g} after "
+                    f"{x[k]:g})", header[0], k + 3)
+    kind = "time" if header[0] == "t" else "frequency"
+    if kind == "time" and np.max(np.abs(d - d.mean())) > 1e-6 * max(d.mean(), 1e-300) + 1e-12:
+        k = int(np.argmax(np.abs(d - d.mean())))
+        raise _fail(src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
+                    f"mean step {d.mean():g} s); resample to a uniform grid", "t", k + 3)
+    known = channel_names(model)
+    channels, inputs = {}, {}
+    cols = header[1:]
+    if kind == "time":
+        for j, col in enumerate(cols, start=1):
+            if col in model.inputs:
+                inputs[col] = arr[:, j]
+            elif col in known:
+                channels[col] = arr[:, j]
+                if col in model.coordinates and _is_angle(model, col) and \
+                        np.max(np.abs(arr[:, j])) > MAX_ANGLE_RAD:
+                    raise _fail(src, f"angle channel reaches {np.max(np.abs(arr[:, j])):.4g} rad; "
+                                "angles must be in rad (were degrees written?)", col)
+            else:
+                raise _fail(src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
+                            f"channels of model '{model.name}': coordinates "
+                            f"{', '.join(model.coordinates[:12])}"
+                            f"{'...' if len(model.coordinates) > 12 else ''}"
+                            f"; outputs {', '.join(model.outputs) or 'none'}; inputs "
+                            f"{', '.join(model.inputs) or 'none'}", col, 1)
+    else:
+        names = {}
+        for j, col in enumerate(cols, start=1):
+            if not (col.endswith(".re") or col.endswith(".im")):
+                raise _fail(src, "frequency-domain columns are '<channel>.re' and "
+                            "'<channel>.im'", col, 1)
+            names.setdefault(col[:-3], {})[col[-2:]] = arr[:, j]
+        for name, parts in names.items():
+            if set(parts) != {"re", "im"}:
+                raise _fail(src, "needs both .re and .im columns", name, 1)
+            out, inp = frf_channel(model, name, src)
+            channels[name] = parts["re"] + 1j * parts["im"]
+        if np.any(x < 0):
+            raise _fail(src, "frequencies must be >= 0 Hz", "f")
+    if not channels:
+        raise _fail(src, "no model channel among the columns (only inputs?)")
+    return Measurement(kind, x, channels, inputs, src)
+
+
+def _is_angle(model, coordinate) -> bool:
+    kinds = model.metadata.get("coordinate_kinds", [])
+    i = model.coordinates.index(coordinate)
+    return i < len(kinds) and kinds[i] == "r"
+
+
+def channel_names(model) -> list:
+    return list(model.coordinates) + list(model.outputs)
+
+
+def frf_channel(model, name, src=""):
+    """'OUTPUT/INPUT' (or 'OUTPUT' for a one-input model) -> (output, input)."""
+    if "/" in name:
+        out, inp = name.split("/", 1)
+    elif len(model.inputs) == 1:
+        out, inp = name, model.inputs[0]
+    else:
+        raise _fail(src, f"name FRF channels OUTPUT/INPUT (the model has inputs "
+                    f"{', '.join(model.inputs) or 'none'})", name, 1)
+    if out not in channel_names(model):
+        raise _fail(src, f"unknown output '{out}'{did_you_mean(out, channel_names(model))}",
+                    name, 1)
+    if inp not in model.inputs:
+        raise _fail(src, f"unknown input '{inp}'{did_you_mean(inp, model.inputs)}", name, 1)
+    return out, inp
+
+
+def output_spec(model, name) -> str:
+    """An analysis-style output spec for a channel (coordinate or model-file output)."""
+    if name in model.coordinates:
+        return name
+    o = model.outputs[name]
+    pt = ",".join(repr(float(v)) for v in o["point"])
+    return f"{o['body']}@{pt}.{o['quantity']}.{o['axis']}"
+
+
+# ----------------------------------------------------------------------------------------
+# model responses at the data's samples
+# ----------------------------------------------------------------------------------------
+def simulate_channels(model, data: Measurement, params=None, linear=None, fit_initial=True):
+    """Simulate the model over the data's time grid with its measured inputs and initial state;
+    returns ({channel: model samples}, simulation result).
+
+    The initial state of the measured coordinates is estimated from the data: first from a
+    quadratic through the first samples, then (``fit_initial``) refined by one Gauss-Newton
+    step on the whole record -- a finite difference of noisy samples would start the model
+    with a wrong rate, whose lightly damped transient then pollutes the whole comparison.
+    """
+    t = data.x
+    inputs = None
+    if data.inputs:
+        inputs = {k: (lambda tk, v=v: float(np.interp(tk, t, v))) for k, v in data.inputs.items()}
+    pv = model.param_vector(params)
+    x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
+    k = max(5, min(25, len(t) // 20))
+    measured = []
+    for name, v in data.channels.items():
+        if name in model.coordinates:
+            i = model.coordinates.index(name)
+            c2, c1, c0 = np.polyfit(t[:k] - t[0], v[:k], 2)
+            x0[i], x0[model.n + i] = c0, c1
+            measured += [i, model.n + i]
+    out, res = _channels_from(model, data, pv, inputs, linear, x0)
+    if fit_initial and measured and len(measured) <= 12:
+        r0 = _stack(out, data)
+        scale = np.array([max(np.std(data.channels[model.coordinates[j % model.n]]), 1e-9)
+                          * (1.0 if j < model.n else 2 * np.pi / max(t[-1] - t[0], 1e-9) * 10)
+                          for j in measured])
+        J = np.empty((len(r0), len(measured)))
+        for col, (j, h) in enumerate(zip(measured, 1e-3 * scale)):
+            xp = x0.copy()
+            xp[j] += h
+            J[:, col] = (_stack(_channels_from(model, data, pv, inputs, linear, xp)[0], data)
+                         - r0) / h
+        step, *_ = np.linalg.lstsq(J, -r0, rcond=None)
+        x1 = x0.copy()
+        x1[measured] += step
+        out1, res1 = _channels_from(model, data, pv, inputs, linear, x1)
+        if np.sum(_stack(out1, data) ** 2) < np.sum(r0 ** 2):
+            out, res = out1, res1
+    return out, res
+
+
+def _stack(sim, data):
+    """Residuals of all channels, each scaled by its data rms, as one vector."""
+    parts = []
+    for name, d in data.channels.items():
+        s = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0
+        parts.append((sim[name] - d) / s)
+    return np.concatenate(parts)
+
+
+def _channels_from(model, data, pv, inputs, linear, x0):
+    from .runtime import simulate
+    t = data.x
+    res = simulate(model, (t[0], t[-1]), x0=x0, params=pv, t_eval=t, inputs=inputs,
+                   linear=linear)
+    out = {}
+    need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
+                   for n in data.channels)
+    qdd = None
+    if need_acc:
+        qdd = np.array([model.rhs(tk, np.concatenate([q, u]), pv, inputs)[model.n:]
+                        for tk, q, u in zip(t, res.q, res.u)])
+    for name in data.channels:
+        if name in model.coordinates:
+            out[name] = res[name]
+            continue
+        o = model.outputs[name]
+        ax = "xyz".index(o["axis"])
+        vals = np.empty_like(t)
+        for k, (tk, q, u) in enumerate(zip(t, res.q, res.u)):
+            s = model.body_point(o["body"], o["point"], q, u, None if qdd is None else qdd[k],
+                                 tk, pv, inputs)
+            vals[k] = s[o["quantity"] if o["quantity"] != "displacement" else "position"][ax]
+        out[name] = vals
+    return out, res
+
+
+def model_frfs(model, data: Measurement, params=None):
+    from .analysis import frf
+    lin = model.linearize(p=params)
+    out = {}
+    for name in data.channels:
+        o, i = frf_channel(model, name, data.source)
+        out[name] = frf(model, data.x, i, output_spec(model, o), lin=lin, p=params).response
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# the comparison
+# ----------------------------------------------------------------------------------------
+def nrmse(model, data) -> float:
+    """rms(model - data) / rms(data) (complex-safe)."""
+    den = np.sqrt(np.mean(np.abs(data) ** 2))
+    num = np.sqrt(np.mean(np.abs(model - data) ** 2))
+    return float(num / den) if den > 0 else float("inf") if num > 0 else 0.0
+
+
+def _windows(n, count):
+    edges = np.linspace(0, n, count + 1).astype(int)
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a >= 2]
+
+
+def _octave_bands(f_lo, f_hi):
+    bands, lo = [], f_lo
+    while lo < f_hi:
+        hi = min(lo * 2, f_hi)
+        bands.append((lo, hi))
+        lo = hi
+    return bands
+
+
+@dataclass
+class Comparison:
+    """Model against measurement. ``error``: mean of the per-channel NRMSE."""
+    kind: str
+    x: np.ndarray
+    data: dict
+    model: dict
+    per_channel: dict
+    failures: list
+    bands: list
+    dependence: dict
+    model_name: str = ""
+    source: str = ""
+
+    @property
+    def error(self) -> float:
+        return float(np.mean([c["error"] for c in self.per_channel.values()]))
+
+    def to_dict(self) -> dict:
+        return {"model": self.model_name, "data": self.source, "kind": self.kind,
+                "error": self.error, "per_channel": self.per_channel,
+                "failures": self.failures, "bands": self.bands, "dependence": self.dependence}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    def summary(self) -> str:
+        lines = [f"{self.model_name} vs {Path(self.source).name}: mean NRMSE {self.error:.4f}"]
+        for name, c in self.per_channel.items():
+            lines.append(f"  {name}: NRMSE {c['error']:.4f} (rms data {c['rms_data']:.4g}, "
+                         f"rms residual {c['rms_residual']:.4g})")
+            worst = [f for f in self.failures if f["channel"] == name][:2]
+            for w in worst:
+                unit = "s" if self.kind == "time" else "Hz"
+                lines.append(f"    worst {w['start']:.4g}-{w['end']:.4g} {unit}: "
+                             f"error {w['error']:.3f}")
+            dep = self.dependence.get(name, {})
+            if dep:
+                lines.append("    " + dep["summary"])
+        return "\n".join(lines)
+
+    def plot(self, path=None, title=None):
+        """Measurement and model overlaid per channel, residual beneath."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        names = list(self.per_channel)[:6]
+        fig, axes = plt.subplots(2 * len(names), 1, figsize=(9, 3.0 * len(names) + 0.5),
+                                 sharex=True, squeeze=False,
+                                 gridspec_kw={"height_ratios": [2, 1] * len(names)})
+        xl = "time (s)" if self.kind == "time" else "frequency (Hz)"
+        for k, name in enumerate(names):
+            a1, a2 = axes[2 * k][0], axes[2 * k + 1][0]
+            d, m = self.data[name], self.model[name]
+            if self.kind == "frequency":
+                d, m = np.abs(d), np.abs(m)
+            a1.plot(self.x, d, color="0.2", lw=1.2, label="measurement")
+            a1.plot(self.x, m, color="C3", lw=1.0, label="model")
+            a1.set_ylabel(name if self.kind == "time" else f"|{name}|", fontsize=8)
+            a1.set_title(f"{name}: NRMSE {self.per_channel[name]['error']:.3f}", fontsize=9)
+            a1.legend(fontsize=7, loc="upper right")
+            a2.plot(self.x, np.abs(self.model[name] - self.data[name]) if self.kind == "frequency"
+                    else self.model[name] - self.data[name], color="C0", lw=0.8)
+            for w in [f for f in self.failures if f["channel"] == name][:2]:
+                a1.axvspan(w["start"], w["end"], color="C3", alpha=0.08)
+            a2.set_ylabel("residual", fontsize=8)
+            for a in (a1, a2):
+                a.grid(alpha=0.3)
+                a.tick_params(labelsize=7)
+        axes[-1][0].set_xlabel(xl)
+        fig.suptitle(title or f"{self.model_name} vs {Path(self.source).name}: mean NRMSE "
+                     f"{self.error:.3f}", fontsize=10)
+        fig.tight_layout()
+        if path:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+        return fig
+
+
+def compare(model, data, params=None, linear=None, windows=10) -> Comparison:
+    """Compare a compiled model with a measurement (a :class:`Measurement` or a CSV path)."""
+    if not isinstance(data, Measurement):
+        data = read_measurement(data, model)
+    if data.kind == "time":
+        sim, _ = simulate_channels(model, data, params, linear)
+    else:
+        sim = model_frfs(model, data, params)
+    per, failures, bands, dep = {}, [], [], {}
+    x = data.x
+    for name, d in data.channels.items():
+        m = sim[name]
+        r = m - d
+        rms_d = float(np.sqrt(np.mean(np.abs(d) ** 2)))
+        per[name] = {"error": nrmse(m, d), "rms_data": rms_d,
+                     "rms_residual": float(np.sqrt(np.mean(np.abs(r) ** 2)))}
+        # worst windows: residual rms in the window relative to the channel's data rms
+        win = []
+        for a, b in _windows(len(x), windows):
+            e = float(np.sqrt(np.mean(np.abs(r[a:b]) ** 2)) / rms_d) if rms_d > 0 else 0.0
+            win.append({"channel": name, "start": float(x[a]), "end": float(x[b - 1]),
+                        "error": e,
+                        "data_rms": float(np.sqrt(np.mean(np.abs(d[a:b]) ** 2)))})
+        win.sort(key=lambda w: -w["error"])
+        failures += [{k: w[k] for k in ("channel", "start", "end", "error")} for w in win[:3]]
+        if data.kind == "time":
+            bands += _band_errors(name, x, d, m)
+            dep[name] = _dependence(win, x)
+    failures.sort(key=lambda w: -w["error"])
+    return Comparison(data.kind, x, dict(data.channels), sim, per, failures, bands, dep,
+                      model.name, data.source)
+
+
+def _band_errors(name, t, d, m):
+    dt = t[1] - t[0]
+    D, R = np.fft.rfft(d - d.mean()), np.fft.rfft((m - d) - (m - d).mean())
+    f = np.fft.rfftfreq(len(t), dt)
+    f_lo = max(f[1], 1.0 / (t[-1] - t[0]))
+    total = np.sum(np.abs(D) ** 2)
+    out = []
+    for lo, hi in _octave_bands(f_lo, f[-1]):
+        sel = (f >= lo) & (f < hi)
+        if not np.any(sel) or total == 0:
+            continue
+        out.append({"channel": name, "f_low": float(lo), "f_high": float(hi),
+                    "residual_share": float(np.sum(np.abs(R[sel]) ** 2) / total),
+                    "data_share": float(np.sum(np.abs(D[sel]) ** 2) / total)})
+    return out
+
+
+def _dependence(win, t):
+    """How the windowed error depends on signal amplitude and on time."""
+    win = sorted(win, key=lambda w: w["start"])
+    amp = np.array([w["data_rms"] for w in win])
+    err = np.array([w["error"] * 1.0 for w in win])
+    res = err * 1.0
+    mid = np.array([(w["start"] + w["end"]) / 2 for w in win])
+    ok = (amp > 0) & (res > 0)
+    slope_amp = float(np.polyfit(np.log(amp[ok]), np.log(res[ok]), 1)[0]) if ok.sum() >= 3 else 0.0
+    slope_t = float(np.polyfit(mid, err, 1)[0] * (t[-1] - t[0])) if len(mid) >= 3 else 0.0
+    parts = []
+    if slope_amp > 1.3:
+        parts.append(f"residual grows faster than the signal (exponent {slope_amp:.2f} vs "
+                     "amplitude): an amplitude-dependent effect")
+    elif slope_amp > 0.7:
+        parts.append(f"residual proportional to the signal (exponent {slope_amp:.2f})")
+    else:
+        parts.append(f"residual not tied to amplitude (exponent {slope_amp:.2f})")
+    if abs(slope_t) > 0.5 * max(err.mean(), 1e-12):
+        parts.append(f"error {'grows' if slope_t > 0 else 'falls'} over the record "
+                     f"({slope_t:+.3f} per record length)")
+    return {"amplitude_exponent": slope_amp, "time_trend": slope_t, "summary": "; ".join(parts)}

@@ -165,6 +165,12 @@ def render(eqs: KaneEquations) -> dict:
             syms |= {s.name for s in sp.sympify(e).free_symbols}
         return syms
 
+    def param_locals(names):
+        """C declarations of the parameters a function uses, in parameter order."""
+        return "".join(sn["parameter_local"].substitute(
+            name=p, index=i, unit=model.units.get(p, "") or "parameter")
+            for i, p in enumerate(params) if p in names)
+
     # --- joint kinematics ---------------------------------------------------------------
     all_joint = []
     for jk in eqs.joints:
@@ -174,9 +180,7 @@ def render(eqs: KaneEquations) -> dict:
             if d.prescribed is not None:
                 all_joint += list(d.prescribed.args.values())
     used_j = used(all_joint)
-    param_locals_j = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_j)
+    param_locals_j = param_locals(used_j)
     presc_lines = ""
     for b in model.bodies:
         for d in b.dofs:
@@ -221,9 +225,7 @@ def render(eqs: KaneEquations) -> dict:
     for bi in eqs.inertia:
         inertia_exprs += [bi.mass] + bi.h + bi.Io
     used_i = used(inertia_exprs)
-    param_locals_i = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_i)
+    param_locals_i = param_locals(used_i)
     inertia_lines = ""
     for k, bi in enumerate(eqs.inertia):
         inertia_lines += sn["assign"].substitute(lhs=f"mass[{k}]", expr=pr.doprint(bi.mass))
@@ -236,9 +238,7 @@ def render(eqs: KaneEquations) -> dict:
     jf_rows = ("spring", "damper", "friction", "cubic_spring")
     jf_exprs = [e for kind in jf_rows for e in eqs.joint_forces[kind]]
     used_f = used(jf_exprs)
-    param_locals_f = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_f)
+    param_locals_f = param_locals(used_f)
     coord_u_lines = ""
     for c in eqs.coordinates:
         q, u, _ = coordinate_symbols(c)
@@ -263,9 +263,7 @@ def render(eqs: KaneEquations) -> dict:
         rest_exprs.append(d.rest)
         rest_lines += sn["assign"].substitute(lhs=f"q[{i}]", expr=pr.doprint(d.rest))
     used_r = used(rest_exprs)
-    param_locals_r = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_r)
+    param_locals_r = param_locals(used_r)
     used_e = used([spring_energy])
     coord_q_lines = "".join(sn["coordinate_local"].substitute(name=c, index=free_index[c])
                             for c in eqs.coordinates
@@ -288,9 +286,7 @@ def render(eqs: KaneEquations) -> dict:
             rotation=f"R[{body_index[ld.body]}]" if ld.frame == "ground" else "0",
             is_torque=int(ld.kind == "torque"), index=i)
     used_l = used(load_exprs)
-    load_lines = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_l) + load_lines
+    load_lines = param_locals(used_l) + load_lines
     g = model.gravity if "gravity" in model.effects else (0, 0, 0)
     base_exprs = list(g)
     base_lines = ""
@@ -303,9 +299,7 @@ def render(eqs: KaneEquations) -> dict:
     for a in range(3):
         base_lines += sn["assign"].substitute(lhs=f"g[{a}]", expr=pr.doprint(sp.sympify(g[a])))
     used_b = used(base_exprs)
-    param_locals_b = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_b)
+    param_locals_b = param_locals(used_b)
 
     # --- input laws and tables ----------------------------------------------------------
     laws = [(ld.name, ld.law) for ld in model.loads]
@@ -314,9 +308,7 @@ def render(eqs: KaneEquations) -> dict:
     tables, input_laws = "", ""
     law_exprs = [a for _, law in laws for a in law.args.values()]
     used_in = used(law_exprs)
-    input_laws += "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_in)
+    input_laws += param_locals(used_in)
     for i, (lname, law) in enumerate(laws):
         if law.kind == "table":
             tables += sn["table"].substitute(table=lname, n=len(law.table_t),
@@ -347,9 +339,7 @@ def render(eqs: KaneEquations) -> dict:
             bp_lines += sn["assign"].substitute(lhs="out[n++]", expr=pr_real.doprint(tt))
             n_break += 1
     used_bp = used(bp_exprs)
-    bp_lines = "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
-        for i, p in enumerate(params) if p in used_bp) + bp_lines
+    bp_lines = param_locals(used_bp) + bp_lines
 
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)

@@ -206,8 +206,9 @@ def main():
                         name=f"rod{n_s}_large")
     lin_l = large.linearize(q0=np.zeros(large.n))
     direct = beam_frequencies(lin_l)["bending_xz"][:5]
-    by_params = beam_frequencies(small.linearize(
-        q0=np.zeros(small.n), p=similar_beam_parameters(small.parameters, C_l, C_r)))["bending_xz"][:5]
+    similar = similar_beam_parameters(small.parameters, C_l, C_r)
+    by_params = beam_frequencies(small.linearize(q0=np.zeros(small.n),
+                                                 p=similar))["bending_xz"][:5]
     joint = [c for c in small.coordinates if c.endswith("_ry")][1]
     k_ratio = lin_l.K[small.coordinates.index(joint)][small.coordinates.index(joint)] / \
         lin_s.K[small.coordinates.index(joint)][small.coordinates.index(joint)]

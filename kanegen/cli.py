@@ -233,6 +233,26 @@ def cmd_compare(args):
         print(cmp.summary())
 
 
+def cmd_check(args):
+    from .check import check
+    model = _load(args.model)
+    ref = None
+    if args.reference:
+        from .model import read_model
+        ref = read_model(_model_arg(args.model))
+    rungs = check(model, ref)
+    if args.json:
+        print(json.dumps([{"check": r.name, "passed": bool(r.passed), "value": float(r.value),
+                           "tolerance": float(r.tolerance), "detail": r.detail} for r in rungs],
+                         indent=1))
+    else:
+        for r in rungs:
+            print(f"{'PASS' if r.passed else 'FAIL'}  {r.name}: {r.detail}")
+    if not all(r.passed for r in rungs):
+        raise KanegenError(f"{sum(not r.passed for r in rungs)} check(s) failed for "
+                           f"model '{model.name}'")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -293,6 +313,15 @@ def build_parser():
     c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_compare)
+    k = sub.add_parser("check", help="verification ladder: mass matrix, Jacobian, energy "
+                                     "balance, linear vs nonlinear, optional SymPy reference")
+    k.add_argument("model", help="bundled model name or model TOML file")
+    k.add_argument("--reference", action="store_true",
+                   help="also compare with SymPy's KanesMethod (slow beyond a few DOF)")
+    k.add_argument("--json", action="store_true")
+    k.set_defaults(func=cmd_check)
+    from .cli_reduce import add_reduce_parser
+    add_reduce_parser(sub)
     i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
     i.add_argument("model", help="model TOML file or bundled model name")
     i.add_argument("--json", action="store_true")

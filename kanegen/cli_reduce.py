@@ -31,8 +31,10 @@ def add_reduce_parser(subparsers):
     r.add_argument("--method", default="all", choices=["cf", "bt", "modal", "all"],
                    help="cf: continued fraction + frequency matching; bt: balanced truncation; "
                         "modal: modal truncation; all (default)")
-    r.add_argument("--match", help="cf: matching frequencies in Hz, comma separated (m = count; "
-                                   "default: the resonance peak(s) / phase crossover, m = 2)")
+    r.add_argument("--match", help="cf: matching frequencies in Hz, comma separated (m = count). "
+                                   "Without --match/--i/--j: the stable model with the smallest "
+                                   "band error among the seed's points (phase crossover kept, "
+                                   "resonance peaks, band fill points) and all even i, j")
     r.add_argument("--i", type=int, dest="cf_i", help="cf: terms about s = 0 (even)")
     r.add_argument("--j", type=int, dest="cf_j", help="cf: terms about s = infinity (even)")
     r.add_argument("--select", default="dominance", choices=["dominance", "lowest"],
@@ -100,7 +102,7 @@ def cmd_reduce(args):
     from .analysis import FrequencyResponse, plot_frf
     from .cli import _frequencies, _load, _parse_params
     from .reduction import (balanced_truncation, frequency_error, modal_truncation,
-                            reduce_cf, robustness, transfer_function)
+                            reduce_cf, reduce_cf_search, robustness, transfer_function)
     model = _load(args.model)
     params = _parse_params(args.param)
     f = _frequencies(args.f)
@@ -116,8 +118,10 @@ def cmd_reduce(args):
     for meth in methods:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            if meth == "cf":
+            if meth == "cf" and any(v is not None for v in cf_opts.values()):
                 R = reduce_cf(tf, args.order, freqs_hz=f, **cf_opts)
+            elif meth == "cf":
+                R = reduce_cf_search(tf, args.order, f)
             elif meth == "bt":
                 R = balanced_truncation(tf, args.order)
             else:
@@ -132,7 +136,7 @@ def cmd_reduce(args):
     rob = None
     if args.vary:
         name, factors = _vary(args.vary)
-        cf_r = {k: v for k, v in cf_opts.items() if k != "match_hz" and v is not None}
+        cf_r = {k: v for k, v in cf_opts.items() if k != "match_hz"}
         rob = robustness(model, args.input, args.output, args.order, name, factors=factors,
                          methods=methods, freqs_hz=f, match_hz=match, p=params,
                          cf_options=cf_r)
@@ -166,6 +170,9 @@ def cmd_reduce(args):
         if row["method"] == "cf":
             det = (f"i={inf['i']} j={inf['j']} m={inf['m']} matched at "
                    + (", ".join(f"{x:.4g}" for x in inf["match_hz"]) or "-") + " Hz")
+            if "search" in inf:
+                det += (f" (auto: best stable of {inf['search']['tried']} candidates; kinds "
+                        + ", ".join(inf["match_kinds"]) + ")")
         elif row["method"] == "bt":
             det = f"bound 2*sum(discarded HSV) = {inf['bound']:.3g}"
         else:

@@ -41,15 +41,20 @@ Reduction methods (all return a :class:`ReducedModel` with the same interface):
         equals the true remainder at s = j w_1..j w_m (Eq. 11), then back-substituted to
         R(s) of order r = (i + j)/2 + m. See its docstring for the reading of the order
         relation and for the two equivalent routes (Routh array on num/den, or the same
-        recurrences on the moment/Markov series, which needs no polynomial of G).
+        recurrences on the moment/Markov series, which needs no polynomial of G: the 78-DOF
+        model is reduced directly, without a pre-reduced intermediate model).
+        :func:`reduce_cf_search` chooses i, j and the points (phase crossover kept, peaks,
+        band points) as the stable R with the smallest band error - the CF itself does not
+        guarantee a stable R, and with the seed's two points it often is not.
 ``bt``  :func:`balanced_truncation` -- square-root balanced truncation (Lyapunov gramians by
         :func:`scipy.linalg.solve_continuous_lyapunov`, square-root factors, SVD); Hankel
         singular values and the bound ||G - R||_inf <= 2 sum(discarded sigma).
 ``modal`` :func:`modal_truncation` -- keep the r states of the most dominant (or lowest) modes.
 
-All three need an asymptotically stable full model (every pole with Re < 0): a model with
-rigid-body modes (singular K) or undamped modes is refused with a clear message (the moment
-recurrences need K^-1, the gramians need stability). python-control is not used.
+Balanced and modal truncation need an asymptotically stable full model (every pole with
+Re < 0), the continued fraction a G finite at s = 0 (K nonsingular, for the time moments): a
+model with rigid-body modes (singular K) is refused by all three, an undamped one by bt and
+modal, with a one-line ReductionError. python-control is not used.
 
 :func:`robustness` implements the point of the seed (reduction under parameter variation) and
 :func:`frequency_error` the error measures. Frequencies in Hz unless a name says rad/s.
@@ -76,6 +81,20 @@ RATIONAL_RTOL = 1e-6    # refuse a float num/den less accurate than this on a fr
 class ReductionError(InputError):
     """A reduction cannot be carried out as asked (breakdown, unsupported system, bad
     options); one line naming what to change."""
+
+
+def _one_blas_thread(func):
+    """Run with one BLAS thread: the matrices here are small (hundreds), and on a shared
+    2-core machine two BLAS threads made a 156-state Schur decomposition 50x slower (the
+    same effect the runtime guards against while integrating)."""
+    import functools
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        from threadpoolctl import threadpool_limits
+        with threadpool_limits(limits=1, user_api="blas"):
+            return func(*args, **kwargs)
+    return wrapper
 
 
 # ----------------------------------------------------------------------------------------
@@ -294,6 +313,7 @@ class TransferFunction:
         self._cache["ss"] = (A, B, Cr, np.array([[self.D]]))
         return self._cache["ss"]
 
+    @_one_blas_thread
     def poles(self) -> np.ndarray:
         if "poles" not in self._cache:
             A = self.state_space()[0]
@@ -338,10 +358,11 @@ class TransferFunction:
             bound = float(np.abs(self.c) @ np.abs(x)) + abs(extra)
             return 0.0 if abs(v) <= tol * bound else v
 
-        vec = []
         if kind == "taylor":
             try:
-                lu = sla.lu_factor(self.K)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    lu = sla.lu_factor(self.K)
             except Exception:
                 lu = None
             if lu is None or not np.all(np.isfinite(lu[0])) or \
@@ -435,6 +456,7 @@ class TransferFunction:
         return k
 
     # -- rational form ------------------------------------------------------------------
+    @_one_blas_thread
     def rational(self, exact=None, max_exact_dof=MAX_EXACT_DOF, max_states=MAX_FLOAT_STATES):
         """num/den of G (see module docstring for when this is exact, float or refused)."""
         key = ("rational", exact, max_exact_dof, max_states)
@@ -568,6 +590,7 @@ def _newton_interp(xs, ys):
     return _trim(poly)
 
 
+@_one_blas_thread
 def transfer_function(model, input, output, lin=None, p=None, q0=None) -> TransferFunction:
     """G(s) of a compiled model between an input and an output spec (as for
     :func:`kanegen.analysis.frf`: a model input, ``force:BODY[@X,Y,Z]:AXIS``,
@@ -954,6 +977,7 @@ def _cf_form(tf):
     return _F(float(t0)), nu, False
 
 
+@_one_blas_thread
 def reduce_cf(tf: TransferFunction, order=None, i=None, j=None, match_hz=None, m=None,
               freqs_hz=None, route="auto", scale=None) -> ReducedModel:
     """Continued-fraction reduction with frequency matching (the seed's second note).
@@ -981,8 +1005,9 @@ def reduce_cf(tf: TransferFunction, order=None, i=None, j=None, match_hz=None, m
     i times at 0 and at +-j w_k, i + 2m = 2r - j zeros - so it is identically zero. Hence the
     continued fraction (a Routh-array algorithm) and a linear multipoint-Pade solve define the
     same R, and the properties checked in the tests follow: R reproduces G's time moments
-    t_0..t_{i-1}, its coefficients of s^-1..s^-j about infinity (Markov parameters; j >= the
-    relative degree would force R's as well), and G(j w_k) in magnitude and phase. Stability
+    t_0..t_{i-1}, its coefficients of s^-1..s^-j about infinity (Markov parameters; with
+    j >= rho, G's relative degree, R has relative degree rho too), and G(j w_k) in magnitude
+    and phase. Stability
     of R is *not* guaranteed (a Pade-type property); ``info['stable']`` reports it and a
     warning is issued when R has a pole with Re >= 0.
 
@@ -1081,8 +1106,17 @@ def _cf_coefficients(tf, i, j, scale, route):
     """(h, E, remainder) of the expansion of G (or of G' for G = a0 + s^nu G') in
     p = s / scale; ``remainder(p_k, G(s_k))`` gives F(p_k). Cached on the TransferFunction."""
     key = ("cf", i, j, scale, route)
-    if key in tf._cache:
-        return tf._cache[key]
+    if key not in tf._cache:
+        try:
+            tf._cache[key] = _cf_coefficients_uncached(tf, i, j, scale, route)
+        except ReductionError as exc:
+            tf._cache[key] = exc
+    if isinstance(tf._cache[key], Exception):
+        raise tf._cache[key]
+    return tf._cache[key]
+
+
+def _cf_coefficients_uncached(tf, i, j, scale, route):
     a0, nu, direct = _cf_form(tf)
     shift = 0 if direct else nu
     if route == "routh":
@@ -1105,7 +1139,11 @@ def _cf_coefficients(tf, i, j, scale, route):
     elif route == "series":
         taylor = [Fraction(x) for x in tf._series("taylor", i + shift + 1, scale)]
         taylor = taylor if direct else taylor[shift:]
-        count = i + j + 2 * tf.relative_degree() + 4 + shift
+        # terms needed: the expansions keep the count of known terms except that each E step
+        # uses one, and the first pair about 0 lifts the valuation v0 of G' to 1
+        rho = tf.relative_degree()
+        v0 = rho if direct else (nu if a0 != 0 else rho + nu)
+        count = max(v0 + max(j + 2, v0 + 1) + 2 - shift, 2)
         while True:
             mk = list(tf._series("markov", count, scale))
             if not direct:                 # G' = (G - a0) z^nu
@@ -1125,8 +1163,7 @@ def _cf_coefficients(tf, i, j, scale, route):
             return _cf_remainder_value(g, p, h, E)
     else:
         raise ReductionError(f"unknown route '{route}' (auto, routh, series)")
-    tf._cache[key] = (h, E, remainder)
-    return tf._cache[key]
+    return h, E, remainder
 
 
 def _cf_assemble(tf, order, i, j, match_hz, scale, route, G_at=None):
@@ -1140,13 +1177,13 @@ def _cf_assemble(tf, order, i, j, match_hz, scale, route, G_at=None):
     Gk = tf(1j * w) if G_at is None else np.array([G_at(x) for x in match_hz])
     Fk = [remainder(p, g) for p, g in zip(pk, Gk)]
     TN, TD = _fit_remainder(pk, Fk, m)
-    N, Dn = _back_substitute(h, E, TN, TD)
+    N, Dn = _back_substitute(h, E, TN, TD)   # exact: keeps R's structural zeros exact
     if not direct:                         # R = a0 + p^nu R'
         N = _padd(_pshift(N, nu), _pscale(Dn, a0))
     num_p, den_p = _poly_desc(N), _poly_desc(Dn)
     lead = den_p[0]
     num_p, den_p = num_p / lead, den_p / lead
-    if len(den_p) - 1 != order:
+    if len(den_p) - 1 != order or not np.all(np.isfinite(den_p)):
         raise ReductionError(f"the back-substituted R has order {len(den_p) - 1}, not {order} "
                              "(a degenerate expansion); change i, j or the frequencies")
     A, B, C, Dm = _realize(num_p, den_p)
@@ -1160,6 +1197,7 @@ def _cf_assemble(tf, order, i, j, match_hz, scale, route, G_at=None):
     return R
 
 
+@_one_blas_thread
 def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", max_fill=4,
                      max_m=None):
     """The seed leaves i, j, m and the matching points free; this picks them. Candidates: the
@@ -1171,8 +1209,10 @@ def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", m
     runner-up). Raises ReductionError when no candidate is stable."""
     import itertools
     t0 = time.perf_counter()
+    if not 1 <= order < tf.n_states:
+        raise ReductionError(f"order {order} outside 1..{tf.n_states - 1}")
     f = _default_grid(tf) if freqs_hz is None else np.asarray(freqs_hz, float)
-    a0, nu, direct = _cf_form(tf)
+    _, nu, direct = _cf_form(tf)
     j_need = 0 if direct else nu + (nu % 2)
     peaks = [x for x, k in zip(*_points(tf, f)) if k == "peak"]
     cross = phase_crossovers(tf, _crossover_grid(f))
@@ -1191,7 +1231,7 @@ def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", m
             cache_G[x] = tf(2j * np.pi * x)
         return cache_G[x]
 
-    best, tried, n_stable, results = None, 0, 0, []
+    tried, n_stable, results = 0, 0, []
     top_m = order - j_need // 2 if max_m is None else min(max_m, order - j_need // 2)
     for m in range(len(forced), max(top_m, 0) + 1):
         for extra in itertools.combinations(optional, m - len(forced)):
@@ -1265,6 +1305,7 @@ def _sqrt_factor(P):
     return V * np.sqrt(w)[None, :]
 
 
+@_one_blas_thread
 def hankel_singular_values(tf):
     return _gramian_svd(tf)[2]
 
@@ -1284,6 +1325,7 @@ def _gramian_svd(tf):
     return (As, Bs, Cs, D, w0), (Lp, Lq, U, Vt), s
 
 
+@_one_blas_thread
 def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
     """Square-root balanced truncation. Gramians P, Q from A P + P A^T + B B^T = 0 and
     A^T Q + Q A + C^T C = 0; P = Lp Lp^T, Q = Lq Lq^T; Lq^T Lp = U S V^T (S: Hankel singular
@@ -1311,6 +1353,7 @@ def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
     return R
 
 
+@_one_blas_thread
 def modal_truncation(tf: TransferFunction, order, select="dominance",
                      dc_correction=False) -> ReducedModel:
     """Keep ``order`` states of the modal decomposition G = D + sum_k res_k / (s - lam_k)
@@ -1449,6 +1492,7 @@ def closed_loop_poles(R, k):
     return np.linalg.eigvals(A - k * B @ C / (1 + k * d))
 
 
+@_one_blas_thread
 def robustness(model, input, output, order, parameter, factors=(0.7, 1.0, 1.3),
                methods=METHODS, freqs_hz=None, match_hz=None, p=None, cf_options=None,
                gain_fraction=0.5) -> dict:
@@ -1461,7 +1505,9 @@ def robustness(model, input, output, order, parameter, factors=(0.7, 1.0, 1.3),
     for each method and each value ``factor x nominal`` of ``parameter``:
 
     * ``rereduced_*``: the varied full model G_p is reduced by the method with the same
-      settings (the CF's matching points re-selected on G_p unless ``match_hz`` fixes them) -
+      settings (CF: :func:`reduce_cf` with ``cf_options``/``match_hz``, or, when neither
+      fixes i, j or the points, :func:`reduce_cf_search` on G_p, so the phase crossover and
+      the peaks are those of the varied model) -
       is the method uniformly good across the parameter range? Errors of R_p against G_p
       over the band (:func:`frequency_error`, relative to the peak of |G_p|).
     * ``fixed_*``: the model reduced at the nominal parameters, R_0, against G_p - what a
@@ -1554,10 +1600,15 @@ def robustness(model, input, output, order, parameter, factors=(0.7, 1.0, 1.3),
 
 
 def _reduce_quiet(tf, order, method, cf_options, freqs):
+    """cf: reduce_cf with the given options, or reduce_cf_search when none of match_hz, m,
+    i, j is given."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if method == "cf":
-            return reduce_cf(tf, order, freqs_hz=freqs, **cf_options)
+            opts = {k: v for k, v in (cf_options or {}).items() if v is not None}
+            if any(k in opts for k in ("match_hz", "m", "i", "j")):
+                return reduce_cf(tf, order, freqs_hz=freqs, **opts)
+            return reduce_cf_search(tf, order, freqs, route=opts.get("route", "auto"))
         return reduce(tf, order, method)
 
 

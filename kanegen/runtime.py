@@ -107,8 +107,9 @@ class CompiledModel:
                 out[self.inputs.index(k)] = v(t) if callable(v) else float(v)
             return out
         val = np.asarray(inputs, dtype=float).ravel()
-        if val.size != len(self.inputs):
-            raise InputError(f"expected {len(self.inputs)} input values, got {val.size}")
+        if val.size not in (len(self.inputs), self._n_in):   # _n_in: padded, as returned here
+            raise InputError(f"expected {len(self.inputs)} input values "
+                             f"({', '.join(self.inputs) or 'none'}), got {val.size}")
         out[:val.size] = val
         return out
 

@@ -52,3 +52,18 @@ def test_modes_and_frf_commands(tmp_path, capsys):
     (resp,) = json.loads(capsys.readouterr().out)
     assert len(resp["magnitude"]) == 50 and resp["magnitude"][0] == pytest.approx(1.0, abs=0.3)
     assert main(["frf", "human13", "--input", "ground_acceleration", "--output", "head.z"]) == 1
+
+
+def test_check_ladder_passes_on_bundled_models(capsys):
+    assert main(["check", "double_pendulum", "--reference", "--json"]) == 0
+    rungs = json.loads(capsys.readouterr().out)
+    assert len(rungs) == 5 and all(r["passed"] for r in rungs)
+    energy = next(r for r in rungs if r["check"].startswith("energy"))
+    assert energy["value"] < 1e-8
+
+
+def test_reduce_command(capsys):
+    assert main(["reduce", "human13", "--input", "ground_acceleration", "--output",
+                 "head.acceleration.z", "--order", "6", "--method", "bt", "--json"]) == 0
+    out = capsys.readouterr().out
+    assert "bt" in out or "balanced" in out

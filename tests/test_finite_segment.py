@@ -151,8 +151,8 @@ def test_3d_beam_families(build_model):
     # torsion and extension chains: rigid segments with GJ/l, EA/l springs, closed form
     # w_j = 2 sqrt(k/J) sin(j pi / 2N) for a free-free chain of N equal inertias
     seg_len = L_ROD / 3
-    for name, k, inertia in (("torsion", sec["GJ"] / seg_len,
-                              sec["mass_per_length"] * seg_len * 2 * sec["radius_of_gyration"] ** 2),
+    polar = sec["mass_per_length"] * seg_len * 2 * sec["radius_of_gyration"] ** 2
+    for name, k, inertia in (("torsion", sec["GJ"] / seg_len, polar),
                              ("axial", sec["EA"] / seg_len, sec["mass_per_length"] * seg_len)):
         w = 2 * np.sqrt(k / inertia) * np.sin(np.arange(1, 3) * np.pi / 6)
         np.testing.assert_allclose(2 * np.pi * fam[name], w, rtol=1e-9)

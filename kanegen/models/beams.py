@@ -44,8 +44,8 @@ A tree cannot close a loop, so a support at the tip (x = L) is not part of the r
 :func:`beam_linearize`, which reads the end conditions from the compiled model's description,
 imposes the tip's held transverse translations as exact linear constraints (null-space
 projection) and adds the tip's half-segment springs to ground: 2 EA/l on its axial
-displacement, 2 EI/l (2 GJ/l) on the last segment's absolute bending (torsion) angles. Nonlinear simulation of a model with a supported tip is not available; the
-tip is free there.
+displacement, 2 EI/l (2 GJ/l) on the last segment's absolute bending (torsion) angles.
+Nonlinear simulation of a model with a supported tip is not available; the tip is free there.
 
 ``plane=True`` (default) keeps the beam in the x-z plane (bending about y only, plus axial
 motion); ``plane=False`` gives 3D segments (bending about y and z; torsion about x when GJ is
@@ -288,8 +288,9 @@ def beam_linearize(model, p=None, q0=None, tip=None):
     and its axial one by the tip's half-segment spring 2 EA/l to ground (held exactly when the
     beam has no EA); clamped: as pinned, and the last segment's absolute bending (and torsion)
     angles get the half-segment springs 2 EI/l (2 GJ/l) to ground; guided: only those
-    rotational springs. Each added spring k gets a damper eta k when the beam has eta. Returns the :class:`~kanegen.linear.LinearModel` of
-    ``model.linearize`` for a free tip, else a :class:`ConstrainedLinearModel`.
+    rotational springs. Each added spring k gets a damper eta k when the beam has eta.
+    Returns the :class:`~kanegen.linear.LinearModel` of ``model.linearize`` for a free tip,
+    else a :class:`ConstrainedLinearModel`.
     """
     import scipy.linalg as sla
     info = beam_info(model)
@@ -369,7 +370,7 @@ def beam_frequencies(lin, rigid_rel_tol=1e-6, cluster_rel_tol=1e-7) -> dict:
         cl = phi[:, rigid]
         for name in FAMILIES:
             S = cl[fam == name]
-            by_family[name] = int(np.sum(sla_eigvals(S.T @ S, cl.T @ cl) > 0.5))
+            by_family[name] = int(np.sum(_family_weights(S.T @ S, cl.T @ cl) > 0.5))
     idx = np.flatnonzero(~rigid)
     i = 0
     while i < len(idx):
@@ -380,7 +381,7 @@ def beam_frequencies(lin, rigid_rel_tol=1e-6, cluster_rel_tol=1e-7) -> dict:
         Gm = cl.T @ cl
         for name in FAMILIES:
             S = cl[fam == name]
-            w = sla_eigvals(S.T @ S, Gm)
+            w = _family_weights(S.T @ S, Gm)
             out[name] += [float(np.mean(f[idx[i:j]]))] * int(np.sum(w > 0.5))
         i = j
     res = {k: np.array(v) for k, v in out.items()}
@@ -388,7 +389,8 @@ def beam_frequencies(lin, rigid_rel_tol=1e-6, cluster_rel_tol=1e-7) -> dict:
     return res
 
 
-def sla_eigvals(A, B):
+def _family_weights(A, B):
+    """Eigenvalues of A v = w B v: the share of a family in each mode of a cluster."""
     import scipy.linalg as sla
     return np.real(sla.eigh(0.5 * (A + A.T), 0.5 * (B + B.T), eigvals_only=True))
 

@@ -7,7 +7,9 @@ print, the seed's impulse test and the ISO 2631-1 weighted accelerations.
 Models compared (all from kanegen/models/human13.toml, same masses, inertias and Table 5):
   trunk_chain  the 5 trunk segments, vertical translations only (the reference's check);
   human13      the 78-DOF tree as the seed's arrays give it (legs hang on the pelvis);
-  legs_on_seat the same tree with the thighs carried by the seat instead of the pelvis.
+  legs_on_seat the same tree with the thighs carried by the seat instead of the pelvis;
+  limbs_supported  thighs on the seat and upper arms on armrests: the trunk alone on the
+               seat spring, as in the seed's vertical analysis.
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ def main():
     print("|---|---|---|---|---|")
     curves = {}
     models = {}
-    for kind in ("trunk_chain", "human13", "legs_on_seat"):
+    for kind in ("trunk_chain", "human13", "legs_on_seat", "limbs_supported"):
         model = load_variant(kind, work)
         models[kind] = model
         H, lin = transmissibility(model, f)
@@ -72,10 +74,11 @@ def main():
 
     # sensitivity of the peaks to what the seed does not print
     base = models["human13"]
-    print("## Sensitivity of the human13 peaks to unprinted values\n")
+    print("## Sensitivity of the human13 peaks to doubtful and unprinted values\n")
     print("| parameter | value | main peak Hz | main peak | peaks 0.5-3 Hz (Hz: value) |")
     print("|---|---|---|---|---|")
-    sweeps = {"k_seat_r": [250.0, 500.0, 2000.0, 8000.0], "k_lumbar_r": [525.0, 4200.0],
+    sweeps = {"I_center_torso_y": [0.0189], "I_head_x": [0.248], "cg_head_z": [0.0028],
+              "k_seat_r": [250.0, 500.0, 2000.0, 8000.0], "k_lumbar_r": [525.0, 4200.0],
               "k_hip_z": [2.5e4, 4e5], "c_seat_r": [2.0, 50.0], "k_seat_z": [40000.0, 60000.0]}
     sens_rows = []
     for name, values in sweeps.items():

@@ -40,3 +40,15 @@ def test_full_tree_regression():
     assert main == pytest.approx(3.58, abs=0.05)
     md = modes(lin)
     assert md.frequencies_hz[0] == pytest.approx(0.97, abs=0.01)    # trunk pitch on the seat
+
+
+def test_full_tree_with_supported_limbs_meets_the_seed_window(build_model):
+    """78 DOF, thighs on the seat and arms on armrests (the Table 5 seat spring carries the
+    trunk alone): main peak within 10 % of 4.85 Hz and between 1.5 and 2.5."""
+    model = build_model(variant_text("limbs_supported"), "human13_limbs_supported")
+    assert model.n == 78
+    f = np.linspace(0.5, 20, 800)
+    H = frf(model, f, "ground_acceleration", "head@0.006,0,0.028.acceleration.z")
+    fp, peak = max(H.peaks(3), key=lambda x: x[1])
+    assert abs(fp / 4.85 - 1) < 0.10 and 1.5 < peak < 2.5
+    assert fp == pytest.approx(4.55, abs=0.05) and peak == pytest.approx(2.16, abs=0.05)

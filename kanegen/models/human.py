@@ -5,6 +5,9 @@
 * ``human13`` -- the bundled model (the seed's tree: legs on the pelvis, arms on the upper torso);
 * ``legs_on_seat`` -- the thighs carried by the seat (ground) instead of the pelvis, the
   posture of a seated subject whose thighs rest on the cushion;
+* ``limbs_supported`` -- thighs carried by the seat and upper arms by armrests (both on the
+  ground), so the Table 5 seat spring carries the trunk alone, as in the seed's vertical
+  analysis;
 * ``trunk_chain`` -- the five trunk segments with vertical translations only, stacked on one
   vertical line (the 5-DOF chain of ../shared/reference, limbs omitted).
 """
@@ -15,7 +18,7 @@ import re
 from . import model_path
 
 TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
-VARIANTS = ("human13", "legs_on_seat", "trunk_chain")
+VARIANTS = ("human13", "legs_on_seat", "limbs_supported", "trunk_chain")
 
 
 def variant_text(kind: str) -> str:
@@ -23,11 +26,14 @@ def variant_text(kind: str) -> str:
     text = model_path("human13").read_text()
     if kind == "human13":
         return text
-    if kind == "legs_on_seat":
-        text = text.replace('name = "human13"', 'name = "human13_legs_on_seat"')
+    if kind in ("legs_on_seat", "limbs_supported"):
+        text = text.replace('name = "human13"', f'name = "human13_{kind}"')
         for side in ("a", "b"):
             text = text.replace(f'name = "upper_leg_{side}"\nparent = "lower_torso"',
                                 f'name = "upper_leg_{side}"\nparent = "ground"')
+            if kind == "limbs_supported":
+                text = text.replace(f'name = "upper_arm_{side}"\nparent = "upper_torso"',
+                                    f'name = "upper_arm_{side}"\nparent = "ground"')
         return text
     if kind == "trunk_chain":
         text = text.replace('name = "human13"', 'name = "human13_trunk_chain"')

@@ -285,6 +285,41 @@ def _ground_direction(model, lin):
 # ----------------------------------------------------------------------------------------
 # time responses and spectra
 # ----------------------------------------------------------------------------------------
+def time_response(model, t, input, output, kind="step", lin: LinearModel | None = None, p=None):
+    """Unit step or unit impulse response of the linear model, input -> output (same specs as
+    :func:`frf`), at times t (s) from rest at the equilibrium. Returns the output samples.
+
+    Exact for the linear model: the state-space solution by the matrix exponential
+    (scipy.signal), not a numerical integration."""
+    from scipy import signal
+    if kind not in ("step", "impulse"):
+        raise InputError(f"kind must be 'step' or 'impulse', got {kind!r}")
+    lin = lin or model.linearize(p=p)
+    ground_dir = _ground_direction(model, lin)
+    inp = resolve_input(model, lin, input, p)
+    out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
+    n = lin.n
+    Minv = np.linalg.inv(lin.M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ lin.K, -Minv @ lin.C]])
+    B = np.concatenate([np.zeros(n), Minv @ inp.vector])[:, None]
+    if out.order == 0:
+        C, D = np.concatenate([out.vector, np.zeros(n)]), 0.0
+    elif out.order == 1:
+        C, D = np.concatenate([np.zeros(n), out.vector]), 0.0
+    else:  # acceleration: c . qdd = c . (A x + B w)[n:]
+        C, D = (out.vector @ A[n:]), float(out.vector @ B[n:, 0]) + out.ground_feedthrough
+    sys = signal.StateSpace(A, B, C[None, :], np.array([[D]]))
+    t = np.asarray(t, dtype=float)
+    if kind == "step":
+        _, y = signal.step(sys, T=t)
+    else:
+        if D != 0.0:
+            raise InputError("the impulse response of an output with direct feedthrough "
+                             "contains a Dirac impulse; use a displacement or velocity output")
+        _, y = signal.impulse(sys, T=t)
+    return np.asarray(y, dtype=float)
+
+
 def spectrum(t, y, window=None):
     """One-sided amplitude spectrum of a uniformly sampled signal: (f Hz, |Y| in signal units,
     scaled so a sine of amplitude A gives A)."""

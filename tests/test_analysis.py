@@ -109,3 +109,17 @@ def test_bad_frf_channels(sdof):
         frf(sdof, [1.0], "shakr", "mass_tz")
     with pytest.raises(InputError, match="unknown body 'mas'"):
         frf(sdof, [1.0], "shaker", "mas.acceleration.z")
+
+
+def test_step_and_impulse_responses_closed_form(sdof):
+    from kanegen.analysis import time_response
+    m, k, c = 4.0, 6000.0, 30.0
+    wn, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
+    wd = wn * np.sqrt(1 - zeta ** 2)
+    t = np.linspace(0, 1, 501)
+    step = time_response(sdof, t, "shaker", "mass_tz", kind="step")
+    exact = (1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))) / k
+    np.testing.assert_allclose(step, exact, atol=1e-9 * np.abs(exact).max())
+    imp = time_response(sdof, t, "shaker", "mass_tz", kind="impulse")
+    np.testing.assert_allclose(imp, np.exp(-zeta * wn * t) * np.sin(wd * t) / (m * wd),
+                               atol=1e-9 / (m * wd))

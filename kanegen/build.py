@@ -104,7 +104,9 @@ def load(name_or_path, out_dir=None, rebuild=False):
         from .codegen import generate
         from .model import read_model
         model = read_model(target)
-        out = Path(out_dir) if out_dir else cache_root() / "generated"
+        # keyed on the model file's hash: two different files naming the same model never
+        # overwrite each other's sources
+        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
         folder = generate(model, out)
         return CompiledModel(import_extension(build_folder(folder), model.name))
     if target.is_dir():

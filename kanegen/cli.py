@@ -69,7 +69,8 @@ def cmd_build(args):
     else:
         model = read_model(_model_arg(args.model))
         from .build import cache_root
-        folder = generate(model, Path(args.out) if args.out else cache_root() / "generated")
+        folder = generate(model, Path(args.out) if args.out
+                          else cache_root() / "generated" / model.source_hash[:16])
     so = build_folder(folder)
     print(json.dumps({"folder": str(folder), "extension": str(so)}) if args.json else f"built {so}")
 

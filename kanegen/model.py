@@ -742,6 +742,8 @@ def to_toml(data: dict) -> str:
                     else:
                         lines.append(f"{kk} = {scalar(vv)}")
                 for kk, vv in sub.items():
+                    if not vv:
+                        continue   # an empty table needs no header
                     lines.append(f"[{k}.{kk}]")
                     lines += [f"{c} = {scalar(s)}" for c, s in vv.items()]
     return "\n".join(lines) + "\n"

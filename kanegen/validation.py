@@ -184,7 +184,7 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
     returns ({channel: model samples}, simulation result).
 
     The initial state of the measured coordinates is estimated from the data: first from a
-    quadratic through the first samples, then (``fit_initial``) refined by one Gauss-Newton
+    quadratic through the first samples, then (``fit_initial``) refined by up to three Gauss-Newton
     step on the whole record -- a finite difference of noisy samples would start the model
     with a wrong rate, whose lightly damped transient then pollutes the whole comparison.
     """
@@ -194,7 +194,7 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
         inputs = {k: (lambda tk, v=v: float(np.interp(tk, t, v))) for k, v in data.inputs.items()}
     pv = model.param_vector(params)
     x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
-    k = max(5, min(25, len(t) // 20))
+    k = 7   # a local fit: over a longer window a quadratic no longer follows an oscillation
     measured = []
     for name, v in data.channels.items():
         if name in model.coordinates:
@@ -203,7 +203,7 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
             x0[i], x0[model.n + i] = c0, c1
             measured += [i, model.n + i]
     out, res = _channels_from(model, data, pv, inputs, linear, x0)
-    if fit_initial and measured and len(measured) <= 12:
+    for _ in range(3 if fit_initial and measured and len(measured) <= 12 else 0):
         r0 = _stack(out, data)
         scale = np.array([max(np.std(data.channels[model.coordinates[j % model.n]]), 1e-9)
                           * (1.0 if j < model.n else 2 * np.pi / max(t[-1] - t[0], 1e-9) * 10)
@@ -218,8 +218,12 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
         x1 = x0.copy()
         x1[measured] += step
         out1, res1 = _channels_from(model, data, pv, inputs, linear, x1)
-        if np.sum(_stack(out1, data) ** 2) < np.sum(r0 ** 2):
-            out, res = out1, res1
+        gain = np.sum(r0 ** 2) - np.sum(_stack(out1, data) ** 2)
+        if gain <= 0:
+            break
+        out, res, x0 = out1, res1, x1
+        if gain < 1e-6 * np.sum(r0 ** 2):
+            break
     return out, res
 
 

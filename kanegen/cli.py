@@ -254,6 +254,36 @@ def cmd_check(args):
                            f"model '{model.name}'")
 
 
+def cmd_diagnose(args):
+    from .diagnose import CANDIDATES, apply_candidate, diagnose
+    cands = args.candidates.split(",") if args.candidates else None
+    for cnd in cands or []:
+        if cnd not in CANDIDATES:
+            from .errors import did_you_mean
+            raise KanegenError(f"unknown candidate effect '{cnd}'"
+                               f"{did_you_mean(cnd, CANDIDATES)}; candidates: "
+                               f"{', '.join(CANDIDATES)}")
+    unc = args.uncertain.split(",") if args.uncertain is not None and args.uncertain else (
+        [] if args.uncertain == "" else None)
+    d = diagnose(_model_arg(args.model), args.data, candidates=cands, uncertain=unc,
+                 pairs=not args.no_pairs)
+    written = None
+    if args.apply:
+        model_path = Path(_model_arg(args.model))
+        out = Path(args.out) if args.out else model_path.with_name(
+            f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
+        written = apply_candidate(d, out, overwrite=args.force)
+    if args.json:
+        out = d.to_dict()
+        if written:
+            out["applied"] = str(written)
+        print(json.dumps(out, indent=1))
+    else:
+        print(d.summary())
+        if written:
+            print(f"wrote {written}; compare it with: kanegen compare {written} {args.data}")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -314,6 +344,21 @@ def build_parser():
     c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_compare)
+    d = sub.add_parser("diagnose", help="which physical effect is missing: add, fit, rank")
+    d.add_argument("model", help="model TOML file")
+    d.add_argument("data", help="time-domain measurement CSV (t,<channel>,...)")
+    d.add_argument("--candidates", help="comma-separated effects to try (default: all the model "
+                                        "lacks)")
+    d.add_argument("--uncertain", help="comma-separated parameters refitted with each candidate "
+                                       "(default: joint spring and damper parameters; '' none)")
+    d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
+    d.add_argument("--apply", action="store_true",
+                   help="write a new model file with the best candidate and its fitted values")
+    d.add_argument("--out", help="file for --apply (default MODEL_<effect>.toml; never the "
+                                 "model file itself)")
+    d.add_argument("--force", action="store_true", help="let --apply overwrite --out")
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(func=cmd_diagnose)
     k = sub.add_parser("check", help="verification ladder: mass matrix, Jacobian, energy "
                                      "balance, linear vs nonlinear, optional SymPy reference")
     k.add_argument("model", help="bundled model name or model TOML file")

@@ -100,3 +100,13 @@ def test_diagnose_cli_json(build_model, workdir, capsys):
     assert set(out) >= {"baseline", "failures", "candidates", "adequate"}
     assert out["candidates"][0]["effect"] == "coulomb_friction"
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--candidates", "frict"]) == 1
+
+
+def test_hidden_viscous_damping(build_model, workdir):
+    (workdir / "osc_undamped.toml").write_text(BASE.replace(', damping = "c"', ""))
+    data = measure(build_model, workdir, "damping", params={"c": 12.0})
+    d = diagnose(workdir / "osc_undamped.toml", data, cache_dir=workdir / "cache", pairs=False)
+    best = d.candidates[0]
+    assert best.effect == "viscous_damping"
+    assert best.parameters["c_cart_tx"] == pytest.approx(12.0, rel=0.05)
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3

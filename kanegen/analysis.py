@@ -115,17 +115,34 @@ def _normalise(shapes):
 _POINT = r"(?P<body>[A-Za-z_][A-Za-z0-9_]*)(?:@(?P<point>[-+0-9.eE]+,[-+0-9.eE]+,[-+0-9.eE]+))?"
 
 
-def point_jacobian(model, body, point, q0, p=None, t=0.0) -> np.ndarray:
-    """d(position of a body point)/dq at q0 (3 x n, ground axes): exact, from the point's
-    velocity with unit coordinate rates (velocity is linear in u)."""
+def _unit_rate_jacobian(model, read, q0, p=None, t=0.0) -> np.ndarray:
+    """d(read(states))/du at q0 (3 x n): ``read`` takes the kanegen body states or point
+    velocity for given speeds; velocities are linear in u, so unit rates give exact columns
+    (the value at u = 0, from prescribed motions, is subtracted)."""
     n = model.n
     J = np.empty((3, n))
-    v0 = model.body_point(body, point, q0, np.zeros(n), None, t, p)["velocity"]
+    v0 = read(np.zeros(n))
     for j in range(n):
         u = np.zeros(n)
         u[j] = 1.0
-        J[:, j] = model.body_point(body, point, q0, u, None, t, p)["velocity"] - v0
+        J[:, j] = read(u) - v0
     return J
+
+
+def point_jacobian(model, body, point, q0, p=None, t=0.0) -> np.ndarray:
+    """d(position of a body point)/dq at q0 (3 x n, ground axes): exact, from the point's
+    velocity with unit coordinate rates (velocity is linear in u)."""
+    return _unit_rate_jacobian(
+        model, lambda u: model.body_point(body, point, q0, u, None, t, p)["velocity"], q0, p, t)
+
+
+def _body_and_point(model, m, spec, role):
+    body = m["body"]
+    if body not in model.bodies:
+        raise InputError(f"unknown body '{body}'{did_you_mean(body, model.bodies)} in {role} "
+                         f"'{spec}'")
+    point = [float(v) for v in m["point"].split(",")] if m["point"] else [0.0, 0.0, 0.0]
+    return body, point
 
 
 @dataclass
@@ -151,25 +168,16 @@ def resolve_input(model, lin: LinearModel, spec: str, p=None) -> Channel:
         raise InputError(f"unknown input '{spec}'{did_you_mean(spec, lin.inputs)}; expected one "
                          f"of {', '.join(lin.inputs) or '(no model inputs)'}, "
                          "force:BODY[@X,Y,Z]:AXIS or torque:BODY:AXIS")
-    body = m["body"]
-    if body not in model.bodies:
-        raise InputError(f"unknown body '{body}'{did_you_mean(body, model.bodies)} in input "
-                         f"'{spec}'")
-    point = [float(v) for v in m["point"].split(",")] if m["point"] else [0.0, 0.0, 0.0]
+    body, point = _body_and_point(model, m, spec, "input")
     axis = AXIS[m["axis"]]
     if m["kind"] == "force":
         J = point_jacobian(model, body, point, lin.q0, p)
         return Channel(spec, J[axis].copy(), unit="N")
     # torque: generalized force = partial angular velocities . torque
-    n = model.n
-    b = np.empty(n)
     k = model.bodies.index(body)
-    w0 = model.body_states(lin.q0, np.zeros(n), p=p)["angular_velocity"][k]
-    for j in range(n):
-        u = np.zeros(n)
-        u[j] = 1.0
-        b[j] = model.body_states(lin.q0, u, p=p)["angular_velocity"][k][axis] - w0[axis]
-    return Channel(spec, b, unit="N m")
+    J = _unit_rate_jacobian(
+        model, lambda u: model.body_states(lin.q0, u, p=p)["angular_velocity"][k], lin.q0, p)
+    return Channel(spec, J[axis].copy(), unit="N m")
 
 
 _ORDERS = {"displacement": 0, "velocity": 1, "acceleration": 2}
@@ -190,11 +198,7 @@ def resolve_output(model, lin: LinearModel, spec: str, p=None, ground_direction=
         raise InputError(f"unknown output '{spec}'{did_you_mean(spec, lin.coordinates)}; expected "
                          "a coordinate (optionally .velocity/.acceleration) or "
                          "BODY[@X,Y,Z].displacement|velocity|acceleration.x|y|z")
-    body = m["body"]
-    if body not in model.bodies:
-        raise InputError(f"unknown body '{body}'{did_you_mean(body, model.bodies)} in output "
-                         f"'{spec}'")
-    point = [float(v) for v in m["point"].split(",")] if m["point"] else [0.0, 0.0, 0.0]
+    body, point = _body_and_point(model, m, spec, "output")
     axis = AXIS[m["axis"]]
     J = point_jacobian(model, body, point, lin.q0, p)
     order = _ORDERS[m["q"]]

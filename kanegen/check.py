@@ -28,6 +28,12 @@ class Rung:
     detail: str = ""
 
 
+def _lowest_frequency(lin) -> float:
+    """Lowest non-zero undamped natural frequency (Hz), 1 Hz if there is none."""
+    f = np.sort(lin.undamped_modes()[0])
+    return float(f[f > 1e-6][0]) if np.any(f > 1e-6) else 1.0
+
+
 def _random_state(model, rng, scale=0.3):
     q0 = model.equilibrium()
     return q0 + scale * rng.normal(size=model.n), scale * rng.normal(size=model.n)
@@ -64,13 +70,15 @@ def check(model, reference_description=None, seed=0) -> list:
                       f"largest relative difference {err:.1e} over {len(cols)} columns"))
     # 3. energy balance
     has_prescribed = any(k in model.kinds for k in ("euler", "centrifugal", "coriolis"))
+    lin = model.linearize()
+    f_low = _lowest_frequency(lin)
     if has_prescribed:
         rungs.append(Rung("energy balance", True, 0.0, 0.0,
                           "skipped: prescribed motions exchange energy with the drive"))
     else:
-        rungs.append(_energy_rung(model, rng))
+        rungs.append(_energy_rung(model, rng, f_low))
     # 4. linear vs nonlinear at small amplitude
-    rungs.append(_small_amplitude_rung(model, rng))
+    rungs.append(_small_amplitude_rung(model, rng, lin, f_low))
     # 5. SymPy KanesMethod
     if reference_description is not None:
         from .reference import lambdified
@@ -89,11 +97,8 @@ def check(model, reference_description=None, seed=0) -> list:
     return rungs
 
 
-def _energy_rung(model, rng):
+def _energy_rung(model, rng, f_low):
     from scipy.integrate import solve_ivp
-    lin = model.linearize()
-    f = np.sort(lin.undamped_modes()[0])
-    f_low = f[f > 1e-6][0] if np.any(f > 1e-6) else 1.0
     t_end = min(3.0 / f_low, 3.0)
     q, u = _random_state(model, rng, 0.05)
     n = model.n
@@ -119,11 +124,8 @@ def _energy_rung(model, rng):
                 f"largest imbalance {err:.1e} of the energy exchanged over {t_end:.3g} s")
 
 
-def _small_amplitude_rung(model, rng):
+def _small_amplitude_rung(model, rng, lin, f_low):
     from .runtime import simulate
-    lin = model.linearize()
-    f = np.sort(lin.undamped_modes()[0])
-    f_low = f[f > 1e-6][0] if np.any(f > 1e-6) else 1.0
     t_end = min(2.0 / f_low, 3.0)
     t = np.linspace(0, t_end, 201)
     direction = rng.normal(size=model.n)

@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import BuildError, KanegenError
+from .errors import KanegenError
 
 
 def _model_arg(value: str):
@@ -379,10 +379,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except BuildError as exc:
-        print(f"kanegen: error: {exc}", file=sys.stderr)
-        return 1
-    except KanegenError as exc:
+    except KanegenError as exc:   # BuildError included: its text carries the compiler output
         print(f"kanegen: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

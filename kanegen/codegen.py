@@ -316,13 +316,6 @@ def render(eqs: KaneEquations) -> dict:
                                              v=", ".join(repr(x) for x in law.table_v))
         input_laws += sn["input_law"].substitute(
             index=i, name=lname, call=_law_call(law, sn, pr_real, "t", "d1", "d2", lname))
-    for b in model.bodies:
-        for d in b.dofs:
-            if d.prescribed is not None and d.prescribed.kind == "table":
-                law = d.prescribed
-                tables += sn["table"].substitute(table=d.name, n=len(law.table_t),
-                                                 t=", ".join(repr(x) for x in law.table_t),
-                                                 v=", ".join(repr(x) for x in law.table_v))
 
     # breakpoints of the input laws (pulse edges, sweep ends, table samples)
     bp_lines, n_break, bp_exprs = "", 0, []

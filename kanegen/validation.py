@@ -131,7 +131,7 @@ def read_measurement(path, model) -> Measurement:
         for name, parts in names.items():
             if set(parts) != {"re", "im"}:
                 raise _fail(src, "needs both .re and .im columns", name, 1)
-            out, inp = frf_channel(model, name, src)
+            frf_channel(model, name, src)   # checks the output and input names
             channels[name] = parts["re"] + 1j * parts["im"]
         if np.any(x < 0):
             raise _fail(src, "frequencies must be >= 0 Hz", "f")

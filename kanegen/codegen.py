@@ -26,6 +26,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from . import __version__
+from .elastic import RodEquations, rod_metadata
 from .kane import FORCE_KINDS, KaneEquations, derive
 from .kinematics import coordinate_symbols
 from .model import ModelDescription
@@ -148,8 +149,61 @@ def _law_text(law) -> str:
     return f"{law.kind}(" + ", ".join(f"{k}={v}" for k, v in law.args.items()) + ")"
 
 
-def render(eqs: KaneEquations) -> dict:
+def _used(exprs) -> set:
+    """Names of the symbols the expressions use."""
+    syms = set()
+    for e in exprs:
+        syms |= {s.name for s in sp.sympify(e).free_symbols}
+    return syms
+
+
+def _input_blocks(model, sn, pr_real, param_locals):
+    """C text of the input laws, their tables and breakpoints (shared by both model kinds)."""
+    gm, used = model.ground_motion, _used
+    # --- input laws and tables ----------------------------------------------------------
+    laws = [(ld.name, ld.law) for ld in model.loads]
+    if gm:
+        laws.append(("ground_acceleration", gm.law))
+    tables, input_laws = "", ""
+    law_exprs = [a for _, law in laws for a in law.args.values()]
+    used_in = used(law_exprs)
+    input_laws += param_locals(used_in)
+    for i, (lname, law) in enumerate(laws):
+        if law.kind == "table":
+            tables += sn["table"].substitute(table=lname, n=len(law.table_t),
+                                             t=", ".join(repr(x) for x in law.table_t),
+                                             v=", ".join(repr(x) for x in law.table_v))
+        input_laws += sn["input_law"].substitute(
+            index=i, name=lname, call=_law_call(law, sn, pr_real, "t", "d1", "d2", lname))
+
+    # breakpoints of the input laws (pulse edges, sweep ends, table samples)
+    bp_lines, n_break, bp_exprs = "", 0, []
+    for lname, law in laws:
+        times = []
+        if law.kind == "pulse":
+            times = [law.args["start"], law.args["start"] + law.args["duration"]]
+        elif law.kind == "sweep":
+            times = [law.args["start"], law.args["start"] + law.args["duration"]]
+        elif law.kind == "table":
+            times = [sp.Float(x) for x in law.table_t]
+        for tt in times:
+            bp_exprs.append(tt)
+            bp_lines += sn["assign"].substitute(lhs="out[n++]", expr=pr_real.doprint(tt))
+            n_break += 1
+    used_bp = used(bp_exprs)
+    bp_lines = param_locals(used_bp) + bp_lines
+
+    return tables, input_laws, bp_lines, n_break
+
+
+def _includes(name: str, public: str) -> str:
+    return (f'#include "kg_tree.h"\n#include "{name}_model.h"\n#include "{public}"')
+
+
+def render(eqs) -> dict:
     """All generated files of one model as {file name: text}."""
+    if isinstance(eqs, RodEquations):
+        return render_rods(eqs)
     model, topo = eqs.model, eqs.topology
     name = model.name
     sn = _snippets()
@@ -301,38 +355,7 @@ def render(eqs: KaneEquations) -> dict:
     used_b = used(base_exprs)
     param_locals_b = param_locals(used_b)
 
-    # --- input laws and tables ----------------------------------------------------------
-    laws = [(ld.name, ld.law) for ld in model.loads]
-    if gm:
-        laws.append(("ground_acceleration", gm.law))
-    tables, input_laws = "", ""
-    law_exprs = [a for _, law in laws for a in law.args.values()]
-    used_in = used(law_exprs)
-    input_laws += param_locals(used_in)
-    for i, (lname, law) in enumerate(laws):
-        if law.kind == "table":
-            tables += sn["table"].substitute(table=lname, n=len(law.table_t),
-                                             t=", ".join(repr(x) for x in law.table_t),
-                                             v=", ".join(repr(x) for x in law.table_v))
-        input_laws += sn["input_law"].substitute(
-            index=i, name=lname, call=_law_call(law, sn, pr_real, "t", "d1", "d2", lname))
-
-    # breakpoints of the input laws (pulse edges, sweep ends, table samples)
-    bp_lines, n_break, bp_exprs = "", 0, []
-    for lname, law in laws:
-        times = []
-        if law.kind == "pulse":
-            times = [law.args["start"], law.args["start"] + law.args["duration"]]
-        elif law.kind == "sweep":
-            times = [law.args["start"], law.args["start"] + law.args["duration"]]
-        elif law.kind == "table":
-            times = [sp.Float(x) for x in law.table_t]
-        for tt in times:
-            bp_exprs.append(tt)
-            bp_lines += sn["assign"].substitute(lhs="out[n++]", expr=pr_real.doprint(tt))
-            n_break += 1
-    used_bp = used(bp_exprs)
-    bp_lines = param_locals(used_bp) + bp_lines
+    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real, param_locals)
 
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
@@ -358,7 +381,8 @@ def render(eqs: KaneEquations) -> dict:
         dof_count=", ".join(map(str, topo.dof_count)),
         dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
-        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines)
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines,
+        kernel_includes=_includes(name, "kg_equations.h"))
     for fname in TEMPLATE_FILES:
         files[fname] = _load(fname)
     metadata = _metadata(eqs)
@@ -479,3 +503,154 @@ def code_hash(folder) -> str:
                 and path.name != "_kernels.c"):  # _kernels.c is Cython's output, not ours
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------------------
+# Explicit equations (elastic rods, kanegen.elastic)
+# ----------------------------------------------------------------------------------------
+ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_laws.h")
+
+
+def render_rods(eqs: RodEquations) -> dict:
+    """Generated files of a rod model: the same driver, wrapper and package as a rigid model,
+    with the explicit model header ``rod_model.h.tmpl`` and ``kg_explicit.h``."""
+    model, topo = eqs.model, eqs.topology
+    name = model.name
+    sn = _snippets()
+    params = list(model.parameters)
+    pr = KanegenCPrinter(params)
+    pr_real = KanegenCPrinter(params, real=True)
+    header = _header_lines(model, eqs)
+    cidx = {c: i for i, c in enumerate(eqs.coordinates)}
+    n = eqs.n
+
+    def param_locals(names):
+        return "".join(sn["parameter_local"].substitute(
+            name=p, index=i, unit=model.units.get(p, "") or "parameter")
+            for i, p in enumerate(params) if p in names)
+
+    def locals_for(exprs, accelerations=False):
+        names = _used(exprs)
+        presc = ""
+        for cname, law in eqs.prescribed:
+            q, u, ud = coordinate_symbols(cname)
+            if {q.name, u.name, ud.name} & names:
+                names |= _used(law.args.values())
+                call = _law_call(law, sn, pr_real, "t", f"u_{cname}", f"ud_{cname}")
+                presc += sn["rod_prescribed_local"].substitute(name=cname, call=call,
+                                                               law=_law_text(law))
+        text = param_locals(names) + presc
+        for c in eqs.coordinates:
+            q, u, ud = coordinate_symbols(c)
+            if q.name in names:
+                text += sn["coordinate_local"].substitute(name=c, index=cidx[c])
+            if u.name in names:
+                text += sn["speed_local"].substitute(name=c, index=cidx[c])
+            if accelerations and ud.name in names:
+                text += sn["acceleration_local"].substitute(name=c, index=cidx[c])
+        return text
+
+    def body(exprs, targets, accelerations=False):
+        """Locals, CSE lines and assignments ``target = expr`` for one C function."""
+        keep = [(t, e) for t, e in zip(targets, exprs) if e != 0]
+        lines, reduced, _ = _cse_block([e for _, e in keep], pr, sn)
+        text = locals_for([e for _, e in keep], accelerations) + "".join(lines)
+        for (t, _), e in zip(keep, reduced):
+            text += sn["assign"].substitute(lhs=t, expr=pr.doprint(e))
+        return text
+
+    mass_keys = sorted(eqs.mass_matrix)
+    mass_body = body([eqs.mass_matrix[k] for k in mass_keys],
+                     [f"M[{r * n + s}]" for r, s in mass_keys])
+    for r, s in mass_keys:
+        if r != s:
+            mass_body += sn["assign"].substitute(lhs=f"M[{s * n + r}]", expr=f"M[{r * n + s}]")
+    f_exprs, f_targets = [], []
+    for k, kind in enumerate(eqs.kinds):
+        for r, e in enumerate(eqs.forcing[kind]):
+            f_exprs.append(e)
+            f_targets.append(f"terms[{k * n + r}]")
+    forcing_body = body(f_exprs, f_targets)
+    s_exprs, s_targets = [], []
+    for i, (pos, R, vel, acc) in enumerate(eqs.body_states):
+        for arr, vals in (("pos", pos), ("R", R), ("vel", vel), ("acc", acc)):
+            for a, e in enumerate(vals):
+                s_exprs.append(e)
+                s_targets.append(f"{arr}[{i}][{a}]")
+    states_zero = "".join(sn["assign"].substitute(lhs=t, expr="0")
+                          for t, e in zip(s_targets, s_exprs) if e == 0)
+    states_body = states_zero + body(s_exprs, s_targets, accelerations=True)
+    energy_body = "".join(sn["assign"].substitute(lhs=f"out[{i}]", expr="0")
+                          for i, e in enumerate(eqs.energy) if e == 0)
+    energy_body += body(list(eqs.energy), [f"out[{i}]" for i in range(3)])
+
+    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real, param_locals)
+    hdr_c = "\n".join(f" * {h}" for h in header)
+    subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
+    files = {}
+    files[f"{name}_model.h"] = Template(_load("rod_model.h.tmpl")).substitute(
+        subs, mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
+        energy_body=energy_body)
+    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
+    files[f"{name}.c"] = Template(_load("model.c.tmpl")).substitute(
+        subs, n_bodies=topo.n_bodies, n_coordinates=n, n_parameters=max(len(params), 1),
+        n_inputs_alloc=max(len(model.inputs), 1), n_kinds=len(eqs.kinds), single_pass=0,
+        kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
+        parent=", ".join(str(p - 1) for p in topo.lower_body),
+        dof_start=", ".join(map(str, topo.dof_start)),
+        dof_count=", ".join(map(str, topo.dof_count)),
+        dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
+        input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines,
+        kernel_includes=_includes(name, "kg_explicit.h"))
+    for fname in ROD_TEMPLATE_FILES:
+        files[fname] = _load(fname)
+    metadata = _metadata(eqs)
+    metadata["rods"] = rod_metadata(eqs)
+    hdr_py = "\n".join(f"# {h}" for h in header)
+    files["_kernels.pyx"] = Template(_load("kernels.pyx.tmpl")).substitute(
+        subs, header_py=hdr_py, metadata=_py_literal(metadata))
+    files["__init__.py"] = Template(_load("package_init.py.tmpl")).substitute(
+        subs, header_py=hdr_py, description=model.description or f"Model {name}.")
+    files["equations.txt"] = Template(_load("equations.txt.tmpl")).substitute(
+        subs, header_txt="\n".join(f"# {h}" for h in header), body=rod_listing(eqs))
+    return files
+
+
+def rod_listing(eqs: RodEquations) -> str:
+    """Readable listing of a rod model: mode families with their integrals, then every
+    non-zero mass-matrix entry and generalized force by coordinate and kind."""
+    from .elastic import FAMILY_DOC, section_kinematics
+    model = eqs.model
+    v_rel, a_rel = section_kinematics()
+    out = ["[rods]"]
+    for r in eqs.rods:
+        rod = r.body.elastic
+        out += [f"{r.body.name}: parent {r.body.parent}, length {rod.length}, offset {rod.offset}, "
+                f"rho A = {rod.mass_per_length}, EA = {rod.young * rod.area}, beta = {rod.damping}, "
+                f"fields {rod.fields}, rotation {_law_text(r.body.dofs[0].prescribed)}",
+                f"  modes: {r.family.name}, i = {list(r.family.indices)}: "
+                f"{FAMILY_DOC[r.family.name]}",
+                f"  int phi = {r.family.P}", f"  int xi phi = {r.family.X}",
+                f"  phi(1) = {r.family.tip}",
+                f"  int phi phi = {r.family.N}", f"  int phi' phi' = {r.family.D}"]
+    out += ["", "[section kinematics, rod axes, relative to the base point]",
+            f"v_rel = {list(v_rel)}", f"a_rel = {list(a_rel)}"]
+    out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
+    out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
+    out += ["", f"[force kinds] {', '.join(eqs.kinds)}", "", "[mass matrix, upper triangle]"]
+    for (r, s) in sorted(eqs.mass_matrix):
+        out.append(f"M[{eqs.coordinates[r]}, {eqs.coordinates[s]}] = {eqs.mass_matrix[(r, s)]}")
+    out += ["", "[generalized forces]"]
+    for i, c in enumerate(eqs.coordinates):
+        for kind in eqs.kinds:
+            if eqs.forcing[kind][i] != 0:
+                out.append(f"{c} {kind}: {eqs.forcing[kind][i]}")
+    out += ["", "[energy]", f"kinetic = {eqs.energy[0]}", f"gravity = {eqs.energy[1]}",
+            f"strain = {eqs.energy[2]}"]
+    if model.loads:
+        out += ["", "[loads]"]
+        for ld in model.loads:
+            out.append(f"{ld.name}: force on {ld.body} at section x = {ld.point[0]} along "
+                       f"{list(ld.direction)} ({ld.frame} axes), {_law_text(ld.law)}")
+    return "\n".join(out) + "\n"

@@ -80,7 +80,11 @@ def body_inertia(body) -> BodyInertia:
 
 
 def derive(model: ModelDescription) -> KaneEquations:
-    """Kane's equations of a validated model (bodies in parent-first order)."""
+    """Kane's equations of a validated model (bodies in parent-first order). A model of
+    elastic rods has explicit equations instead (:func:`kanegen.elastic.derive_rods`)."""
+    from .elastic import derive_rods, is_rod_model
+    if is_rod_model(model):
+        return derive_rods(model)
     topo = build_topology(model)
     joints = model_kinematics(model)
     inertia = [body_inertia(b) for b in model.bodies]

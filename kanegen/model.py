@@ -93,6 +93,45 @@ class Body:
     mass_centre: tuple
     inertia: tuple       # 3x3 nested tuples of expressions
     orientation: tuple = (0, 0, 0)   # fixed joint-frame rotation in the parent (rad, x-y-z)
+    elastic: "Rod | None" = None     # set for an elastic rod (``[[rod]]``), see :class:`Rod`
+
+
+ROD_SHAPES = ("seed", "sine", "cosine", "polynomial")
+ROD_FIELDS = ("axial", "in_plane")
+
+
+@dataclass
+class Rod:
+    """An elastic rod in the x-y plane (``[[rod]]`` in a model file), Galerkin-discretised.
+
+    The rod's frame turns about z relative to its parent's frame by the prescribed angle of
+    its ``<name>_angle`` DOF, about the ground point ``location`` (first rod) or about the
+    parent rod's deformed tip. Material section x in [0, length] sits at ``offset + x + u(x)``
+    along the rod axis (and ``v(x)`` across it with ``fields = "in_plane"``), with
+    u(x) = sum_eta phi_eta(x / length) q_u_eta and v likewise.
+
+    length, offset in m; density in kg/m^3; area in m^2; young in N/m^2; damping beta in 1/s
+    (external viscous damping: force per unit length -rho A beta v, v the section's velocity
+    relative to the ground, as in the seed's Eqs. 17-22); transverse_stiffness in N (the
+    coefficient of v'' in the seed's in-plane model, default young * area).
+    shape: mode family (see :mod:`kanegen.elastic`); base: 'attached' (u(0) = 0 relative to
+    the base point) or 'free' (a free-free rod whose base is a force-free end; ground only).
+    """
+    length: sp.Expr
+    density: sp.Expr
+    area: sp.Expr
+    young: sp.Expr
+    damping: sp.Expr
+    modes: int
+    fields: str
+    shape: str
+    base: str
+    offset: sp.Expr
+    transverse_stiffness: sp.Expr
+
+    @property
+    def mass_per_length(self) -> sp.Expr:
+        return self.density * self.area
 
 
 @dataclass
@@ -174,6 +213,7 @@ class _Ctx:
     def __init__(self, source: str, parameters: dict):
         self.source = source
         self.symbols = {n: sp.Symbol(n, real=True) for n in parameters}
+        self.defaults = [float(v) for v in parameters.values()]
         self.body = None
 
     def error(self, message, key=None):
@@ -376,6 +416,92 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
                 orientation)
 
 
+ROD_KEYS = {"name", "parent", "length", "density", "area", "young", "damping", "modes", "fields",
+            "shape", "base", "rotation", "location", "offset", "transverse_stiffness",
+            "description"}
+
+
+def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
+    """A ``[[rod]]`` table -> a Body carrying its :class:`Rod` (prescribed rotation about z +
+    modal coordinates ``<name>_u1..`` and, in plane, ``<name>_v1..``)."""
+    if not isinstance(spec, dict):
+        raise ctx.error(f"rod #{index + 1} must be a table", "rod")
+    name = spec.get("name")
+    ctx.body = name if isinstance(name, str) else f"rod #{index + 1}"
+    if not isinstance(name, str) or not IDENTIFIER.match(name) or name == GROUND:
+        raise ctx.error("every rod needs a name made of letters, digits and '_' "
+                        f"(not starting with a digit, not '{GROUND}'), got {name!r}", "name")
+    _check_keys(ctx, spec, ROD_KEYS)
+    parent = spec.get("parent", GROUND)
+    if not isinstance(parent, str):
+        raise ctx.error(f"expected the parent rod's name or '{GROUND}'", "parent")
+    vals = {}
+    for key in ("length", "density", "area", "young"):
+        if key not in spec:
+            raise ctx.error(f"missing '{key}' ({ROD_UNITS[key]})", key)
+        vals[key] = ctx.expr(spec[key], key)
+    vals["damping"] = ctx.expr(spec.get("damping", 0), "damping")
+    vals["offset"] = ctx.expr(spec.get("offset", 0), "offset")
+    vals["transverse_stiffness"] = ctx.expr(spec.get("transverse_stiffness",
+                                                     vals["young"] * vals["area"]),
+                                            "transverse_stiffness")
+    num = {s: v for s, v in zip(ctx.symbols.values(), ctx.defaults)}
+    for key in ("length", "density", "area", "young"):
+        v = vals[key].subs(num)
+        if not v.is_number or float(v) <= 0:
+            raise ctx.error(f"'{key}' must be > 0 ({ROD_UNITS[key]}), got {v}", key)
+    for key in ("damping", "offset"):
+        v = vals[key].subs(num)
+        if not v.is_number or float(v) < 0:
+            raise ctx.error(f"'{key}' must be >= 0 ({ROD_UNITS[key]}), got {v}", key)
+    modes = spec.get("modes", 4)
+    if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 60:
+        raise ctx.error(f"'modes' (assumed modes per field) must be an integer 1..60, got "
+                        f"{modes!r}", "modes")
+    fields = spec.get("fields", "axial")
+    if fields not in ROD_FIELDS:
+        raise ctx.error(f"'fields' must be one of {', '.join(ROD_FIELDS)}, got {fields!r}"
+                        f"{did_you_mean(str(fields), ROD_FIELDS)}", "fields")
+    shape = spec.get("shape", "seed")
+    if shape not in ROD_SHAPES:
+        raise ctx.error(f"'shape' must be one of {', '.join(ROD_SHAPES)}, got {shape!r}"
+                        f"{did_you_mean(str(shape), ROD_SHAPES)}", "shape")
+    base = spec.get("base", "attached")
+    if base not in ("attached", "free"):
+        raise ctx.error(f"'base' must be 'attached' or 'free', got {base!r}", "base")
+    if base == "free" and parent != GROUND:
+        raise ctx.error("only a rod on the ground can have a free base (a rod on a rod is "
+                        "attached to its tip)", "base")
+    if base == "free" and shape == "sine":
+        raise ctx.error("the sine family vanishes at x = 0, so it cannot describe a free base; "
+                        "use shape = \"cosine\" or \"polynomial\"", "shape")
+    if "location" in spec and parent != GROUND:
+        raise ctx.error("a rod on a rod turns about the parent's tip; 'location' is only for "
+                        "a rod on the ground", "location")
+    location = ctx.vector(spec.get("location", [0, 0, 0]), "location")
+    rotation = spec.get("rotation", {"type": "constant", "value": 0})
+    law = ctx.law(rotation, "rotation")
+    if law.kind not in ("constant_rate", "spin_up", "harmonic", "constant"):
+        raise ctx.error("a rod's rotation needs a position law: constant, harmonic, "
+                        "constant_rate or spin_up", "rotation")
+    dofs = [Dof(f"{name}_angle", "r", (0, 0, 1), prescribed=law)]
+    dofs += [Dof(f"{name}_u{i + 1}", "u", (1, 0, 0)) for i in range(modes)]
+    if fields == "in_plane":
+        dofs += [Dof(f"{name}_v{i + 1}", "v", (0, 1, 0)) for i in range(modes)]
+    rod = Rod(vals["length"], vals["density"], vals["area"], vals["young"], vals["damping"],
+              modes, fields, shape, base, vals["offset"], vals["transverse_stiffness"])
+    mass = rod.mass_per_length * rod.length
+    ir = mass * rod.length ** 2 / 12
+    z = sp.Integer(0)
+    inertia = ((z, z, z), (z, ir, z), (z, z, ir))
+    return Body(name, parent, "rod", dofs, location, mass, (rod.offset + rod.length / 2, z, z),
+                inertia, (0, 0, 0), rod)
+
+
+ROD_UNITS = {"length": "m", "density": "kg/m^3", "area": "m^2", "young": "N/m^2",
+             "damping": "1/s", "offset": "m"}
+
+
 def _read_inertia(ctx: _Ctx, value) -> tuple:
     z = sp.Integer(0)
     if isinstance(value, (list, tuple)) and len(value) == 3 and not any(
@@ -413,8 +539,8 @@ def check_inertia(ctx_source: str, body: Body, values: dict):
                          "inequality (no rigid body has them)", ctx_source, body.name, "inertia")
 
 
-TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "load", "output", "ground_motion",
-            "effects"}
+TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "rod", "load", "output",
+            "ground_motion", "effects"}
 
 
 def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "") -> ModelDescription:
@@ -446,10 +572,14 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
                              parameters=params, units=units, source=source,
                              source_hash=source_hash)
     model.gravity = ctx.vector(data.get("gravity", [0, 0, 0]), "gravity")
-    bodies = data.get("body", [])
-    if not isinstance(bodies, list) or not bodies:
-        raise ctx.error("a model needs at least one [[body]]", "body")
-    model.bodies = [_read_body(ctx, b, i) for i, b in enumerate(bodies)]
+    bodies, rods = data.get("body", []), data.get("rod", [])
+    if not isinstance(bodies, list) or not isinstance(rods, list) or not (bodies or rods):
+        raise ctx.error("a model needs at least one [[body]] (rigid) or [[rod]] (elastic)", "body")
+    if bodies and rods:
+        raise ctx.error("a model has either rigid [[body]] tables or elastic [[rod]] tables; "
+                        "rods carrying rigid bodies are not supported yet", "rod")
+    model.bodies = ([_read_body(ctx, b, i) for i, b in enumerate(bodies)] +
+                    [_read_rod(ctx, r, i) for i, r in enumerate(rods)])
     ctx.body = None
     for i, ld in enumerate(data.get("load", [])):
         ctx.body = None
@@ -541,7 +671,9 @@ def default_effects(model: ModelDescription) -> tuple:
         eff.append("coulomb_friction")
     if any(d.cubic_stiffness != 0 for d in dofs):
         eff.append("cubic_stiffness")
-    return tuple(eff)
+    if any(b.elastic is not None and b.elastic.damping != 0 for b in model.bodies):
+        eff.append("viscous_damping")
+    return tuple(dict.fromkeys(eff))
 
 
 def validate(model: ModelDescription):
@@ -592,6 +724,7 @@ def validate(model: ModelDescription):
                              f"{did_you_mean(ld.body, names)}", src, None, "load.body")
     if not model.coordinates:
         raise ModelError("the model has no free coordinates (all joints fixed or prescribed)", src)
+    _validate_rods(model)
     for b in model.bodies:
         check_inertia(src, b, model.parameters)
     # a body with no mass anywhere below it makes the mass matrix singular
@@ -608,6 +741,37 @@ def validate(model: ModelDescription):
             raise ModelError("this body and all bodies it carries have zero mass, so its "
                              "coordinates have no inertia (singular mass matrix)", src, b.name,
                              "mass")
+
+
+def _validate_rods(model: ModelDescription):
+    """Loads and outputs on a rod act at a section (x, 0, 0) with 0 <= x <= length; rods live
+    in the x-y plane, so a load on a rod is a force with no z component."""
+    src = model.source
+    rods = {b.name: b for b in model.bodies if b.elastic is not None}
+    if not rods:
+        return
+    num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
+    if model.ground_motion is not None:
+        raise ModelError("ground motion is not supported for rod models yet", src, None,
+                         "ground_motion")
+    def section(point, body, what, key):
+        length = float(rods[body].elastic.length.subs(num))
+        vals = [sp.sympify(c).subs(num) for c in point]
+        if not all(v.is_number for v in vals):
+            raise ModelError(f"{what}: the section must be numeric", src, body, key)
+        x, y, z = (float(v) for v in vals)
+        if y != 0 or z != 0 or not -1e-12 <= x <= length * (1 + 1e-12):
+            raise ModelError(f"{what}: a point on a rod is a section (x, 0, 0) with 0 <= x <= "
+                             f"length = {length:g} m, got {list(point)}", src, body, key)
+    for ld in model.loads:
+        if ld.body in rods:
+            section(ld.point, ld.body, f"load '{ld.name}'", "load.point")
+            if ld.kind != "force" or float(sp.sympify(ld.direction[2])) != 0:
+                raise ModelError(f"load '{ld.name}': a load on a rod is a force in the x-y plane "
+                                 "(direction with no z component)", src, ld.body, "load")
+    for od in model.outputs:
+        if od.body in rods:
+            section(od.point, od.body, f"output '{od.name}'", "output.point")
 
 
 def topological_order(model: ModelDescription) -> list:
@@ -663,7 +827,7 @@ class Model:
     def __init__(self, name, parameters=None, gravity=(0, 0, 0), description="", effects=None):
         self._data = {"name": name, "description": description,
                       "parameters": dict(parameters or {}), "gravity": list(gravity),
-                      "body": [], "load": []}
+                      "body": [], "rod": [], "load": []}
         if effects is not None:
             self._data["effects"] = list(effects)
 
@@ -671,6 +835,12 @@ class Model:
         """Add a body; keys as in the model file (axis, location, mass, mass_centre, inertia,
         coordinates, dof={coord: {stiffness: ..., damping: ...}})."""
         self._data["body"].append({"name": name, "parent": parent, "joint": joint, **keys})
+        return self
+
+    def add_rod(self, name, parent="ground", **keys):
+        """Add an elastic rod; keys as in a ``[[rod]]`` table (length, density, area, young,
+        damping, modes, fields, shape, base, rotation, location, offset)."""
+        self._data["rod"].append({"name": name, "parent": parent, **keys})
         return self
 
     def add_load(self, name, body, law, kind="force", point=(0, 0, 0), direction="z",
@@ -689,7 +859,10 @@ class Model:
         return self
 
     def to_dict(self) -> dict:
-        return {k: v for k, v in self._data.items() if v != [] or k == "body"}
+        out = {k: v for k, v in self._data.items() if v != []}
+        if not out.get("body") and not out.get("rod"):
+            out["body"] = []
+        return out
 
     def describe(self) -> ModelDescription:
         import json
@@ -725,7 +898,7 @@ def to_toml(data: dict) -> str:
     for k, v in data.items():
         if isinstance(v, dict) and k in ("parameters", "ground_motion"):
             tables[k] = v
-        elif isinstance(v, list) and k in ("body", "load", "output"):
+        elif isinstance(v, list) and k in ("body", "rod", "load", "output"):
             tables[k] = v
         else:
             lines.append(f"{k} = {scalar(v)}")

@@ -15,8 +15,22 @@ Candidate effects and their parameters (one per free coordinate, named after it)
   viscous_damping   c_<coord>   damper (N s/m or N m s/rad), fitted >= 0
   coulomb_friction  Fc_<coord>  Coulomb level (N or N m), fitted >= 0; smoothing speed fixed
   cubic_stiffness   k3_<coord>  cubic spring (N/m^3 or N m/rad^3), any sign
-  gravity           g_fit       gravity along -z of the ground (m/s^2), >= 0
+  gravity           g_fit       gravity along -z of the ground (m/s^2), >= 0; when the file
+                    (or g_scale) gives a gravity vector but not the effect: that vector times
+                                g_scale (dimensionless, >= 0)
   large_motion      (none)      the nonlinear terms a linearised model drops
+  centrifugal       (none)      terms quadratic in the prescribed rotation rates
+  coriolis          (none)      cross terms of the coordinates' rates and the prescribed rates
+centrifugal and coriolis apply to models with a prescribed rotation (a turntable, a rotating
+rod); they are switched at code generation, so each combination is its own build of the
+superset model (built in parallel, cached by the generated code's hash). coulomb_friction and
+cubic_stiffness have no linear part: they are simulated with the nonlinear equations even when
+the model itself is linear.
+
+Parsimony: when a single candidate reaches the noise level only by moving an uncertain
+parameter by more than REFIT_SHIFT (relative), pairs are tried as well, and a candidate or pair
+that reaches the noise level with the model's own values ranks first (at a single spin rate a
+centrifugal term and a softer spring are indistinguishable; the sentence says so).
 """
 from __future__ import annotations
 
@@ -33,7 +47,11 @@ import numpy as np
 from .errors import InputError, ModelError, did_you_mean
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
-CANDIDATES = ("large_motion",) + PARAMETRIC
+COMPILED = ("centrifugal", "coriolis")          # one build per combination
+NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")   # need the nonlinear rhs
+CANDIDATES = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
+REFIT_SHIFT = 0.01
+NEGLIGIBLE = 2e-3     # a fitted parameter below this fraction of its probe scale counts as zero
 
 
 @dataclass
@@ -45,14 +63,22 @@ class Candidate:
     evidence: str
     per_channel: dict = field(default_factory=dict)
     refitted: dict = field(default_factory=dict)   # uncertain parameters refitted with it
+    shift: float = 0.0          # largest relative change of an uncertain parameter it needed
+    negligible: bool = False    # its own fitted parameters are ~0: it explains nothing itself
+    model: dict = field(default_factory=dict, repr=False)   # channel -> fitted model samples
 
     def to_dict(self):
         return {"effect": self.effect, "error": self.error, "improvement": self.improvement,
-                "parameters": self.parameters, "evidence": self.evidence}
+                "parameters": self.parameters, "evidence": self.evidence,
+                "per_channel": self.per_channel, "refitted": self.refitted,
+                "refit_shift": self.shift}
 
 
 @dataclass
 class Diagnosis:
+    """What :func:`diagnose` found: ``baseline`` (error, per channel), ``failures`` (worst
+    windows), ``candidates`` (best first), ``verdict``, ``adequate``, ``noise_level``,
+    ``refit`` (the uncertain parameters alone), timings; ``plot()`` draws it."""
     baseline: dict
     failures: list
     candidates: list
@@ -63,12 +89,24 @@ class Diagnosis:
     seconds: float
     model_file: str = ""
     model_data: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    tried_pairs: bool = False
+    floor: float = 0.0
+    build_seconds: float = 0.0
+    simulations: int = 0
+    comparison: object = field(default=None, repr=False)    # baseline Comparison
+    measurement: object = field(default=None, repr=False)
+
+    @property
+    def best(self):
+        return self.candidates[0] if self.candidates else None
 
     def to_dict(self):
         return {"baseline": self.baseline, "failures": self.failures,
                 "candidates": [c.to_dict() for c in self.candidates], "adequate": self.adequate,
                 "verdict": self.verdict, "noise_level": self.noise_level, "refit": self.refit,
-                "seconds": self.seconds}
+                "pairs_tried": self.tried_pairs, "notes": self.notes, "seconds": self.seconds,
+                "build_seconds": self.build_seconds, "simulations": self.simulations}
 
     def to_json(self):
         return json.dumps(self.to_dict(), indent=1)
@@ -77,12 +115,22 @@ class Diagnosis:
         lines = [f"baseline error {self.baseline['error']:.4f} (noise level about "
                  f"{self.noise_level:.4f}); verdict: {self.verdict}"]
         if self.refit:
-            lines.append(f"refit of uncertain parameters: error {self.refit['error']:.4f} "
-                         f"{self.refit['parameters']}")
+            lines.append(f"refit of uncertain parameters alone: error {self.refit['error']:.4f} "
+                         f"{_fmt(self.refit['parameters'])}")
+        if self.tried_pairs:
+            lines.append("no single candidate closed the gap with the model's own values: "
+                         "pairs were tried")
         for c in self.candidates:
             lines.append(f"  {c.effect:<34} error {c.error:.4f}  x{c.improvement:.1f} better  "
-                         f"{c.parameters}\n      {c.evidence}")
+                         f"{_fmt(c.parameters)}\n      {c.evidence}")
+        lines += [f"note: {n}" for n in self.notes]
+        lines.append(f"({self.seconds:.1f} s, of which builds {self.build_seconds:.1f} s; "
+                     f"{self.simulations} simulations)")
         return "\n".join(lines)
+
+
+def _fmt(params):
+    return "{" + ", ".join(f"{k}: {v:.4g}" for k, v in params.items()) + "}"
 
 
 # ----------------------------------------------------------------------------------------
@@ -99,35 +147,65 @@ def read_model_data(path) -> dict:
 
 
 def free_coordinates(data: dict) -> list:
-    """(body index, coordinate name) of every free coordinate, as the model file names them."""
+    """(body index, coordinate name) of every free coordinate of a ``[[body]]`` table, as the
+    model file names them (coordinates of other tables, e.g. rods, get no per-DOF candidate)."""
     from .model import model_from_dict
     desc = model_from_dict(copy.deepcopy(data))
+    names = [bd.get("name") for bd in data.get("body", [])]
     out = []
     for b in desc.bodies:
-        idx = next(i for i, bd in enumerate(data["body"]) if bd["name"] == b.name)
+        if b.name not in names:
+            continue
+        idx = names.index(b.name)
         out += [(idx, d.name) for d in b.dofs if d.prescribed is None]
     return out
 
 
+def has_prescribed_rotation(data: dict) -> bool:
+    """Whether a model (dictionary) has a prescribed rotation: a moving frame for centrifugal
+    and Coriolis terms."""
+    from .model import model_from_dict
+    desc = model_from_dict(copy.deepcopy(data))
+    return any(d.prescribed is not None and d.kind == "r" for b in desc.bodies for d in b.dofs)
+
+
+def _gravity_given(data: dict) -> bool:
+    return any(str(g).strip() not in ("0", "0.0", "-0.0") for g in data.get("gravity", [0, 0, 0]))
+
+
 def add_effect(data: dict, effect: str, friction_velocity=0.05) -> tuple:
-    """A copy of a model dictionary with ``effect`` added; returns (data, {new param: start})."""
+    """A copy of a model dictionary with ``effect`` added; returns (data, {new param: start}).
+
+    Parametric effects get one new parameter per free coordinate (or ``g_fit`` / ``g_scale``)
+    at zero, so the result equals the original until they are fitted."""
     if effect not in CANDIDATES:
         raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
                          f"candidates: {', '.join(CANDIDATES)}")
     data = copy.deepcopy(data)
-    from .model import default_effects, model_from_dict
+    from .model import EFFECTS, default_effects, model_from_dict
     effects = list(data.get("effects") or default_effects(model_from_dict(copy.deepcopy(data))))
     if effect not in effects:
         effects.append(effect)
-    data["effects"] = effects
+    data["effects"] = [e for e in EFFECTS if e in effects]   # canonical order: stable builds
     params = data.setdefault("parameters", {})
     new = {}
+    if effect in COMPILED:
+        if not has_prescribed_rotation(data):
+            raise InputError(f"effect '{effect}' needs a prescribed rotation (a DOF with "
+                             "'prescribed = {{ type = \"constant_rate\", ... }}'); the model "
+                             "has none")
+        return data, new
     if effect == "gravity":
-        if any(str(g) not in ("0", "0.0") for g in data.get("gravity", [0, 0, 0])):
+        if "g_fit" in params or "g_scale" in params:
             return data, new
-        params["g_fit"] = {"value": 0.0, "unit": "m/s^2"}
-        data["gravity"] = [0, 0, "-g_fit"]
-        new["g_fit"] = 0.0
+        if _gravity_given(data):
+            params["g_scale"] = {"value": 0.0, "unit": "1"}
+            data["gravity"] = [f"({g})*g_scale" for g in data["gravity"]]
+            new["g_scale"] = 0.0
+        else:
+            params["g_fit"] = {"value": 0.0, "unit": "m/s^2"}
+            data["gravity"] = [0, 0, "-g_fit"]
+            new["g_fit"] = 0.0
         return data, new
     if effect == "large_motion":
         return data, new
@@ -186,197 +264,370 @@ def _uncertain_default(model, data_dict):
     return [p for p in model.parameters if p in names and model.parameters[p] != 0]
 
 
-def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
-             max_nfev=60, cache_dir=None) -> Diagnosis:
-    """Rank the candidate effects by how much they reduce the model-vs-data error."""
-    from .build import load
-    from .model import read_model, to_toml
-    from .validation import compare, read_measurement, simulate_channels, _stack
-    t0 = time.perf_counter()
-    model_file = Path(model_file)
-    original = read_model_data(model_file)
-    read_model(model_file)   # full validation with file-named errors
-    base_model = load(model_file)
-    data = read_measurement(data_file, base_model)
-    if data.kind != "time":
-        raise InputError(f"{data_file}: diagnose works on time-domain data (t,<channel>,...)")
-    has = set(base_model.effects)
-    cands = [c for c in (candidates or CANDIDATES) if c not in has]
-    if "gravity" in cands and any(str(g) not in ("0", "0.0") for g in original.get("gravity",
-                                                                                 [0, 0, 0])):
-        cands.remove("gravity")
-    # one superset model with every parametric candidate at zero
-    superset, new_params = original, {}
-    for eff in cands:
-        if eff in PARAMETRIC:
-            superset, added = add_effect(superset, eff)
-            new_params[eff] = added
-    superset["name"] = f"{original['name']}_diagnose"
-    import hashlib
-    from .build import cache_root
-    text = to_toml(superset)
-    folder = (Path(cache_dir) if cache_dir else cache_root() / "diagnose") / \
-        hashlib.sha256(text.encode()).hexdigest()[:16]
-    folder.mkdir(parents=True, exist_ok=True)
-    sup_path = folder / f"{superset['name']}.toml"
-    sup_path.write_text(text)
-    model = load(sup_path)
-    linear_base = "large_motion" not in has
-    uncertain = _uncertain_default(base_model, original) if uncertain is None else list(uncertain)
-    for u in uncertain:
-        if u not in model.parameters:
-            raise InputError(f"uncertain parameter '{u}' is not a parameter of "
-                             f"{model_file}{did_you_mean(u, model.parameters)}")
-    p0 = {k: 0.0 for eff in new_params.values() for k in eff}
+class _Variants:
+    """The superset model and its builds with the compile-time effects (centrifugal, coriolis)
+    switched on: one model file and one compilation each, built on demand (two at a time)."""
 
-    from .validation import _channels_from
-    measured = [model.coordinates.index(c) for c in data.channels if c in model.coordinates]
-    ic_index = measured + [model.n + i for i in measured]
-    state = {"x0": None}
+    def __init__(self, superset: dict, folder: Path, name: str):
+        self.superset, self.folder, self.name = superset, Path(folder), name
+        self.models, self.build_seconds = {}, 0.0
 
-    def error_of(params, linear, refine=True, x0=None):
-        """Residual for parameters; refine=True fits the initial state (Gauss-Newton),
-        otherwise starts from x0 (or the last refined initial state)."""
-        if refine or state["x0"] is None:
-            sim, res = simulate_channels(model, data, params, linear, fit_initial=True)
-            state["x0"] = np.concatenate([res.q[0], res.u[0]])
+    def text(self, extra):
+        from .model import EFFECTS, to_toml
+        data = copy.deepcopy(self.superset)
+        effects = set(data["effects"]) | set(extra)
+        data["effects"] = [e for e in EFFECTS if e in effects]
+        # named after its compile-time effects, so the same model reached from two files
+        # (one hiding centrifugal, one hiding both) is one build
+        data["name"] = self.name + "".join(f"_{e[:4]}" for e in COMPILED if e in effects)
+        return data["name"], to_toml(data)
+
+    def get(self, extra=()):
+        key = frozenset(extra)
+        if key not in self.models:
+            self.prepare([key])
+        return self.models[key]
+
+    def prepare(self, keys):
+        """Build the missing variants, two compilations at a time (each is a subprocess)."""
+        import hashlib
+        from concurrent.futures import ThreadPoolExecutor
+        from .build import load
+        todo = [frozenset(k) for k in keys if frozenset(k) not in self.models]
+        if not todo:
+            return
+        t0 = time.perf_counter()
+        paths = []
+        for key in todo:
+            name, text = self.text(key)
+            sub = self.folder / hashlib.sha256(text.encode()).hexdigest()[:16]
+            sub.mkdir(parents=True, exist_ok=True)
+            path = sub / f"{name}.toml"
+            if not path.is_file() or path.read_text() != text:
+                path.write_text(text)
+            paths.append(path)
+        if len(paths) == 1:
+            built = [load(paths[0])]
         else:
-            pv = model.param_vector(params)
-            sim, _ = _channels_from(model, data, pv, None, linear,
-                                    state["x0"] if x0 is None else x0)
-        return _stack(sim, data), sim
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                built = list(pool.map(load, paths))
+        self.models.update(zip(todo, built))
+        self.build_seconds += time.perf_counter() - t0
 
-    def fit(names, fixed, linear, logs=()):
-        """Least squares over `names` (log scale for the original's uncertain parameters)."""
+
+class _Fit:
+    """Least-squares fits of parameters and the measured coordinates' initial state."""
+
+    def __init__(self, data, max_nfev):
+        self.data, self.max_nfev = data, max_nfev
+        self.n_res = sum(len(v) for v in data.channels.values())
+        self.x_start = None      # initial state refined on the baseline
+        self.simulations = 0
+
+    def indices(self, model):
+        measured = [model.coordinates.index(c) for c in self.data.channels
+                    if c in model.coordinates]
+        return measured + [model.n + i for i in measured]
+
+    def residual(self, model, params, linear, x0=None):
+        """(stacked residual, channel samples) from x0 (default: the refined start)."""
+        from .validation import _channels_from, _stack
+        pv = model.param_vector(params)
+        x = self.x_start if x0 is None else x0
+        if len(self.indices(model)) < model.n * 2:   # unmeasured coordinates start at rest
+            eq = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
+            idx = self.indices(model)
+            eq[idx] = x[idx]
+            x = eq
+        inputs = None
+        if self.data.inputs:
+            t = self.data.x
+            inputs = {k: (lambda tk, v=v: float(np.interp(tk, t, v)))
+                      for k, v in self.data.inputs.items()}
+        self.simulations += 1
+        sim, _ = _channels_from(model, self.data, pv, inputs, linear, x)
+        return _stack(sim, self.data), sim
+
+    def start(self, model, params, linear):
+        """The initial state from the data alone (a local quadratic through the first samples,
+        model-independent: what the scans start from) and refined on the baseline
+        (Gauss-Newton on the whole record, which a wrong model biases)."""
+        from .validation import simulate_channels
+        _, res = simulate_channels(model, self.data, params, linear, fit_initial=False)
+        self.x_data = np.concatenate([res.q[0], res.u[0]])
+        sim, res = simulate_channels(model, self.data, params, linear, fit_initial=True)
+        self.x_start = np.concatenate([res.q[0], res.u[0]])
+        return sim
+
+    def sq(self, model, params, linear, x0=None):
+        with np.errstate(all="ignore"):
+            try:
+                r = self.residual(model, params, linear, x0)[0]
+            except (InputError, ValueError, np.linalg.LinAlgError):
+                return np.inf   # an unstable trial (e.g. a negative cubic spring)
+        e = float(np.sum(r ** 2))
+        return e if np.isfinite(e) else np.inf
+
+    def run(self, model, names, fixed, linear, logs, scales):
+        """Fit `names` (log scale for the uncertain parameters in `logs`, the others in units
+        of their probe scale) and the measured initial state; returns (params, residual,
+        channel samples, x0)."""
         from scipy.optimize import least_squares
-        if not names:
-            r, sim = error_of(fixed, linear)
-            return dict(fixed), r, sim
-        # the time-domain error is far from convex in a parameter that shifts a frequency:
-        # start from the best of a coarse log-spaced scan of the new parameters
+        data = self.data
+        fixed = dict(fixed)
         fresh = [n for n in names if n not in logs]
         if fresh:
-            best_p, best_e = dict(fixed), np.sum(error_of(fixed, linear)[0] ** 2)
+            # the time-domain error is far from convex in a parameter that shifts a frequency:
+            # start from the best point of a log-spaced scan (all new parameters together, in
+            # units of their probe scales; both signs for a cubic spring)
+            x_scan = self.x_data
+            best_p, best_e = fixed, self.sq(model, fixed, linear, x_scan)
+            e_start, changed = best_e, False
             signs = (1.0, -1.0) if any(n.startswith("k3_") for n in fresh) else (1.0,)
             for sign in signs:
                 for mult in np.logspace(-3, 1, 17):
                     trial = dict(fixed)
                     for n in fresh:
-                        trial[n] = sign * mult * _probe_scale(n, model, data)
-                    with np.errstate(all="ignore"):
-                        try:
-                            e = np.sum(error_of(trial, linear)[0] ** 2)
-                        except (InputError, ValueError, np.linalg.LinAlgError):
-                            continue   # an unstable trial (e.g. a negative cubic spring)
-                    if not np.isfinite(e):
-                        continue
+                        trial[n] = sign * mult * scales[n]
+                    e = self.sq(model, trial, linear, x_scan)
+                    changed |= bool(abs(e - e_start) > 1e-9 * e_start)
                     if e < best_e:
                         best_p, best_e = trial, e
             fixed = best_p
-        error_of(fixed, linear)      # refine the initial state at the chosen start
-        x0_start = state["x0"].copy()
-        start = np.array([np.log(fixed[n]) if n in logs else fixed[n] for n in names])
-        lo = np.array([-np.inf if n in logs else _bounds(n)[0] for n in names])
-        hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names])
+            if not changed:   # the new parameters do not touch the measured channels
+                names = [n for n in names if n in logs]
+                fresh = []
+        idx = self.indices(model)
+        # the initial state, refined again at the chosen start: the baseline's (a wrong model's)
+        # estimate can leave the least squares in a worse local minimum
+        tries = [self.x_start, self.x_data]
+        try:
+            from .validation import simulate_channels
+            with np.errstate(all="ignore"):
+                _, res0 = simulate_channels(model, data, fixed, linear, fit_initial=True)
+            tries.append(np.concatenate([res0.q[0], res0.u[0]]))
+        except (InputError, ValueError, np.linalg.LinAlgError):
+            pass
+        x_start = min(tries, key=lambda x: self.sq(model, fixed, linear, x)).copy()
+        n_p = len(names)
+        ic_scale = np.array([max(abs(x_start[i]), 1e-3 * max(np.max(np.abs(x_start[idx])),
+                                                                 1e-9)) for i in idx])
 
         def unpack(z):
             p = dict(fixed)
             for n, v in zip(names, z):
-                p[n] = float(np.exp(v)) if n in logs else float(v)
-            return p
+                p[n] = float(np.exp(v)) if n in logs else float(v) * scales[n]
+            x0 = x_start.copy()
+            x0[idx] = x_start[idx] + z[n_p:] * ic_scale
+            return p, x0
 
-        n_p = len(names)
-        n_res = sum(len(v) for v in data.channels.values())
-
-        def res(z):   # parameters, then the initial state of the measured coordinates
-            x0 = x0_start.copy()
-            x0[ic_index] = z[n_p:]
+        def res(z):
+            p, x0 = unpack(z)
             with np.errstate(all="ignore"):
                 try:
-                    r = error_of(unpack(z[:n_p]), linear, refine=False, x0=x0)[0]
+                    r = self.residual(model, p, linear, x0)[0]
                 except (InputError, ValueError, np.linalg.LinAlgError):
-                    r = np.full(n_res, 1e3)
+                    r = np.full(self.n_res, 1e3)
             return np.where(np.isfinite(r), r, 1e3)
-        start = np.concatenate([start, x0_start[ic_index]])
-        lo = np.concatenate([lo, np.full(len(ic_index), -np.inf)])
-        hi = np.concatenate([hi, np.full(len(ic_index), np.inf)])
-        # a scale for parameters starting at zero: what one unit of each does to the residual
-        scale = []
-        for n in names:
-            scale.append(1.0 if n in logs else _probe_scale(n, model, data))
-        ic_scale = np.abs(x0_start[ic_index]) + 1e-3
-        scale = scale + list(ic_scale)
-        start = np.clip(start, lo, hi)
+        z0 = np.array([np.log(fixed[n]) if n in logs else fixed[n] / scales[n] for n in names] +
+                      [0.0] * len(idx))
+        lo = np.array([-np.inf if n in logs else _bounds(n)[0] for n in names] +
+                      [-np.inf] * len(idx))
+        hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names] +
+                      [np.inf] * len(idx))
+        z0 = np.clip(z0, lo, hi)
+        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=1e-6, x_scale=1.0)
         if fresh and len(fresh) < len(names):
-            # stage 1: the new parameters alone, so an uncertain stiffness cannot absorb
-            # (badly) what a missing effect explains; stage 2 below frees everything
-            idx = [names.index(n) for n in fresh]
+            # stage 1: the new parameters (and the initial state) alone, so an uncertain
+            # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
+            sel = [names.index(n) for n in fresh] + list(range(n_p, len(z0)))
 
-            def res1(zf):
-                z = start.copy()
-                z[idx] = zf
+            def res1(zs):
+                z = z0.copy()
+                z[sel] = zs
                 return res(z)
-            s1 = least_squares(res1, start[idx], bounds=(lo[idx], hi[idx]),
-                               x_scale=np.array(scale)[idx], max_nfev=max_nfev, method="trf")
-            start[idx] = s1.x
-        sol = least_squares(res, start, bounds=(lo, hi), x_scale=np.array(scale),
-                            max_nfev=max_nfev, method="trf")
-        p = unpack(sol.x[:n_p])
-        r = sol.fun
-        x0 = x0_start.copy()
-        x0[ic_index] = sol.x[n_p:]
-        _, sim = error_of(p, linear, refine=False, x0=x0)
-        return p, r, sim
+            s1 = least_squares(res1, z0[sel], bounds=(lo[sel], hi[sel]), **kw)
+            z0[sel] = s1.x
+        if len(z0):
+            sol = least_squares(res, z0, bounds=(lo, hi), **kw)
+            z = sol.x
+        else:
+            z = z0
+        p, x0 = unpack(z)
+        r, sim = self.residual(model, p, linear, x0)
+        return p, r, sim, x0
 
-    base_p = {**{k: base_model.parameters[k] for k in uncertain}, **p0}
+
+def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
+             max_nfev=40, cache_dir=None) -> Diagnosis:
+    """Rank the candidate effects by how much they reduce the model-vs-data error.
+
+    model_file: a model TOML file; data_file: a measurement CSV (or a
+    :class:`~kanegen.validation.Measurement`); candidates: effects to try (default: every one
+    in CANDIDATES the model lacks and that applies to it); uncertain: parameters refitted with
+    every candidate (default: those of the joint springs and dampers; [] for none); pairs: try
+    pairs when no single candidate closes the gap."""
+    from .validation import single_blas_thread
+    with single_blas_thread():
+        return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
+                         cache_dir)
+
+
+def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir):
+    from .build import cache_root
+    from .model import read_model
+    from .validation import Measurement, compare, read_measurement
+    t0 = time.perf_counter()
+    model_file = Path(model_file)
+    original = read_model_data(model_file)
+    desc = read_model(model_file)   # full validation with file-named errors
+    if isinstance(data_file, Measurement) and data_file.kind != "time":
+        raise InputError(f"{data_file.source}: diagnose works on time-domain data "
+                         "(t,<channel>,...)")
+    for c in candidates or []:
+        if c not in CANDIDATES:
+            raise InputError(f"unknown candidate effect '{c}'{did_you_mean(c, CANDIDATES)}; "
+                             f"candidates: {', '.join(CANDIDATES)}")
+    # the user's own model is never compiled here: the superset with its new parameters at
+    # zero is the same model
+    has = set(desc.effects)
+    notes = []
+    cands = []
+    rotating = has_prescribed_rotation(original)
+    for c in (candidates or CANDIDATES):
+        if c in has:
+            continue
+        if c == "gravity" and "g_fit" in original.get("parameters", {}):
+            continue
+        if c in COMPILED and not rotating:
+            if candidates:
+                notes.append(f"{c}: not applicable (the model has no prescribed rotation)")
+            continue
+        if c in ("viscous_damping", "coulomb_friction", "cubic_stiffness") and \
+                not free_coordinates(original):
+            continue
+        cands.append(c)
+    # one superset model with every parametric candidate at zero; compile-time effects as
+    # variants of it
+    superset, new_params = copy.deepcopy(original), {}
+    from .model import EFFECTS, default_effects, model_from_dict
+    superset["effects"] = [e for e in EFFECTS if e in (original.get("effects") or default_effects(
+        model_from_dict(copy.deepcopy(original))))]
+    for eff in cands:
+        if eff in PARAMETRIC:
+            superset, added = add_effect(superset, eff)
+            new_params[eff] = added
+    variants = _Variants(superset, Path(cache_dir) if cache_dir else cache_root() / "diagnose",
+                         f"{original['name']}_diagnose")
+    rot = [c for c in cands if c in COMPILED]
+    # builds go two at a time: with both rotation terms missing the pair's build rides along
+    # in the second round the singles need anyway
+    variants.prepare([()] + [(c,) for c in rot] + ([tuple(rot)] if pairs and len(rot) == 2
+                                                    else []))
+    model = variants.get()
+    data = data_file if isinstance(data_file, Measurement) else read_measurement(data_file,
+                                                                                 model)
+    if data.kind != "time":
+        raise InputError(f"{data.source}: diagnose works on time-domain data (t,<channel>,...)")
+    linear_base = "large_motion" not in has
+    uncertain = _uncertain_default(model, original) if uncertain is None else list(uncertain)
+    for u in uncertain:
+        if u not in model.parameters:
+            raise InputError(f"uncertain parameter '{u}' is not a parameter of "
+                             f"{model_file}{did_you_mean(u, model.parameters)}")
+    p0 = {k: 0.0 for eff in new_params.values() for k in eff}
+    base_p = {**{k: model.parameters[k] for k in uncertain}, **p0}
+    fitter = _Fit(data, max_nfev)
     baseline = compare(model, data, params=base_p, linear=linear_base)
+    fitter.start(model, base_p, linear_base)
     e0 = baseline.error
     nl = noise_level(data)
     floor = 1.5 * nl + 1e-3
     logs = set(uncertain)
-    refit = {}
-    if uncertain:
-        p_r, r_r, _ = fit(uncertain, base_p, linear_base, logs)
-        e_r = _mean_error(r_r, data)
-        refit = {"error": e_r, "parameters": {k: p_r[k] for k in uncertain}}
-    results = []
-    for eff in cands:
-        names = list(new_params.get(eff, {})) + uncertain
-        linear = False if eff == "large_motion" else linear_base
-        p, r, sim = fit(names, base_p, linear, logs)
+    scales = {n: _probe_scale(n, model, data) for eff in new_params.values() for n in eff}
+
+    def shift_of(p):
+        return max([abs(p[k] / base_p[k] - 1) for k in uncertain if base_p[k]] or [0.0])
+
+    def run(effects):
+        effects = list(effects)
+        names = [n for e in effects for n in new_params.get(e, {})] + uncertain
+        linear = linear_base and not any(e in NONLINEAR for e in effects)
+        m = variants.get(tuple(e for e in effects if e in COMPILED))
+        p, r, sim, x0 = fitter.run(m, names, base_p, linear, logs, scales)
         e = _mean_error(r, data)
-        results.append(Candidate(eff, e, e0 / max(e, 1e-300),
-                                 {k: p[k] for k in new_params.get(eff, {})},
-                                 "", {c: float(np.sqrt(np.mean((sim[c] - d) ** 2)) /
-                                               max(np.sqrt(np.mean(d ** 2)), 1e-300))
-                                      for c, d in data.channels.items()},
-                                 {k: p[k] for k in uncertain}))
-    results.sort(key=lambda c: c.error)
-    tried_pairs = False
-    if pairs and results and results[0].error > floor and len(results) >= 2:
-        tried_pairs = True
-        top = [c.effect for c in results[:4]]
-        for a, b in itertools.combinations(top, 2):
-            names = list(new_params.get(a, {})) + list(new_params.get(b, {})) + uncertain
-            linear = False if "large_motion" in (a, b) else linear_base
-            p, r, _ = fit(names, base_p, linear, logs)
-            e = _mean_error(r, data)
-            params = {k: p[k] for k in list(new_params.get(a, {})) + list(new_params.get(b, {}))}
-            results.append(Candidate(f"{a}+{b}", e, e0 / max(e, 1e-300), params, "",
-                                     refitted={k: p[k] for k in uncertain}))
-        results.sort(key=lambda c: c.error)
+        own = [n for e_ in effects for n in new_params.get(e_, {})]
+        # a parametric effect fitted to ~0 explains nothing itself (what it gains comes from
+        # the refit, or -- for friction and cubic springs in a linear model -- from the
+        # nonlinear equations it is simulated with)
+        negligible = any(new_params.get(e_) and all(abs(p[n]) < NEGLIGIBLE * scales[n]
+                                                    for n in new_params[e_])
+                         for e_ in effects)
+        return Candidate("+".join(effects), e, e0 / max(e, 1e-300), {k: p[k] for k in own}, "",
+                         {c: float(np.sqrt(np.mean((sim[c] - d) ** 2)) /
+                                   max(np.sqrt(np.mean(d ** 2)), 1e-300))
+                          for c, d in data.channels.items()},
+                         {k: p[k] for k in uncertain}, shift_of(p), negligible, sim)
+
+    refit, results, tried_pairs = {}, [], False
+    if e0 <= floor:
+        notes.append("the baseline error is already at the noise level: no candidate can "
+                     "improve it beyond what the noise allows, so none was fitted")
+    else:
+        if uncertain:
+            p_r, r_r, _, _ = fitter.run(model, uncertain, base_p, linear_base, logs, scales)
+            refit = {"error": _mean_error(r_r, data),
+                     "parameters": {k: p_r[k] for k in uncertain}, "shift": shift_of(p_r)}
+        for eff in cands:
+            results.append(run([eff]))
+        results.sort(key=lambda c: _rank(c, floor))
+        best = results[0] if results else None
+        refit_closes = bool(refit) and refit["error"] <= floor
+        if pairs and best and len(results) >= 2 and (best.error > floor or (
+                best.shift > REFIT_SHIFT and not refit_closes)):
+            # the second effect of a pair may do nothing alone (centrifugal without Coriolis
+            # terms): pair the best single with every other candidate -- its physical partner
+            # first -- and the next best among themselves; stop at a pair that closes the gap
+            tried_pairs = True
+            ranked = [c.effect for c in results]
+            partner = {"centrifugal": "coriolis", "coriolis": "centrifugal"}
+            others = sorted(ranked[1:], key=lambda e: e != partner.get(ranked[0]))
+            combos = [(ranked[0], e) for e in others]
+            combos += [c for c in itertools.combinations(ranked[1:3], 2) if c not in combos]
+            variants.prepare([tuple(e for e in c if e in COMPILED) for c in combos[:2]])
+            for combo in combos:
+                cand = run(combo)
+                results.append(cand)
+                if cand.error <= floor and cand.shift <= REFIT_SHIFT:
+                    notes.append(f"pairs: stopped after {combos.index(combo) + 1} of "
+                                 f"{len(combos)}, {cand.effect} closes the gap")
+                    break
+            results.sort(key=lambda c: _rank(c, floor))
     features = _features(data, baseline)
+    singles = {c.effect: c for c in results if "+" not in c.effect}
     for c in results:
-        c.evidence = _evidence(c, features, e0)
+        c.evidence = _evidence(c, features, e0, data=data, baseline=baseline, variants=variants,
+                               base_p=base_p, singles=singles)
+    best = results[0] if results else None
     if e0 <= floor:
         verdict, adequate = "adequate: the error is at the noise level", True
-    elif refit and refit["error"] <= floor and (not results or refit["error"] <=
-                                                  1.2 * results[0].error):
+    elif refit and refit["error"] <= floor and not (
+            best and best.error <= floor and best.shift <= REFIT_SHIFT < refit["shift"]) and \
+            (not best or refit["error"] <= 1.2 * best.error):
         verdict, adequate = "refit: parameters are off, no effect is missing", False
-    elif results and results[0].error <= max(floor, 0.34 * e0):
-        best = results[0]
-        verdict = (f"missing effect: {best.effect}" + (" (a pair: no single candidate closes "
-                                                        "the gap)" if "+" in best.effect else ""))
+    elif best and best.error <= max(floor, 0.34 * e0):
+        verdict = f"missing effect: {best.effect}"
+        if "+" in best.effect:
+            singles = [c for c in results if "+" not in c.effect]
+            why = ("no single candidate closes the gap" if all(c.error > floor for c in singles)
+                   else "no single candidate closes the gap with the model's own parameter "
+                        "values")
+            verdict += f" (a pair: {why}; pairs were tried)"
+        if refit and refit["error"] <= floor:
+            moved = ", ".join(f"{k} {100 * (v / base_p[k] - 1):+.1f} %"
+                              for k, v in refit["parameters"].items() if base_p[k])
+            verdict += (f"; a refit alone ({moved}) fits as well: the data cannot tell them "
+                        "apart, the effect keeps the model's own values")
         adequate = False
     else:
         verdict = ("unexplained: no candidate" + (" or pair" if tried_pairs else "") +
@@ -384,7 +635,17 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
         adequate = False
     return Diagnosis({"error": e0, "per_channel": baseline.per_channel},
                      baseline.failures, results, adequate, verdict, nl, refit,
-                     time.perf_counter() - t0, str(model_file), original)
+                     time.perf_counter() - t0, str(model_file), original,
+                     notes=notes, tried_pairs=tried_pairs, floor=floor,
+                     build_seconds=variants.build_seconds, simulations=fitter.simulations,
+                     comparison=baseline, measurement=data)
+
+
+def _rank(c, floor):
+    """Sort key: candidates at the noise level first, among them those that keep the model's
+    own parameter values, then by error."""
+    within = c.error <= floor
+    return (not within, within and c.shift > REFIT_SHIFT, c.negligible, c.error)
 
 
 def _mean_error(r, data):
@@ -425,7 +686,9 @@ _SCALES = {}
 # ----------------------------------------------------------------------------------------
 def _features(data, baseline):
     out = {}
-    name = next(iter(data.channels))
+    # the channel the baseline gets most wrong carries the evidence
+    name = max(baseline.per_channel, key=lambda c: baseline.per_channel[c]["error"])
+    out["channel"] = name
     d = np.real(data.channels[name])
     m = np.real(baseline.model[name])
     t = data.x
@@ -451,6 +714,10 @@ def _features(data, baseline):
     if len(am) >= 2:
         out["decay_model"] = float(am[-1] / am[0])
     pd, pm = out["data_periods"], out["model_periods"]
+    if len(pd) < 2 or len(pm) < 2:   # few cycles: the dominant spectral peaks instead
+        fd, fm = spectral_peaks(d, t, count=1), spectral_peaks(m, t, count=1)
+        if fd and fm:
+            out["period_ratio"] = float(fm[0] / fd[0])
     if len(pd) >= 2 and len(pm) >= 2:
         out["period_ratio"] = float(np.mean(pd) / np.mean(pm))
         # does the data's period change as its amplitude decays? (first vs last third)
@@ -459,30 +726,158 @@ def _features(data, baseline):
     return out
 
 
-def _evidence(c, f, e0):
+def spectral_peaks(x, t, rel=0.2, count=4):
+    """Frequencies (Hz) of the strongest peaks of a record's spectrum (Hann window, zero
+    padded, peak position by a parabola through the log magnitudes); peaks closer than the
+    record's resolution 1/T are merged."""
+    x = np.asarray(np.real(x), dtype=float)
+    x = x - np.mean(x)
+    dt = float(t[1] - t[0])
+    T = dt * len(x)
+    nfft = 16 * (1 << int(np.ceil(np.log2(len(x)))))
+    X = np.abs(np.fft.rfft(x * np.hanning(len(x)), nfft))
+    f = np.fft.rfftfreq(nfft, dt)
+    if not np.any(X > 0):
+        return []
+    top = X.max()
+    cand = [i for i in range(1, len(X) - 1) if X[i] >= X[i - 1] and X[i] > X[i + 1]
+            and X[i] >= rel * top and f[i] >= 1.0 / T]
+    cand.sort(key=lambda i: -X[i])
+    chosen = []
+    for i in cand:
+        if all(abs(f[i] - f[j]) > 1.0 / T for j in chosen):
+            chosen.append(i)
+        if len(chosen) == count:
+            break
+    out = []
+    for i in chosen:
+        a, b, c = np.log(X[i - 1:i + 2] + 1e-300)
+        den = a - 2 * b + c
+        off = 0.5 * (a - c) / den if den != 0 else 0.0
+        out.append(float(f[i] + np.clip(off, -1, 1) * (f[1] - f[0])))
+    return sorted(out)
+
+
+def spin_rates(model, params, times):
+    """The largest prescribed rotation rate (rad/s) of any body at each time: the angular
+    velocity of the frames when the coordinates rest at the equilibrium."""
+    pv = model.param_vector(params)
+    q = model.equilibrium(pv)
+    return np.array([float(np.max(np.linalg.norm(
+        model.body_states(q, np.zeros(model.n), None, tk, pv)["angular_velocity"], axis=1)))
+        for tk in times])
+
+
+def _hz(fs):
+    return ", ".join(f"{f:.3f}" for f in fs) + " Hz"
+
+
+def _steady_part(spin, t):
+    """Samples at (nearly) the top spin rate, or the last third of the record."""
+    sel = spin >= 0.9 * spin.max() if spin.max() > 0 else np.ones(len(t), bool)
+    if sel.sum() < len(t) // 4:
+        sel = t >= t[0] + 2 * (t[-1] - t[0]) / 3
+    return sel
+
+
+def _gap(fd, fr):
+    """Mean relative offset (%) of each measured peak's nearest reference peak."""
+    return float(np.mean([100 * (min(fr, key=lambda b: abs(b - a)) / a - 1) for a in fd]))
+
+
+def _rotation_evidence(c, data, baseline, variants, base_p, channel, singles):
+    """Sentences on the resonances in a rotating frame: the measured spectrum against the
+    model without the effect (the baseline, or for a pair the other effect's fitted single)."""
+    parts = []
+    t = data.x
+    model = variants.get()
+    spin = spin_rates(model, base_p, t)
+    d = np.real(data.channels[channel])
+    steady = _steady_part(spin, t)
+    W = float(np.mean(spin[steady]))
+    effects = c.effect.split("+")
+
+    def reference(effect):
+        other = [e for e in effects if e != effect]
+        if other and other[0] in singles and singles[other[0]].model:
+            return np.real(singles[other[0]].model[channel]), f"the model with {other[0]} alone"
+        return np.real(baseline.model[channel]), "the model"
+    if "centrifugal" in effects:
+        ref, who = reference("centrifugal")
+        fd, fr = spectral_peaks(d[steady], t[steady]), spectral_peaks(ref[steady], t[steady])
+        if fd and fr:
+            gap = _gap(fd, fr)
+            sentence = (f"resonances sit {'high' if gap > 0 else 'low'}: {who} has "
+                        f"{_hz(fr)}, the measurement {_hz(fd)} ({gap:+.1f} %) at the spin rate "
+                        f"{W:.2f} rad/s")
+            early = (spin > 0.05 * spin.max()) & (spin <= 0.7 * spin.max()) & ~steady
+            if early.sum() >= len(t) // 10:
+                ad, ar = spectral_peaks(d[early], t[early]), spectral_peaks(ref[early], t[early])
+                if ad and ar:
+                    g0 = _gap(ad, ar)
+                    w0 = float(np.mean(spin[early]))
+                    grows = abs(gap) > abs(g0)
+                    sentence += (f"; {g0:+.1f} % at {w0:.2f} rad/s earlier in the record: the "
+                                 f"gap {'grows' if grows else 'does not grow'} with the spin "
+                                 "rate")
+            parts.append(sentence)
+    if "coriolis" in effects:
+        ref, who = reference("coriolis")
+        fd, fr = spectral_peaks(d[steady], t[steady]), spectral_peaks(ref[steady], t[steady])
+        if len(fd) > len(fr) and len(fd) >= 2:
+            gaps = np.diff(fd)
+            k = int(np.argmax(gaps))
+            parts.append(f"mode pairs split in the rotating frame: the measurement has peaks at "
+                         f"{_hz(fd)} where {who} has {_hz(fr)}; split {gaps[k]:.3f} Hz, twice "
+                         f"the spin rate {2 * W / (2 * np.pi):.3f} Hz")
+        elif fd and fr:
+            parts.append(f"no mode split beyond {who}'s: measured peaks {_hz(fd)}, model "
+                         f"{_hz(fr)}")
+    return parts
+
+
+def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, singles=None):
     gain = f"error {e0:.3f} -> {c.error:.3f}"
     decay_d, decay_m = f.get("decay_data"), f.get("decay_model")
     drift = f.get("period_drift")
     ratio = f.get("period_ratio")
     expo = f.get("amplitude_exponent", 0.0)
+    effects = c.effect.split("+")
     parts = []
-    if c.effect.startswith("viscous_damping") and decay_d is not None and decay_m is not None:
+    if "viscous_damping" in effects and decay_d is not None and decay_m is not None:
         parts.append(f"the measured oscillation decays to {decay_d:.2f} of its first peak, the "
                      f"model's to {decay_m:.2f}; envelope {f.get('envelope', 'n/a')}")
-    if c.effect.startswith("coulomb_friction") or "+coulomb" in c.effect:
+    if "coulomb_friction" in effects:
         env = f.get("envelope", "n/a")
         parts.append(f"decay envelope is {env}" + (", not exponential" if env == "linear"
                                                    else ""))
-    if "cubic_stiffness" in c.effect and drift is not None:
+    if "cubic_stiffness" in effects and drift is not None:
         parts.append(f"oscillation period changes by {100 * drift:+.1f} % as the amplitude "
-                     "decays: the frequency depends on amplitude")
-    if "large_motion" in c.effect:
-        parts.append(f"residual grows with amplitude (exponent {expo:.2f})" +
-                     (f" and the period drifts {100 * drift:+.1f} % as the motion decays"
-                      if drift is not None else ""))
-    if "gravity" in c.effect and ratio is not None:
-        parts.append(f"the measured period is {ratio:.3f} x the model's at every amplitude: a "
-                     "missing restoring force")
+                     "decays" + (": the frequency depends on amplitude" if abs(drift) > 0.01
+                                 else " (no amplitude dependence seen)"))
+    if "large_motion" in effects:
+        bits = []
+        if expo > 1.3:
+            bits.append(f"error grows with amplitude (exponent {expo:.2f})")
+        if ratio is not None:
+            bits.append(f"the measured period is {ratio:.3f} x the model's" +
+                        (" (it lengthens at large amplitude)" if ratio > 1.005 else
+                         " (it shortens at large amplitude)" if ratio < 0.995 else ""))
+        if drift is not None and abs(drift) > 0.005:
+            bits.append(f"the measured period changes by {100 * drift:+.1f} % as the motion "
+                        "decays")
+        parts.append(" and ".join(bits) or "no amplitude signature in the residual")
+    if "gravity" in effects and ratio is not None:
+        parts.append(f"the measured period is {ratio:.3f} x the model's" +
+                     (" at every amplitude" if drift is None or abs(drift) < 0.01 else "") +
+                     (": a missing restoring force" if ratio < 1 else ""))
+    if c.negligible:
+        parts.append("its fitted value is negligible: the gain is not its own (it comes from "
+                     "the refit" + (", or the nonlinear equations it is simulated with" if any(
+                         e in NONLINEAR for e in effects) else "") + ")")
+    if any(e in COMPILED for e in effects) and data is not None:
+        parts += _rotation_evidence(c, data, baseline, variants, base_p, f["channel"],
+                                    singles or {})
     return "; ".join(parts + [gain])
 
 

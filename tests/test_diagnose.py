@@ -110,3 +110,201 @@ def test_hidden_viscous_damping(build_model, workdir):
     assert best.effect == "viscous_damping"
     assert best.parameters["c_cart_tx"] == pytest.approx(12.0, rel=0.05)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+
+
+# ---------------------------------------------------------------------------------------------
+# rotating frame: a point mass on springs on a turntable spun up to W (see test_rotating_frame:
+# in the table frame the small-oscillation frequencies are sqrt(k/m) -+ W with both terms,
+# sqrt(k/m - W^2) twice with the centrifugal term alone)
+# ---------------------------------------------------------------------------------------------
+TURNTABLE = """
+name = "turntable"
+[parameters]
+m = { value = 2.0, unit = "kg" }
+k = { value = 800.0, unit = "N/m" }
+W = { value = 5.0, unit = "rad/s" }
+[[body]]
+name = "table"
+parent = "ground"
+joint = "revolute"
+axis = "z"
+mass = 5.0
+inertia = [1, 1, 2]
+[body.dof]
+table_rz = { prescribed = { type = "spin_up", rate = "W", duration = 2.0 } }
+[[body]]
+name = "slider"
+parent = "table"
+joint = "dofs"
+dofs = ["tx", "ty"]
+mass = "m"
+[body.dof]
+slider_tx = { stiffness = "k" }
+slider_ty = { stiffness = "k" }
+"""
+
+
+@pytest.fixture(scope="module")
+def spin_data(build_model, workdir):
+    """6 s from a 5 cm offset while the table spins up to 5 rad/s in 2 s; 0.5 % noise."""
+    model = build_model(TURNTABLE.replace('name = "turntable"', 'name = "truth_turntable"'),
+                        "truth_turntable")
+    t = np.arange(0, 6, 1 / 200)
+    res = kanegen.simulate(model, (0, t[-1]), x0={"slider_tx": 0.05}, t_eval=t)
+    rng = np.random.default_rng(2)
+    cols = [t] + [res[c] + NOISE * np.std(res[c]) * rng.normal(size=len(t))
+                  for c in ("slider_tx", "slider_ty")]
+    path = workdir / "spin.csv"
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header="t,slider_tx,slider_ty",
+               comments="")
+    return path
+
+
+def turntable_without(workdir, effects):
+    path = workdir / f"turntable_{'_'.join(effects) or 'plain'}.toml"
+    path.write_text(TURNTABLE.replace('name = "turntable"', 'name = "turntable"\neffects = '
+                                      + json.dumps(["large_motion"] + effects)))
+    return path
+
+
+def test_hidden_centrifugal_and_coriolis_need_the_pair(workdir, spin_data):
+    d = diagnose(turntable_without(workdir, []), spin_data, cache_dir=workdir / "cache")
+    best = d.candidates[0]
+    assert set(best.effect.split("+")) == {"centrifugal", "coriolis"}
+    assert d.tried_pairs and "a pair" in d.verdict and "pairs were tried" in d.verdict
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    singles = {c.effect: c.error for c in d.candidates if "+" not in c.effect}
+    assert singles["centrifugal"] > 10 * NOISE and singles["coriolis"] > 10 * NOISE
+    assert "split in the rotating frame" in best.evidence and "sit high" in best.evidence
+    assert best.refitted["k"] == pytest.approx(800.0, rel=0.005)
+
+
+def test_hidden_coriolis(workdir, spin_data):
+    from kanegen.diagnose import spectral_peaks
+    d = diagnose(turntable_without(workdir, ["centrifugal"]), spin_data,
+                 cache_dir=workdir / "cache", pairs=False)
+    best = d.candidates[0]
+    assert best.effect == "coriolis" and d.verdict == "missing effect: coriolis"
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert "mode pairs split in the rotating frame" in best.evidence
+    # the split the sentence reports is the closed form's: sqrt(k/m) -+ W at full spin
+    data = np.loadtxt(spin_data, delimiter=",", skiprows=1)
+    steady = data[:, 0] >= 2.0
+    peaks = spectral_peaks(data[steady, 1], data[steady, 0])
+    np.testing.assert_allclose(peaks, (np.sqrt(400.0) + np.array([-5.0, 5.0])) / (2 * np.pi),
+                               rtol=0.01)
+    assert f"{peaks[1] - peaks[0]:.3f} Hz" in best.evidence
+
+
+def test_hidden_centrifugal(workdir, spin_data):
+    d = diagnose(turntable_without(workdir, ["coriolis"]), spin_data,
+                 cache_dir=workdir / "cache", pairs=False)
+    best = d.candidates[0]
+    assert best.effect == "centrifugal" and d.verdict.startswith("missing effect: centrifugal")
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    # the spin rate changes over the record, so no constant spring can stand in for it
+    assert d.refit["error"] > 3 * best.error
+    assert "resonances sit high" in best.evidence and "grows with the spin rate" in best.evidence
+
+
+PENDULUM = """
+name = "pend"
+gravity = [0, 0, "-g"]
+effects = ["gravity", "viscous_damping"]
+[parameters]
+m = { value = 1.0, unit = "kg" }
+l = { value = 0.5, unit = "m" }
+c = { value = 0.002, unit = "N m s/rad" }
+g = 9.81
+[[body]]
+name = "arm"
+parent = "ground"
+joint = "revolute"
+axis = "y"
+mass = "m"
+mass_centre = [0, 0, "-l"]
+inertia = ["m*l**2/100", "m*l**2/100", "m*l**2/100"]
+[body.dof]
+arm_ry = { damping = "c" }
+"""
+
+
+def record(model, path, x0, channels, t_end, seed=3):
+    t = np.arange(0, t_end, 1 / 200)
+    res = kanegen.simulate(model, (0, t[-1]), x0=x0, t_eval=t)
+    rng = np.random.default_rng(seed)
+    cols = [t] + [res[c] + NOISE * np.std(res[c]) * rng.normal(size=len(t)) for c in channels]
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(["t"] + channels),
+               comments="")
+    return path
+
+
+def test_hidden_large_motion(build_model, workdir):
+    """A pendulum swinging from 1.2 rad (lightly damped: 3 % amplitude loss over the record),
+    given as a linear model (effects without large_motion): the period of the real swing is
+    9.8 % longer (elliptic integral)."""
+    truth = build_model(PENDULUM.replace('effects = ["gravity", "viscous_damping"]\n', "")
+                        .replace('name = "pend"', 'name = "truth_pend"'), "truth_pend")
+    data = record(truth, workdir / "swing.csv", {"arm_ry": 1.2}, ["arm_ry"], 8.0)
+    (workdir / "pend.toml").write_text(PENDULUM)
+    d = diagnose(workdir / "pend.toml", data, cache_dir=workdir / "cache")
+    best = d.candidates[0]
+    assert best.effect == "large_motion" and d.verdict == "missing effect: large_motion"
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    # the period ratio in the sentence against the exact pendulum period, 2K(sin(a/2))/pi
+    from scipy.special import ellipk
+    exact = 2 * ellipk(np.sin(0.6) ** 2) / np.pi
+    assert "lengthens at large amplitude" in best.evidence
+    ratio = float(best.evidence.split("the measured period is ")[1].split(" x")[0])
+    assert ratio == pytest.approx(exact, rel=0.02)
+
+
+DOUBLE = """
+name = "dps"
+[parameters]
+m1 = { value = 1.0, unit = "kg" }
+m2 = { value = 0.8, unit = "kg" }
+l1 = { value = 0.6, unit = "m" }
+l2 = { value = 0.5, unit = "m" }
+k1 = { value = 30.0, unit = "N m/rad" }
+k2 = { value = 15.0, unit = "N m/rad" }
+c1 = { value = 0.05, unit = "N m s/rad" }
+c2 = { value = 0.03, unit = "N m s/rad" }
+[[body]]
+name = "upper"
+parent = "ground"
+joint = "revolute"
+axis = "y"
+mass = "m1"
+mass_centre = [0, 0, "-l1/2"]
+inertia = ["m1*l1**2/12", "m1*l1**2/12", 0]
+[body.dof]
+upper_ry = { stiffness = "k1", damping = "c1" }
+[[body]]
+name = "lower"
+parent = "upper"
+joint = "revolute"
+axis = "y"
+location = [0, 0, "-l1"]
+mass = "m2"
+mass_centre = [0, 0, "-l2/2"]
+inertia = ["m2*l2**2/12", "m2*l2**2/12", 0]
+[body.dof]
+lower_ry = { stiffness = "k2", damping = "c2" }
+"""
+
+
+def test_hidden_gravity(build_model, workdir):
+    """A sprung double pendulum measured hanging in gravity, modelled without it: refitting
+    the two joint springs cannot make up gravity's coupling stiffness."""
+    truth = build_model(DOUBLE.replace('name = "dps"', 'name = "truth_dps"\ngravity = [0, 0, '
+                                       '-9.81]'), "truth_dps")
+    data = record(truth, workdir / "dps.csv", {"upper_ry": 0.3, "lower_ry": -0.2},
+                  ["upper_ry", "lower_ry"], 4.0)
+    (workdir / "dps.toml").write_text(DOUBLE)
+    d = diagnose(workdir / "dps.toml", data, cache_dir=workdir / "cache")
+    best = d.candidates[0]
+    assert best.effect == "gravity" and d.verdict == "missing effect: gravity"
+    assert best.parameters["g_fit"] == pytest.approx(9.81, rel=0.01)
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert d.refit["error"] > 10 * best.error

@@ -529,8 +529,15 @@ def render_rods(eqs: RodEquations) -> dict:
             name=p, index=i, unit=model.units.get(p, "") or "parameter")
             for i, p in enumerate(params) if p in names)
 
+    tip_names = {sym.name: (sym, e) for sym, e in eqs.intermediates.items()}
+
     def locals_for(exprs, accelerations=False):
         names = _used(exprs)
+        tips = ""
+        for tname in sorted(names & set(tip_names)):
+            sym, e = tip_names[tname]
+            names |= _used([e])
+            tips += sn["tip_local"].substitute(name=tname, expr=pr.doprint(e) if e != 0 else "0")
         presc = ""
         for cname, law in eqs.prescribed:
             q, u, ud = coordinate_symbols(cname)
@@ -548,7 +555,7 @@ def render_rods(eqs: RodEquations) -> dict:
                 text += sn["speed_local"].substitute(name=c, index=cidx[c])
             if accelerations and ud.name in names:
                 text += sn["acceleration_local"].substitute(name=c, index=cidx[c])
-        return text
+        return text + tips
 
     def body(exprs, targets, accelerations=False):
         """Locals, CSE lines and assignments ``target = expr`` for one C function."""
@@ -637,6 +644,7 @@ def rod_listing(eqs: RodEquations) -> str:
     out += ["", "[section kinematics, rod axes, relative to the base point]",
             f"v_rel = {list(v_rel)}", f"a_rel = {list(a_rel)}"]
     out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
+    out += ["", "[named values]"] + [f"{s} = {e}" for s, e in eqs.intermediates.items() if e != 0]
     out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
     out += ["", f"[force kinds] {', '.join(eqs.kinds)}", "", "[mass matrix, upper triangle]"]
     for (r, s) in sorted(eqs.mass_matrix):

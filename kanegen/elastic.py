@@ -323,11 +323,20 @@ class RodEquations:
     energy: tuple                      # kinetic, gravity potential, strain energy (J)
     body_states: list                  # per rod: (pos[3], R[9], vel[6], acc[6]) ground axes
     prescribed: list                   # (coordinate name, law) of the rotations
+    intermediates: dict                # named locals: W_<rod>, Wd_<rod> (frame rate and
+                                       # acceleration, rad/s, rad/s^2) and tip_<U|Ud|..>_<rod>
+                                       # = sum_a phi_a(1) q_a (tip field values, m, m/s, m/s^2)
     parameters: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
         return len(self.coordinates)
+
+
+def tip_symbol(rod: str, key: str) -> sp.Symbol:
+    """Named local for a rod's field value at its tip: U, Ud, Udd (axial displacement, rate,
+    acceleration), V, Vd, Vdd (transverse)."""
+    return sp.Symbol(f"tip_{key}_{rod}", real=True)
 
 
 def is_rod_model(model: ModelDescription) -> bool:
@@ -390,10 +399,16 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     n = len(coords)
     cidx = {c: i for i, c in enumerate(coords)}
     sym = {c: coordinate_symbols(c) for c in coords}
-    W_of = [sum((coordinate_symbols(rods[j].angle)[1] for j in r.ancestors + [r.index]), sp.S(0))
-            for r in rods]
-    WD_of = [sum((coordinate_symbols(rods[j].angle)[2] for j in r.ancestors + [r.index]), sp.S(0))
-             for r in rods]
+    # absolute rate and acceleration of each rod frame, as named locals W_<rod>, Wd_<rod>
+    W_of = [sp.Symbol(f"W_{r.body.name}", real=True) for r in rods]
+    WD_of = [sp.Symbol(f"Wd_{r.body.name}", real=True) for r in rods]
+    intermediates = {}
+    for r in rods:
+        path_rods = r.ancestors + [r.index]
+        intermediates[W_of[r.index]] = sum((coordinate_symbols(rods[j].angle)[1]
+                                            for j in path_rods), sp.S(0))
+        intermediates[WD_of[r.index]] = sum((coordinate_symbols(rods[j].angle)[2]
+                                             for j in path_rods), sp.S(0))
     num = {s: v for s, v in zip(model.symbols().values(), model.parameters.values())}
 
     def rod_subs(r: RodInfo, at_tip: bool):
@@ -401,14 +416,19 @@ def derive_rods(model: ModelDescription) -> RodEquations:
         values)."""
         rod = r.body.elastic
         sub = {W: W_of[r.index], WD: WD_of[r.index], SOFF: rod.offset}
-        if at_tip:
-            tip = r.family.tip
+        if at_tip:   # tip values as named locals: keeps every expression short
+            for key in FIELD:
+                sub[FIELD[key]] = tip_symbol(r.body.name, key)
             sub[XS] = rod.length
-            for key, which in (("U", 0), ("Ud", 1), ("Udd", 2)):
-                sub[FIELD[key]] = sum((tip[a] * sym[c][which] for a, c in enumerate(r.u)), sp.S(0))
-            for key, which in (("V", 0), ("Vd", 1), ("Vdd", 2)):
-                sub[FIELD[key]] = sum((tip[a] * sym[c][which] for a, c in enumerate(r.v)), sp.S(0))
         return sub
+
+    tip_definitions = intermediates
+    for r in rods:
+        tip = r.family.tip
+        for key, names in (("U", r.u), ("V", r.v)):
+            for suffix, which in (("", 0), ("d", 1), ("dd", 2)):
+                tip_definitions[tip_symbol(r.body.name, key + suffix)] = sum(
+                    (tip[a] * sym[c][which] for a, c in enumerate(names)), sp.S(0))
 
     def rel_vector(r, comps, at_tip):
         sub = rod_subs(r, at_tip)
@@ -430,8 +450,7 @@ def derive_rods(model: ModelDescription) -> RodEquations:
             continue
         p = rods[index[b.parent]]
         prod = p.body.elastic
-        tipU = sum((p.family.tip[a] * sym[c][0] for a, c in enumerate(p.u)), sp.S(0))
-        tipV = sum((p.family.tip[a] * sym[c][0] for a, c in enumerate(p.v)), sp.S(0))
+        tipU, tipV = tip_symbol(p.body.name, "U"), tip_symbol(p.body.name, "V")
         base_pos.append(base_pos[p.index] + PlanarVector(
             {(p.index, "x"): prod.offset + prod.length + tipU, (p.index, "y"): tipV}))
         base_vel.append(base_vel[p.index] + rel_vector(p, v_rel, True))
@@ -503,19 +522,31 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                      for kd in ("centrifugal", "coriolis", "euler")}
         acc_kind = {kd: base_acc[r.index][kd] + rel_parts[kd] for kd in rel_parts}
         v_abs = base_vel[r.index] + rel_vector(r, v_rel, False)
+        # Upstream coordinates move the whole rod rigidly (partial velocity T_a e^j, uniform
+        # over the rod): their forces are T_a times a resultant of this rod, computed once per
+        # direction e^j. Own coordinates are tested with their mode shape.
+        active = []
+        for kd in ("centrifugal", "coriolis", "euler"):
+            if kd not in ("centrifugal", "coriolis") or kd in effects:
+                active.append((kd, acc_kind[kd].scale(-mu)))
+        if "viscous_damping" in effects and rod.damping != 0:
+            active.append(("damper", v_abs.scale(-mu * rod.damping)))
+        if use_gravity:
+            active.append(("gravity", g_vec.scale(mu)))
+        resultant = {}
         for cr in part_list:
             m_own = own_mode(cr)
-            for kd in ("centrifugal", "coriolis", "euler"):
-                if kd in ("centrifugal", "coriolis") and kd not in effects:
-                    continue
-                val = integrate(-mu * angles.dot(acc_kind[kd], partials[cr]), m_own)
-                forcing[kd][cidx[cr]] += val
-            if "viscous_damping" in effects and rod.damping != 0:
-                forcing["damper"][cidx[cr]] += integrate(
-                    -mu * rod.damping * angles.dot(v_abs, partials[cr]), m_own)
-            if use_gravity:
-                forcing["gravity"][cidx[cr]] += integrate(mu * angles.dot(g_vec, partials[cr]),
-                                                          m_own)
+            if m_own is None:
+                ((unit, coeff),) = partials[cr].terms.items()
+                for kd, field_vec in active:
+                    if (kd, unit) not in resultant:
+                        resultant[(kd, unit)] = integrate(
+                            angles.dot(field_vec, PlanarVector({unit: 1})))
+                    forcing[kd][cidx[cr]] += coeff * resultant[(kd, unit)]
+            else:
+                for kd, field_vec in active:
+                    forcing[kd][cidx[cr]] += integrate(angles.dot(field_vec, partials[cr]),
+                                                       m_own)
         # --- elastic strain: U = 1/2 EA int u'^2 dx (+ transverse), exact mode integrals
         for fld, names, stiff in (("x", r.u, rod.young * rod.area), ("y", r.v,
                                                                      rod.transverse_stiffness)):
@@ -566,13 +597,13 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                        [z, z, WD_of[r.index], ax_, ay_, z]))
 
     kinds = tuple(kd for kd in ROD_KINDS if any(e != 0 for e in forcing[kd]))
-    forcing = {kd: [sp.expand(e) for e in forcing[kd]] for kd in kinds}
+    forcing = {kd: forcing[kd] for kd in kinds}
     M = {k: sp.expand(v) for k, v in M.items() if sp.expand(v) != 0}
     prescribed = [(b.dofs[0].name, b.dofs[0].prescribed) for b in model.bodies]
     del num
     return RodEquations(model, topo, rods, coords, kinds, M, forcing,
-                        (sp.expand(kinetic), sp.expand(gravity_pot), sp.expand(strain)), states,
-                        prescribed, parameters=list(model.parameters))
+                        (kinetic, gravity_pot, strain), states,
+                        prescribed, tip_definitions, parameters=list(model.parameters))
 
 
 # ----------------------------------------------------------------------------------------

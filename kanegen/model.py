@@ -466,6 +466,10 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     if shape not in ROD_SHAPES:
         raise ctx.error(f"'shape' must be one of {', '.join(ROD_SHAPES)}, got {shape!r}"
                         f"{did_you_mean(str(shape), ROD_SHAPES)}", "shape")
+    if shape == "polynomial" and modes > 10:
+        raise ctx.error("the polynomial family xi^i is ill-conditioned beyond 10 modes (its "
+                        "mass matrix is a Hilbert matrix); use at most 10, or shape = \"sine\" "
+                        "/ \"cosine\" for more", "modes")
     base = spec.get("base", "attached")
     if base not in ("attached", "free"):
         raise ctx.error(f"'base' must be 'attached' or 'free', got {base!r}", "base")
@@ -859,7 +863,7 @@ class Model:
         return self
 
     def to_dict(self) -> dict:
-        out = {k: v for k, v in self._data.items() if v != []}
+        out = {k: v for k, v in self._data.items() if v != [] or k == "effects"}
         if not out.get("body") and not out.get("rod"):
             out["body"] = []
         return out

@@ -40,6 +40,7 @@ class CompiledModel:
         self.n = len(self.coordinates)
         self._n_in = max(len(self.inputs), 1)
         self._p_default = np.array(meta["defaults"] or [0.0], dtype=float)
+        self.rods = dict(meta.get("rods", {}))   # elastic rods: mode families per rod
 
     def __repr__(self):
         return (f"<kanegen model '{self.name}': {self.n} coordinates, {len(self.bodies)} bodies, "
@@ -214,6 +215,20 @@ class CompiledModel:
         def jac(q):  # dF/dq = -K, exact
             self.kernels.linear_matrices(np.ascontiguousarray(q), float(t), pv, K, C, B)
             return -K
+        # Newton with the exact Jacobian first (one step for a linear model, e.g. a rotating
+        # rod's centrifugal stretch), the trust-region hybrid method as the fallback
+        q = q_start.copy()
+        for _ in range(30):
+            r = residual(q)
+            if np.max(np.abs(r)) <= 1e-11 * scale:
+                return q
+            try:
+                step = np.linalg.solve(jac(q), -r)
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(step)):
+                break
+            q = q + step
         sol = root(residual, q_start, jac=jac, method="hybr", tol=1e-13)
         if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8 * scale:
             raise InputError(f"model '{self.name}': no static equilibrium found from the rest "
@@ -248,11 +263,57 @@ class CompiledModel:
         k = self.bodies.index(body)
         s = self.body_states(q, u, qdd, t, p, inputs)
         R = s["rotation"][k]
-        c = R @ np.asarray(point, dtype=float)
         w, al = s["angular_velocity"][k], s["angular_acceleration"][k]
+        if body in self.rods:   # a rod's material section at x = point[0], deformed
+            local, local_v, local_a = self._section(body, point, q, u, qdd, p)
+            c, cv, ca = R @ local, R @ local_v, R @ local_a
+            return {"position": s["position"][k] + c,
+                    "velocity": s["velocity"][k] + np.cross(w, c) + cv,
+                    "acceleration": s["acceleration"][k] + np.cross(al, c) +
+                    np.cross(w, np.cross(w, c)) + 2 * np.cross(w, cv) + ca}
+        c = R @ np.asarray(point, dtype=float)
         return {"position": s["position"][k] + c,
                 "velocity": s["velocity"][k] + np.cross(w, c),
                 "acceleration": s["acceleration"][k] + np.cross(al, c) + np.cross(w, np.cross(w, c))}
+
+    def rod_length(self, rod, p=None) -> tuple:
+        """(length, offset) of a rod in m for the parameters p."""
+        import sympy as sp
+        pv = self.param_vector(p)
+        key = (rod, pv.tobytes())
+        cache = self.__dict__.setdefault("_rod_lengths", {})
+        if key not in cache:
+            meta = self.rods[rod]
+            syms = {n: sp.Symbol(n, real=True) for n in self.parameters}
+            values = {syms[n]: v for n, v in zip(self.parameters, pv)}
+            cache[key] = tuple(float(sp.sympify(meta[k], locals=syms).subs(values))
+                               for k in ("length", "offset"))
+        return cache[key]
+
+    def section_shapes(self, rod, x, p=None) -> tuple:
+        """Rows of d(section displacement)/dq at section x (m) of a rod, in the rod's axes:
+        (axial row, transverse row), each an n-vector (the field is linear in q)."""
+        from .elastic import ModeFamily
+        meta = self.rods[rod]
+        length, _ = self.rod_length(rod, p)
+        if not -1e-12 <= x <= length * (1 + 1e-12):
+            raise InputError(f"section x = {x:g} m is outside rod '{rod}' (0 .. {length:g} m)")
+        phi = ModeFamily(meta["family"], tuple(meta["indices"])).values(x / length)[:, 0]
+        rows = np.zeros((2, self.n))
+        for row, names in ((0, meta["u"]), (1, meta["v"])):
+            for a, c in enumerate(names):
+                rows[row, self.coordinates.index(c)] = phi[a]
+        return rows
+
+    def _section(self, rod, point, q, u, qdd, p):
+        if abs(point[1]) > 0 or abs(point[2]) > 0:
+            raise InputError(f"a point on rod '{rod}' is a section (x, 0, 0), got {list(point)}")
+        rows = self.section_shapes(rod, float(point[0]), p)
+        _, offset = self.rod_length(rod, p)
+        zero = np.zeros(self.n)
+        vals = [rows @ (zero if v is None else np.asarray(v, dtype=float)) for v in (q, u, qdd)]
+        local = np.array([offset + point[0] + vals[0][0], vals[0][1], 0.0])
+        return local, np.array([vals[1][0], vals[1][1], 0.0]), np.array([vals[2][0], vals[2][1], 0.0])
 
     def energy(self, q, u, p=None, t=0.0) -> dict:
         """'kinetic' (relative to the base), 'gravity' and 'spring' potential energies (J)."""

@@ -1,0 +1,245 @@
+"""Elastic rods (seed 001): Galerkin rods with prescribed rotation against closed forms, an
+independent Galerkin eigen-solution, the seed's own flexibility formula, the Pasek coupling and
+the angular-momentum theorem."""
+import numpy as np
+import pytest
+
+from kanegen import flexibility as fx
+from kanegen.errors import InputError, ModelError
+from kanegen.model import Model, model_from_dict, to_toml
+
+E, RHO, AREA = 3.0e9, 1200.0, 1.0e-4
+A_WAVE = np.sqrt(E / RHO)                      # 1581 m/s
+EFFECTS = ["centrifugal", "coriolis", "viscous_damping"]
+
+
+def rod_model(name, modes, fields="axial", shape="seed", base="attached", offset=0.0, spin=0.0,
+              beta=0.0, length=1.0, effects=EFFECTS, rotation=None):
+    m = Model(name, parameters={"Ey": E, "rho": RHO, "A": AREA, "W": spin, "beta": beta,
+                                "L": length, "s": offset}, effects=list(effects))
+    m.add_rod("rod", length="L", density="rho", area="A", young="Ey", damping="beta",
+              modes=modes, fields=fields, shape=shape, base=base, offset="s",
+              rotation=rotation or {"type": "constant_rate", "rate": "W"})
+    return m
+
+
+def chain_model(name, modes, fields="axial", shape="seed", spin=0.0, beta=0.0, rate2="zero"):
+    m = Model(name, parameters={"Ey": E, "rho": RHO, "A": AREA, "W": spin, "beta": beta,
+                                "l1": 1.0, "l2": 0.8, "zero": 0.0}, effects=EFFECTS)
+    for k, parent, rate in ((1, "ground", "W"), (2, "rod1", rate2)):
+        m.add_rod(f"rod{k}", parent=parent, length=f"l{k}", density="rho", area="A",
+                  young="Ey", damping="beta", modes=modes, fields=fields, shape=shape,
+                  rotation={"type": "constant_rate", "rate": rate})
+    return m
+
+
+@pytest.fixture(scope="module")
+def build(build_model):
+    return lambda m: build_model(to_toml(m.to_dict()), m.to_dict()["name"])
+
+
+F = np.linspace(20.0, 1500.0, 60)
+
+
+def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(build):
+    errors = {}
+    for n in (6, 24):
+        model = build(rod_model(f"ff{n}", n))
+        lin = model.linearize()
+        f, _ = lin.undamped_modes()
+        exact = A_WAVE * (2 * np.arange(n) + 1) / 4.0           # a (2n+1) pi / (2 l), in Hz
+        assert np.allclose(f, exact, rtol=1e-10)
+        # static limit: the modal sum of the sine family, sum 8/(pi^2 (2i+1)^2) -> 1, times l/(EA)
+        y0 = fx.receptance(model, [1e-6], ("rod", 1.0), ("rod", 1.0)).response[0]
+        partial = np.sum(8 / (np.pi ** 2 * (2 * np.arange(n) + 1) ** 2))
+        assert y0.real == pytest.approx(partial * 1.0 / (E * AREA), rel=1e-9)
+        Y = fx.receptance(model, F, ("rod", 1.0), ("rod", 1.0)).response
+        ex = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0)
+        errors[n] = np.median(np.abs(Y - ex) / np.abs(ex))
+    # tends to tan(Omega l / a) / (E A Omega / a) as modes are added (1/N at the load point)
+    assert errors[24] < errors[6] / 3 and errors[24] < 0.03
+    # a family with the right end slope converges spectrally
+    poly = build(rod_model("ffpoly", 8, shape="polynomial"))
+    Y = fx.receptance(poly, F, ("rod", 1.0), ("rod", 1.0)).response
+    ex = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0)
+    assert np.median(np.abs(Y - ex) / np.abs(ex)) < 1e-6
+
+
+def test_centrifugal_softening_of_the_longitudinal_field(build):
+    spin = 300.0
+    sine = build(rod_model("cf_sine", 5, spin=spin, effects=["centrifugal"]))
+    f, _ = sine.linearize().undamped_modes()
+    kappa = (2 * np.arange(5) + 1) * np.pi / 2.0
+    assert np.allclose(2 * np.pi * f, np.sqrt((A_WAVE * kappa) ** 2 - spin ** 2), rtol=1e-10)
+    # the continuum with the centrifugal term: k^2 = (Omega^2 + W^2) / a^2
+    poly = build(rod_model("cf_poly", 8, shape="polynomial", spin=spin, effects=["centrifugal"]))
+    Y = fx.receptance(poly, F, ("rod", 1.0), ("rod", 1.0)).response
+    ex = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0, spin=spin)
+    assert np.median(np.abs(Y - ex) / np.abs(ex)) < 1e-6
+    # switching the effect off restores the non-rotating frequencies
+    off = build(rod_model("cf_off", 5, spin=spin, effects=[]))
+    f0, _ = off.linearize().undamped_modes()
+    assert np.allclose(2 * np.pi * f0, A_WAVE * kappa, rtol=1e-10)
+
+
+def test_coriolis_splits_each_mode_in_plane(build):
+    spin, n = 400.0, 3
+    model = build(rod_model("ip_split", n, fields="in_plane", spin=spin,
+                            effects=["centrifugal", "coriolis"]))
+    lin = model.linearize()
+    A, _ = lin.state_matrices()
+    lam = np.linalg.eigvals(A)
+    got = np.sort(lam.imag[lam.imag > 0])
+    # independent Galerkin system of the seed's Eqs. 17-18 with sin modes (orthogonal, int = l/2):
+    # X'' - 2W Y' + (a^2 k^2 - W^2) X = 0,  Y'' + 2W X' + (a^2 k^2 - W^2) Y = 0
+    kappa = (2 * np.arange(n) + 1) * np.pi / 2.0
+    Kd = np.diag((A_WAVE * kappa) ** 2 - spin ** 2)
+    Z, I = np.zeros((n, n)), np.eye(n)
+    G = np.block([[Z, -2 * spin * I], [2 * spin * I, Z]])
+    S = np.block([[np.zeros((2 * n, 2 * n)), np.eye(2 * n)],
+                  [-np.block([[Kd, Z], [Z, Kd]]), -G]])
+    mu = np.linalg.eigvals(S)
+    assert np.allclose(got, np.sort(mu.imag[mu.imag > 0]), rtol=1e-10)
+    # closed form: each longitudinal frequency a kappa splits into a kappa -/+ W
+    assert np.allclose(got, np.sort(np.r_[A_WAVE * kappa - spin, A_WAVE * kappa + spin]),
+                       rtol=1e-10)
+
+
+@pytest.mark.parametrize("shape,base,family", [("seed", "attached", "sine"),
+                                               ("cosine", "free", "cosine_free")])
+def test_seed_partial_flexibility_formula(build, shape, base, family):
+    spin, beta = 300.0, 50.0
+    model = build(rod_model(f"eq37_{family}", 6, fields="in_plane", shape=shape, base=base,
+                            spin=spin, beta=beta))
+    Y = fx.receptance(model, F, ("rod", 0.7), ("rod", 1.0)).response
+    Ys = fx.seed_partial_flexibility(F, 0.7, 1.0, 1.0, E, AREA, RHO, spin=spin, beta=beta,
+                                     modes=6, family=family)
+    assert np.max(np.abs(Y - Ys) / np.abs(Ys)) < 1e-10
+
+
+def test_pasek_formula_is_receptance_coupling_and_exact_for_closed_forms():
+    rng = np.random.default_rng(3)
+    Y = rng.normal(size=(5, 7)) + 1j * rng.normal(size=(5, 7))
+    assert np.allclose(fx.pasek_substitute(*Y), fx.substitute_flexibility(*Y), rtol=1e-12)
+    ya, yb, yc, yd = fx.free_free_receptances(F, E, AREA, RHO, 0.8)
+    yb1 = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0)
+    assert np.allclose(fx.pasek_substitute(ya, yb, yc, yd, yb1),
+                       fx.fixed_free_receptance(F, E, AREA, RHO, 1.8), rtol=1e-9)
+
+
+def _partial_models(build, tag, modes, fields, shape, spin, beta):
+    rod1 = build(rod_model(f"{tag}_r1", modes, fields, shape=shape, spin=spin, beta=beta))
+    free_shape = "polynomial" if shape == "polynomial" else "cosine"
+    rod2 = build(rod_model(f"{tag}_r2", modes, fields, shape=free_shape, base="free", offset=1.0,
+                           spin=spin, beta=beta, length=0.8))
+    chain = build(chain_model(f"{tag}_ch", modes, fields, shape=shape, spin=spin, beta=beta))
+    return rod1, rod2, chain
+
+
+def _Y(model, rr, xr, rf, xf, ar="axial", af="axial"):
+    return fx.receptance(model, F, (rr, xr), (rf, xf), ar, af).response
+
+
+def test_pasek_substitute_flexibility_equals_the_assembled_chain(build):
+    rod1, rod2, chain = _partial_models(build, "pk", 8, "axial", "polynomial", 0.0, 0.0)
+    Yz = fx.pasek_substitute(_Y(rod2, "rod", 0, "rod", 0), _Y(rod2, "rod", 0.8, "rod", 0.8),
+                             _Y(rod2, "rod", 0, "rod", 0.8), _Y(rod2, "rod", 0.8, "rod", 0),
+                             _Y(rod1, "rod", 1.0, "rod", 1.0))
+    Ych = _Y(chain, "rod2", 0.8, "rod2", 0.8)
+    exact = fx.fixed_free_receptance(F, E, AREA, RHO, 1.8)
+    assert np.median(np.abs(Yz - Ych) / np.abs(Ych)) < 1e-5
+    assert np.median(np.abs(Ych - exact) / np.abs(exact)) < 1e-6
+
+
+def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(build):
+    rod1, rod2, chain = _partial_models(build, "pkip", 6, "in_plane", "polynomial", 300.0, 40.0)
+
+    def mat(model, rr, xr, rf, xf):
+        out = np.empty((len(F), 2, 2), complex)
+        for i, ar in enumerate(fx.AXES):
+            for j, af in enumerate(fx.AXES):
+                out[:, i, j] = _Y(model, rr, xr, rf, xf, ar, af)
+        return out
+    Yz = fx.substitute_flexibility(mat(rod2, "rod", 0, "rod", 0), mat(rod2, "rod", 0.8, "rod", 0.8),
+                                   mat(rod2, "rod", 0, "rod", 0.8), mat(rod2, "rod", 0.8, "rod", 0),
+                                   mat(rod1, "rod", 1.0, "rod", 1.0))
+    Ych = mat(chain, "rod2", 0.8, "rod2", 0.8)
+    assert np.median(np.abs(Yz - Ych) / np.abs(Ych)) < 1e-4
+
+
+def test_seed_families_converge_in_the_chain(build):
+    """The seed's families have zero strain at the junction (sin' = 0 at the tip of rod 1,
+    cos' = 0 at the base of rod 2), so the chain converges only algebraically -- checked and
+    documented, with the polynomial family as the accurate alternative."""
+    exact = fx.fixed_free_receptance(F, E, AREA, RHO, 1.8)
+    err = []
+    for n in (4, 12):
+        ch = build(chain_model(f"seedch{n}", n))
+        Y = _Y(ch, "rod2", 0.8, "rod2", 0.8)
+        err.append(np.median(np.abs(Y - exact) / np.abs(exact)))
+        f, _ = ch.linearize().undamped_modes()
+        assert f[0] == pytest.approx(A_WAVE / (4 * 1.8), rel={4: 0.03, 12: 0.01}[n])
+    assert err[1] < err[0] / 2
+
+
+def test_spin_up_energy_balance_with_the_drive_torque(build):
+    """Spin-up from rest with the large-motion terms: the change of kinetic + strain energy
+    (kernels) equals the drive work int W dH_z, H_z the angular momentum about the hub computed
+    here by quadrature over the sections' positions and velocities."""
+    import kanegen
+    model = build(rod_model("spin", 3, fields="in_plane", spin=200.0,
+                            effects=["large_motion", "centrifugal", "coriolis"],
+                            rotation={"type": "spin_up", "rate": "W", "duration": 0.02}))
+    t = np.linspace(0.0, 0.03, 1201)
+    sol = kanegen.simulate(model, (0.0, 0.03), t_eval=t, rtol=1e-11, atol=1e-14)
+    xg, wg = np.polynomial.legendre.leggauss(24)
+    xs, ws = 0.5 * (xg + 1.0), 0.5 * wg                   # sections on a 1 m rod
+    rows = np.array([model.section_shapes("rod", x) for x in xs])   # (24, 2, n)
+    H, energy, W = np.empty(len(t)), np.empty(len(t)), np.empty(len(t))
+    for i, ti in enumerate(t):
+        q, u = sol.q[i], sol.u[i]
+        st = model.body_states(q, u, t=ti)
+        R, w = st["rotation"][0][:2, :2], st["angular_velocity"][0][2]
+        local = np.stack([xs + rows[:, 0] @ q, rows[:, 1] @ q])       # rod axes, m
+        local_v = np.stack([rows[:, 0] @ u, rows[:, 1] @ u])
+        r = R @ local
+        v = R @ local_v + w * np.stack([-r[1], r[0]])                 # + omega x r
+        H[i] = RHO * AREA * np.sum(ws * (r[0] * v[1] - r[1] * v[0]))
+        e = model.energy(q, u, t=ti)
+        energy[i] = e["kinetic"] + e["spring"]
+        W[i] = w
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (W[1:] + W[:-1]) * np.diff(H))])
+    assert energy[-1] > 100.0                               # J: the spin-up did real work
+    assert np.max(np.abs(energy - energy[0] - work)) < 1e-5 * energy[-1]
+
+
+def test_relative_rotation_has_no_receptance(build):
+    compiled = build(chain_model("relrot", 2, spin=50.0, rate2="W"))
+    with pytest.raises(InputError, match="periodic"):
+        fx.receptance(compiled, F, ("rod2", 0.8), ("rod2", 0.8))
+
+
+def test_rod_model_errors_name_the_rod_and_key():
+    base = {"name": "bad", "parameters": {"L": 1.0}}
+
+    def rod(**kw):
+        spec = {"name": "r", "length": "L", "density": 1000, "area": 1e-4, "young": 1e9}
+        spec.update(kw)
+        return spec
+    with pytest.raises(ModelError, match="'r'.*density"):
+        spec = rod()
+        del spec["density"]
+        model_from_dict({**base, "rod": [spec]})
+    with pytest.raises(ModelError, match="free base"):
+        model_from_dict({**base, "rod": [rod(), rod(name="s", parent="r", base="free")]})
+    with pytest.raises(ModelError, match="sine family"):
+        model_from_dict({**base, "rod": [rod(base="free", shape="sine")]})
+    with pytest.raises(ModelError, match="section"):
+        model_from_dict({**base, "rod": [rod()], "load": [
+            {"name": "F", "body": "r", "point": [2.0, 0, 0], "direction": "x",
+             "law": {"type": "constant", "value": 1}}]})
+    with pytest.raises(ModelError, match="Hilbert"):
+        model_from_dict({**base, "rod": [rod(shape="polynomial", modes=14)]})
+    with pytest.raises(ModelError, match="either rigid"):
+        model_from_dict({**base, "rod": [rod()], "body": [{"name": "b", "parent": "ground",
+                                                            "mass": 1}]})

@@ -183,7 +183,8 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05) -> tuple:
                          f"candidates: {', '.join(CANDIDATES)}")
     data = copy.deepcopy(data)
     from .model import EFFECTS, default_effects, model_from_dict
-    effects = list(data.get("effects") or default_effects(model_from_dict(copy.deepcopy(data))))
+    effects = list(data["effects"] if data.get("effects") is not None else
+                   default_effects(model_from_dict(copy.deepcopy(data))))
     if effect not in effects:
         effects.append(effect)
     data["effects"] = [e for e in EFFECTS if e in effects]   # canonical order: stable builds
@@ -266,11 +267,14 @@ def _uncertain_default(model, data_dict):
 
 class _Variants:
     """The superset model and its builds with the compile-time effects (centrifugal, coriolis)
-    switched on: one model file and one compilation each, built on demand (two at a time)."""
+    switched on: one model file and one compilation each. Builds run in the background, two
+    at a time (each compilation is a subprocess), while the fits that need no rotation
+    variant go on; :meth:`get` waits for the one it needs."""
 
     def __init__(self, superset: dict, folder: Path, name: str):
         self.superset, self.folder, self.name = superset, Path(folder), name
-        self.models, self.build_seconds = {}, 0.0
+        self.futures, self.build_seconds = {}, 0.0
+        self.pool = None
 
     def text(self, extra):
         from .model import EFFECTS, to_toml
@@ -282,37 +286,44 @@ class _Variants:
         data["name"] = self.name + "".join(f"_{e[:4]}" for e in COMPILED if e in effects)
         return data["name"], to_toml(data)
 
-    def get(self, extra=()):
-        key = frozenset(extra)
-        if key not in self.models:
-            self.prepare([key])
-        return self.models[key]
+    def _build(self, path):
+        from .build import load
+        t0 = time.perf_counter()
+        model = load(path)
+        return model, time.perf_counter() - t0
 
     def prepare(self, keys):
-        """Build the missing variants, two compilations at a time (each is a subprocess)."""
+        """Start building the variants not yet started (in the order given)."""
         import hashlib
         from concurrent.futures import ThreadPoolExecutor
-        from .build import load
-        todo = [frozenset(k) for k in keys if frozenset(k) not in self.models]
-        if not todo:
-            return
-        t0 = time.perf_counter()
-        paths = []
-        for key in todo:
+        for key in keys:
+            key = frozenset(key)
+            if key in self.futures:
+                continue
             name, text = self.text(key)
             sub = self.folder / hashlib.sha256(text.encode()).hexdigest()[:16]
             sub.mkdir(parents=True, exist_ok=True)
             path = sub / f"{name}.toml"
             if not path.is_file() or path.read_text() != text:
                 path.write_text(text)
-            paths.append(path)
-        if len(paths) == 1:
-            built = [load(paths[0])]
-        else:
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                built = list(pool.map(load, paths))
-        self.models.update(zip(todo, built))
-        self.build_seconds += time.perf_counter() - t0
+            if self.pool is None:
+                self.pool = ThreadPoolExecutor(max_workers=2)
+            self.futures[key] = self.pool.submit(self._build, path)
+
+    def get(self, extra=()):
+        key = frozenset(extra)
+        self.prepare([key])
+        fut = self.futures[key]
+        t0 = time.perf_counter()
+        model, _ = fut.result()
+        self.build_seconds += time.perf_counter() - t0   # time spent waiting for builds
+        return model
+
+    def close(self):
+        """Cancel builds not started; one still compiling finishes into the cache (at
+        interpreter exit Python waits for it)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 class _Fit:
@@ -384,8 +395,12 @@ class _Fit:
             best_p, best_e = fixed, self.sq(model, fixed, linear, x_scan)
             e_start, changed = best_e, False
             signs = (1.0, -1.0) if any(n.startswith("k3_") for n in fresh) else (1.0,)
+            # a parameter that shifts a frequency (cubic spring, gravity) has narrow basins:
+            # 17 points over four decades; a damper or friction level only changes the decay,
+            # whose error is smooth in it: 9 points
+            shifts = any(n.startswith(("k3_", "g_")) for n in fresh)
             for sign in signs:
-                for mult in np.logspace(-3, 1, 17):
+                for mult in np.logspace(-3, 1, 17 if shifts else 9):
                     trial = dict(fixed)
                     for n in fresh:
                         trial[n] = sign * mult * scales[n]
@@ -410,8 +425,16 @@ class _Fit:
             pass
         x_start = min(tries, key=lambda x: self.sq(model, fixed, linear, x)).copy()
         n_p = len(names)
-        ic_scale = np.array([max(abs(x_start[i]), 1e-3 * max(np.max(np.abs(x_start[idx])),
-                                                                 1e-9)) for i in idx])
+        # initial-state steps in units of the measured signal (positions) and of its rate:
+        # a scale from the start value itself made the finite-difference step of a rate that
+        # starts near zero fall below the integrator's tolerance (a useless Jacobian column)
+        dt = float(data.x[1] - data.x[0])
+        ic_scale = []
+        for i in idx:
+            sig = np.real(data.channels[model.coordinates[i % model.n]])
+            ic_scale.append(max(np.std(sig) if i < model.n else np.std(np.gradient(sig, dt)),
+                                1e-9))
+        ic_scale = np.array(ic_scale)
 
         def unpack(z):
             p = dict(fixed)
@@ -436,7 +459,7 @@ class _Fit:
         hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names] +
                       [np.inf] * len(idx))
         z0 = np.clip(z0, lo, hi)
-        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=1e-6, x_scale=1.0)
+        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=1e-5, x_scale=1.0)
         if fresh and len(fresh) < len(names):
             # stage 1: the new parameters (and the initial state) alone, so an uncertain
             # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
@@ -468,12 +491,18 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
     every candidate (default: those of the joint springs and dampers; [] for none); pairs: try
     pairs when no single candidate closes the gap."""
     from .validation import single_blas_thread
-    with single_blas_thread():
-        return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
-                         cache_dir)
+    opened = []
+    try:
+        with single_blas_thread():
+            return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
+                             cache_dir, opened)
+    finally:
+        for v in opened:
+            v.close()
 
 
-def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir):
+def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir,
+              opened):
     from .build import cache_root
     from .model import read_model
     from .validation import Measurement, compare, read_measurement
@@ -510,18 +539,18 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     # one superset model with every parametric candidate at zero; compile-time effects as
     # variants of it
     superset, new_params = copy.deepcopy(original), {}
-    from .model import EFFECTS, default_effects, model_from_dict
-    superset["effects"] = [e for e in EFFECTS if e in (original.get("effects") or default_effects(
-        model_from_dict(copy.deepcopy(original))))]
+    from .model import EFFECTS
+    superset["effects"] = [e for e in EFFECTS if e in desc.effects]
     for eff in cands:
         if eff in PARAMETRIC:
             superset, added = add_effect(superset, eff)
             new_params[eff] = added
     variants = _Variants(superset, Path(cache_dir) if cache_dir else cache_root() / "diagnose",
                          f"{original['name']}_diagnose")
+    opened.append(variants)
+    # the base build first; the rotation variants build in the background meanwhile -- with
+    # both rotation terms missing also their pair (they come together in a rotating frame)
     rot = [c for c in cands if c in COMPILED]
-    # builds go two at a time: with both rotation terms missing the pair's build rides along
-    # in the second round the singles need anyway
     variants.prepare([()] + [(c,) for c in rot] + ([tuple(rot)] if pairs and len(rot) == 2
                                                     else []))
     model = variants.get()
@@ -578,7 +607,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
             p_r, r_r, _, _ = fitter.run(model, uncertain, base_p, linear_base, logs, scales)
             refit = {"error": _mean_error(r_r, data),
                      "parameters": {k: p_r[k] for k in uncertain}, "shift": shift_of(p_r)}
-        for eff in cands:
+        for eff in sorted(cands, key=lambda e: e in COMPILED):   # their builds overlap
             results.append(run([eff]))
         results.sort(key=lambda c: _rank(c, floor))
         best = results[0] if results else None
@@ -598,6 +627,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
             for combo in combos:
                 cand = run(combo)
                 results.append(cand)
+                if cand.negligible:
+                    continue    # one of the two fitted to ~0: not a pair that closes the gap
                 if cand.error <= floor and cand.shift <= REFIT_SHIFT:
                     notes.append(f"pairs: stopped after {combos.index(combo) + 1} of "
                                  f"{len(combos)}, {cand.effect} closes the gap")

@@ -269,14 +269,20 @@ class _Diverged(InputError):
     """A simulation whose state ran away (raised from inside the integrator's callback)."""
 
 
-def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10):
+def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
+              samples_linear=False):
     """The model's response at the samples ``t`` from state ``x0``: the same equations as
     :func:`kanegen.runtime.simulate` (nonlinear kernels with their exact Jacobian, or the
     linearised M0 x'' + C x' + K x = B w about the equilibrium), restarted at the edges of the
     model's input laws, integrated by LSODA through ``scipy.integrate.odeint``, which keeps the
     output grid inside Fortran: about 7x faster than ``solve_ivp``'s LSODA at the same
     tolerance (1.2 ms vs 8.5 ms for a 600-sample free decay of a 1-DOF model; results agree
-    to 1e-11)."""
+    to 1e-11).
+
+    The linear model on a uniform grid is solved exactly instead (matrix exponential, no
+    integration error) when it has no inputs, or when ``samples_linear`` says every input is
+    given as samples on ``t`` and interpolated linearly between them (a first-order hold is
+    then exact)."""
     from scipy.integrate import odeint
 
     from .runtime import SimulationResult
@@ -305,6 +311,11 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10)
 
         def jac(tk, y):
             return A
+        exact = _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear)
+        if exact is not None:
+            return SimulationResult(t, exact[:, :n], exact[:, n:], list(model.coordinates),
+                                    model.name, {"linear": True, "restarts": 0,
+                                                 "method": "exact"})
     else:
         f = model.rhs_function(pv, inputs)
         kern = model.kernels
@@ -349,9 +360,49 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10)
                             {"linear": bool(linear), "restarts": len(pieces) - 2})
 
 
+def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear):
+    """x(t_k) of x' = A (x - q0) + B w on a uniform grid, exactly: x_{k+1} - q0 = Phi (x_k - q0)
+    + G0 w_k + G1 (w_{k+1} - w_k) / dt from one matrix exponential of the system augmented
+    with a linearly varying input; None when the grid or the inputs do not allow it."""
+    from scipy.linalg import expm
+    n2 = A.shape[0]
+    m = len(model.inputs)
+    if len(t) < 2:
+        return None
+    dt = float(t[1] - t[0])
+    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
+        return None
+    if m and not (samples_linear and isinstance(inputs, dict) and
+                  set(inputs) >= set(model.inputs)):
+        return None
+    out = np.empty((len(t), n2))
+    y = np.asarray(x, dtype=float) - q0
+    if not m:
+        Phi = expm(A * dt)
+        for k in range(len(t)):
+            out[k] = y
+            y = Phi @ y
+    else:
+        B = np.vstack([np.zeros((n2 // 2, m)), Bm])
+        M = np.zeros((n2 + 2 * m, n2 + 2 * m))
+        M[:n2, :n2], M[:n2, n2:n2 + m] = A, B
+        M[n2:n2 + m, n2 + m:] = np.eye(m)
+        E = expm(M * dt)
+        Phi, G0, G1 = E[:n2, :n2], E[:n2, n2:n2 + m], E[:n2, n2 + m:]
+        w = np.array([model.input_vector(tk, pv, inputs)[:m] for tk in t])
+        dw = np.diff(w, axis=0) / dt
+        for k in range(len(t)):
+            out[k] = y
+            if k < len(t) - 1:
+                y = Phi @ y + G0 @ w[k] + G1 @ dw[k]
+    if not np.all(np.isfinite(out)):
+        raise _Diverged(f"the linear model '{model.name}' diverges")
+    return out + q0
+
+
 def _channels_from(model, data, pv, inputs, linear, x0):
     t = data.x
-    res = integrate(model, t, x0, pv, inputs, linear)
+    res = integrate(model, t, x0, pv, inputs, linear, samples_linear=True)
     out = {}
     need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
                    for n in data.channels)

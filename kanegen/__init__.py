@@ -24,5 +24,40 @@ def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kw
     return _simulate(model, t_span, x0=x0, params=params, t_eval=t_eval, inputs=inputs, **kwargs)
 
 
-__all__ = ["Model", "read_model", "load", "simulate", "KanegenError", "ModelError", "BuildError",
-           "InputError", "__version__"]
+def compare(model, data, params=None, linear=None):
+    """Model against measurement: a :class:`kanegen.validation.Comparison` (NRMSE per channel,
+    worst windows, octave bands, amplitude/time dependence; ``.plot()``). ``model``: a
+    compiled model, a bundled name or a model file; ``data``: a measurement CSV or
+    :class:`~kanegen.validation.Measurement`."""
+    from .validation import compare as _compare
+    if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
+        model = load(model)
+    return _compare(model, data, params=params, linear=linear)
+
+
+# the submodule first, so that the function below (not the module) is kanegen.diagnose;
+# ``from kanegen.diagnose import ...`` still reaches the module
+from . import diagnose as _diagnose_module  # noqa: E402
+
+
+def diagnose(model, data, **kwargs):
+    """Which effect the model lacks: a :class:`kanegen.diagnose.Diagnosis` (candidates best
+    first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file is
+    what gets transformed); keyword arguments as :func:`kanegen.diagnose.diagnose`."""
+    from pathlib import Path
+
+    _diagnose = _diagnose_module.diagnose
+    if not (isinstance(model, str) or hasattr(model, "__fspath__")):
+        raise InputError("diagnose needs the model file (a .toml path or a bundled name), not "
+                         "a compiled model: effects are added to the file and rebuilt")
+    path = Path(model)
+    if path.suffix != ".toml" and not path.exists():
+        from .models import model_path
+        path = model_path(str(model))
+        if not path.is_file():
+            raise ModelError(f"no model file '{model}' and no bundled model of that name")
+    return _diagnose(path, data, **kwargs)
+
+
+__all__ = ["Model", "read_model", "load", "simulate", "compare", "diagnose", "KanegenError",
+           "ModelError", "BuildError", "InputError", "__version__"]

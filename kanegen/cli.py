@@ -265,23 +265,54 @@ def cmd_diagnose(args):
                                f"{', '.join(CANDIDATES)}")
     unc = args.uncertain.split(",") if args.uncertain is not None and args.uncertain else (
         [] if args.uncertain == "" else None)
+    if args.report and not args.apply:
+        raise KanegenError("--report DIR needs --apply (it compares the written model with the "
+                           "data)")
     d = diagnose(_model_arg(args.model), args.data, candidates=cands, uncertain=unc,
                  pairs=not args.no_pairs)
-    written = None
+    written = report = None
     if args.apply:
+        if not d.candidates:
+            raise KanegenError(f"nothing to apply: {d.verdict}")
         model_path = Path(_model_arg(args.model))
         out = Path(args.out) if args.out else model_path.with_name(
             f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
         written = apply_candidate(d, out, overwrite=args.force)
+        from .build import load
+        load(written)   # regenerate and rebuild it through the ordinary path
+        if args.report:
+            from .diagnose import write_report
+            report = write_report(d, args.report, fixed_model_file=written)
     if args.json:
         out = d.to_dict()
         if written:
             out["applied"] = str(written)
+        if report:
+            out["report"] = str(report)
         print(json.dumps(out, indent=1))
     else:
         print(d.summary())
         if written:
             print(f"wrote {written}; compare it with: kanegen compare {written} {args.data}")
+        if report:
+            print(f"wrote {report} (with overlay.png, errors.png)")
+
+
+def cmd_add_effect(args):
+    from .diagnose import add_effect_to_file
+    out, new, model = add_effect_to_file(_model_arg(args.model), args.effect,
+                                         _parse_params(args.param), args.out, args.force,
+                                         build=not args.no_build)
+    zero = [n for n in new if n not in _parse_params(args.param)]
+    if args.json:
+        print(json.dumps({"written": str(out), "new_parameters": new, "left_at_zero": zero,
+                          "built": model is not None}, indent=1))
+        return
+    print(f"wrote {out}" + (" and built it" if model is not None else ""))
+    if new:
+        print(f"new parameters: {', '.join(new)}")
+    if zero:
+        print(f"left at 0 (the effect does nothing until set): {', '.join(zero)}")
 
 
 def build_parser():
@@ -357,8 +388,23 @@ def build_parser():
     d.add_argument("--out", help="file for --apply (default MODEL_<effect>.toml; never the "
                                  "model file itself)")
     d.add_argument("--force", action="store_true", help="let --apply overwrite --out")
+    d.add_argument("--report", metavar="DIR",
+                   help="with --apply: write DIR/report.md, overlay.png and errors.png (before "
+                        "and after, the after from compare on the written model)")
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=cmd_diagnose)
+    a = sub.add_parser("add-effect", help="write a new model file with an effect added "
+                                          "(and build it)")
+    a.add_argument("model", help="model TOML file (only read)")
+    a.add_argument("effect", help="large_motion, centrifugal, coriolis, viscous_damping, "
+                                  "coulomb_friction, cubic_stiffness or gravity (a+b for two)")
+    a.add_argument("--param", nargs="*", metavar="NAME=VALUE",
+                   help="values of the new (or existing) parameters, e.g. c_cart_tx=12")
+    a.add_argument("-o", "--out", help="output file (default MODEL_<effect>.toml)")
+    a.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    a.add_argument("--no-build", action="store_true", help="write the file only")
+    a.add_argument("--json", action="store_true")
+    a.set_defaults(func=cmd_add_effect)
     k = sub.add_parser("check", help="verification ladder: mass matrix, Jacobian, energy "
                                      "balance, linear vs nonlinear, optional SymPy reference")
     k.add_argument("model", help="bundled model name or model TOML file")

@@ -65,6 +65,7 @@ class Candidate:
     refitted: dict = field(default_factory=dict)   # uncertain parameters refitted with it
     shift: float = 0.0          # largest relative change of an uncertain parameter it needed
     negligible: bool = False    # its own fitted parameters are ~0: it explains nothing itself
+    x0: object = field(default=None, repr=False)             # fitted initial state
     model: dict = field(default_factory=dict, repr=False)   # channel -> fitted model samples
 
     def to_dict(self):
@@ -127,6 +128,53 @@ class Diagnosis:
         lines.append(f"({self.seconds:.1f} s, of which builds {self.build_seconds:.1f} s; "
                      f"{self.simulations} simulations)")
         return "\n".join(lines)
+
+
+    def plot(self, path=None, after=None, after_label=None, max_channels=4):
+        """Per channel: the measurement, the model as given and the model with the best
+        candidate (or ``after``: channel -> samples) overlaid, both residuals beneath."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        best = self.best
+        if after is None and best is not None:
+            after, after_label = best.model, f"with {best.effect}"
+        t = self.measurement.x
+        chans = list(self.baseline["per_channel"])[:max_channels]
+        fig, axes = plt.subplots(2 * len(chans), 1, figsize=(10, 3.4 * len(chans) + 0.6),
+                                 sharex=True, squeeze=False,
+                                 gridspec_kw={"height_ratios": [2.2, 1] * len(chans)})
+        for k, ch in enumerate(chans):
+            a1, a2 = axes[2 * k][0], axes[2 * k + 1][0]
+            d = np.real(self.measurement.channels[ch])
+            m0 = np.real(self.comparison.model[ch])
+            e0 = self.baseline["per_channel"][ch]["error"]
+            a1.plot(t, d, color="0.1", lw=2.6, label="measurement")
+            a1.plot(t, m0, color="C3", lw=1.0, ls="--",
+                    label=f"model as given, initial state fitted ({e0:.3f})")
+            a2.plot(t, m0 - d, color="C3", lw=0.9, label="model as given")
+            if after is not None:
+                m1 = np.real(after[ch])
+                e1 = float(np.sqrt(np.mean((m1 - d) ** 2)) / max(np.sqrt(np.mean(d ** 2)),
+                                                                1e-300))
+                a1.plot(t, m1, color="#7CFC00", lw=0.9, label=f"{after_label} ({e1:.3f})")
+                a2.plot(t, m1 - d, color="C2", lw=0.9, label=after_label)
+            a1.set_ylabel(ch, fontsize=9)
+            a1.set_title(f"{ch}: measurement and models (NRMSE in brackets)", fontsize=10,
+                         loc="left")
+            a1.legend(fontsize=8, loc="upper right", framealpha=0.85)
+            a2.set_ylabel("model - data", fontsize=9)
+            a2.legend(fontsize=7, loc="upper right", framealpha=0.85)
+            for a in (a1, a2):
+                a.grid(alpha=0.3)
+                a.tick_params(labelsize=8)
+        axes[-1][0].set_xlabel("time (s)", fontsize=9)
+        fig.suptitle(f"{Path(self.model_file).name}: {self.verdict}", fontsize=10)
+        fig.tight_layout()
+        if path:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+        return fig
 
 
 def _fmt(params):
@@ -596,7 +644,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                          {c: float(np.sqrt(np.mean((sim[c] - d) ** 2)) /
                                    max(np.sqrt(np.mean(d ** 2)), 1e-300))
                           for c, d in data.channels.items()},
-                         {k: p[k] for k in uncertain}, shift_of(p), negligible, sim)
+                         {k: p[k] for k in uncertain}, shift_of(p), negligible, x0=x0,
+                         model=sim)
 
     refit, results, tried_pairs = {}, [], False
     if e0 <= floor:
@@ -635,10 +684,21 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                     break
             results.sort(key=lambda c: _rank(c, floor))
     features = _features(data, baseline)
-    singles = {c.effect: c for c in results if "+" not in c.effect}
+    def without(cand, keep):
+        """The channels of the model with only the effects ``keep`` of a candidate, at the
+        model's own values of the uncertain parameters (what the missing one must explain)."""
+        params = dict(base_p)
+        params.update({k: v for k, v in cand.parameters.items()
+                       if any(k in new_params.get(e, {}) for e in keep)})
+        linear = linear_base and not any(e in NONLINEAR for e in keep)
+        try:
+            m = variants.get(tuple(e for e in keep if e in COMPILED))
+            return fitter.residual(m, params, linear, cand.x0)[1]
+        except (InputError, ValueError, np.linalg.LinAlgError):
+            return None
     for c in results:
         c.evidence = _evidence(c, features, e0, data=data, baseline=baseline, variants=variants,
-                               base_p=base_p, singles=singles)
+                               base_p=base_p, without=without)
     best = results[0] if results else None
     if e0 <= floor:
         verdict, adequate = "adequate: the error is at the noise level", True
@@ -717,8 +777,8 @@ _SCALES = {}
 # ----------------------------------------------------------------------------------------
 def _features(data, baseline):
     out = {}
-    # the channel the baseline gets most wrong carries the evidence
-    name = max(baseline.per_channel, key=lambda c: baseline.per_channel[c]["error"])
+    # the channel with the largest residual carries the evidence
+    name = max(baseline.per_channel, key=lambda c: baseline.per_channel[c]["rms_residual"])
     out["channel"] = name
     d = np.real(data.channels[name])
     m = np.real(baseline.model[name])
@@ -745,6 +805,11 @@ def _features(data, baseline):
     if len(am) >= 2:
         out["decay_model"] = float(am[-1] / am[0])
     pd, pm = out["data_periods"], out["model_periods"]
+
+    def irregular(p):   # beating or several modes: zero crossings do not give a period
+        return len(p) >= 2 and np.std(p) > 0.25 * np.mean(p)
+    if irregular(pd) or irregular(pm):
+        pd = pm = np.array([])
     if len(pd) < 2 or len(pm) < 2:   # few cycles: the dominant spectral peaks instead
         fd, fm = spectral_peaks(d, t, count=1), spectral_peaks(m, t, count=1)
         if fd and fm:
@@ -816,7 +881,7 @@ def _gap(fd, fr):
     return float(np.mean([100 * (min(fr, key=lambda b: abs(b - a)) / a - 1) for a in fd]))
 
 
-def _rotation_evidence(c, data, baseline, variants, base_p, channel, singles):
+def _rotation_evidence(c, data, baseline, variants, base_p, channel, without):
     """Sentences on the resonances in a rotating frame: the measured spectrum against the
     model without the effect (the baseline, or for a pair the other effect's fitted single)."""
     parts = []
@@ -830,8 +895,10 @@ def _rotation_evidence(c, data, baseline, variants, base_p, channel, singles):
 
     def reference(effect):
         other = [e for e in effects if e != effect]
-        if other and other[0] in singles and singles[other[0]].model:
-            return np.real(singles[other[0]].model[channel]), f"the model with {other[0]} alone"
+        if other and without is not None:
+            sim = without(c, other)
+            if sim is not None:
+                return np.real(sim[channel]), f"the model with {other[0]} alone"
         return np.real(baseline.model[channel]), "the model"
     if "centrifugal" in effects:
         ref, who = reference("centrifugal")
@@ -867,7 +934,7 @@ def _rotation_evidence(c, data, baseline, variants, base_p, channel, singles):
     return parts
 
 
-def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, singles=None):
+def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, without=None):
     gain = f"error {e0:.3f} -> {c.error:.3f}"
     decay_d, decay_m = f.get("decay_data"), f.get("decay_model")
     drift = f.get("period_drift")
@@ -876,9 +943,12 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, si
     effects = c.effect.split("+")
     parts = []
     if "viscous_damping" in effects and decay_d is not None and decay_m is not None:
-        parts.append(f"the measured oscillation decays to {decay_d:.2f} of its first peak, the "
-                     f"model's to {decay_m:.2f}; envelope {f.get('envelope', 'n/a')}")
-    if "coulomb_friction" in effects:
+        if decay_d < 1:
+            parts.append(f"the measured oscillation decays to {decay_d:.2f} of its first peak, "
+                         f"the model's to {decay_m:.2f}; envelope {f.get('envelope', 'n/a')}")
+        else:
+            parts.append("the measured oscillation does not decay")
+    if "coulomb_friction" in effects and (decay_d or 1) < 1:
         env = f.get("envelope", "n/a")
         parts.append(f"decay envelope is {env}" + (", not exponential" if env == "linear"
                                                    else ""))
@@ -900,7 +970,8 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, si
         parts.append(" and ".join(bits) or "no amplitude signature in the residual")
     if "gravity" in effects and ratio is not None:
         parts.append(f"the measured period is {ratio:.3f} x the model's" +
-                     (" at every amplitude" if drift is None or abs(drift) < 0.01 else "") +
+                     (" at every amplitude" if drift is not None and abs(drift) < 0.01
+                      else "") +
                      (": a missing restoring force" if ratio < 1 else ""))
     if c.negligible:
         parts.append("its fitted value is negligible: the gain is not its own (it comes from "
@@ -908,37 +979,207 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, si
                          e in NONLINEAR for e in effects) else "") + ")")
     if any(e in COMPILED for e in effects) and data is not None:
         parts += _rotation_evidence(c, data, baseline, variants, base_p, f["channel"],
-                                    singles or {})
+                                    without)
     return "; ".join(parts + [gain])
+
+
+def with_effects(data: dict, effects, values=None) -> tuple:
+    """A model dictionary with ``effects`` added and parameter ``values`` set; returns
+    (data, names of the new parameters). Friction and cubic springs have no linear part: added
+    to a linear model (no large_motion) they bring the nonlinear equations with them, as
+    diagnose simulated them."""
+    from .model import EFFECTS, default_effects, model_from_dict
+    data = copy.deepcopy(data)
+    had = list(data["effects"] if data.get("effects") is not None else
+               default_effects(model_from_dict(copy.deepcopy(data))))
+    new = []
+    for eff in effects:
+        data, added = add_effect(data, eff)
+        new += list(added)
+    if any(e in ("coulomb_friction", "cubic_stiffness") for e in effects) and \
+            "large_motion" not in had:
+        data["effects"] = [e for e in EFFECTS if e in set(data["effects"]) | {"large_motion"}]
+    params = data.setdefault("parameters", {})
+    for k, v in (values or {}).items():
+        if k not in params:
+            known = list(new) + [n for n in params if n not in new]
+            raise InputError(f"--param {k}: not a parameter of the model with "
+                             f"{'+'.join(effects)}{did_you_mean(k, known)}; new parameters: "
+                             f"{', '.join(new) or 'none'}")
+        entry = params[k]
+        if isinstance(entry, dict):
+            entry["value"] = float(v)
+        else:
+            params[k] = float(v)
+    return data, new
+
+
+def write_model(data: dict, out_path, header="", overwrite=False, protect=()) -> Path:
+    """Write a model dictionary as a new TOML file and check it reads back as a valid model.
+    Refuses to overwrite an existing file (and always the files in ``protect``, the user's
+    own model, unless ``overwrite``)."""
+    from .model import read_model, to_toml
+    out_path = Path(out_path)
+    for pth in protect:
+        if out_path.resolve() == Path(pth).resolve() and not overwrite:
+            raise InputError(f"{out_path}: refusing to overwrite the model file itself "
+                             "(choose another output, or pass --force)")
+    if out_path.exists() and not overwrite:
+        raise InputError(f"{out_path} exists; choose another name (-o/--out) or pass --force")
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    text = "".join(f"# {line}\n" for line in header.splitlines()) + to_toml(data)
+    tmp = out_path.with_name(out_path.name + ".tmp")
+    tmp.write_text(text)
+    try:
+        read_model(tmp)   # it must be a valid model
+    except Exception:
+        tmp.unlink()
+        raise
+    tmp.replace(out_path)
+    return out_path
 
 
 def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) -> Path:
     """Write a new model file with candidate ``index`` (default: the best) added and its fitted
     values (and the refitted uncertain parameters) as defaults. Never overwrites a file unless
     ``overwrite``; the user's model file is only read."""
-    from .model import read_model, to_toml
-    out_path = Path(out_path)
     if not diagnosis.candidates:
-        raise InputError("no candidate to apply (the model already has every candidate effect)")
-    if out_path.resolve() == Path(diagnosis.model_file).resolve() and not overwrite:
-        raise InputError(f"{out_path}: refusing to overwrite the model file itself "
-                         "(choose another output, or pass overwrite)")
-    if out_path.exists() and not overwrite:
-        raise InputError(f"{out_path} exists; choose another name or pass overwrite")
+        raise InputError("no candidate to apply (" + ("the model is adequate: nothing was "
+                                                      "fitted" if diagnosis.adequate else
+                                                      "the model already has every candidate "
+                                                      "effect") + ")")
     cand = diagnosis.candidates[index]
-    data = copy.deepcopy(diagnosis.model_data)
-    for eff in cand.effect.split("+"):
-        data, _ = add_effect(data, eff)
-    params = data["parameters"]
-    for k, v in {**cand.refitted, **cand.parameters}.items():
-        entry = params.get(k)
-        if isinstance(entry, dict):
-            entry["value"] = float(v)
-        else:
-            params[k] = float(v)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    out_path.write_text(f"# {Path(diagnosis.model_file).name} + {cand.effect}, fitted by "
-                        f"kanegen diagnose (error {diagnosis.baseline['error']:.4g} -> "
-                        f"{cand.error:.4g})\n" + to_toml(data))
-    read_model(out_path)   # it must be a valid model
-    return out_path
+    data, _ = with_effects(diagnosis.model_data, cand.effect.split("+"),
+                           {**cand.refitted, **cand.parameters})
+    header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
+              f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
+    return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])
+
+
+def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrite=False,
+                       build=True):
+    """``kanegen add-effect``: a new model file with ``effects`` (names, or one 'a+b') added and
+    parameter ``values`` set; built through the ordinary path when ``build``. Returns
+    (path, new parameter names, compiled model or None)."""
+    model_file = Path(model_file)
+    from .model import read_model
+    desc = read_model(model_file)
+    if isinstance(effects, str):
+        effects = effects.split("+")
+    for e in effects:
+        if e not in CANDIDATES:
+            raise InputError(f"unknown effect '{e}'{did_you_mean(e, CANDIDATES)}; effects: "
+                             f"{', '.join(CANDIDATES)}")
+        if e in desc.effects:
+            raise InputError(f"{model_file}: the model already has '{e}' (effects = "
+                             f"{list(desc.effects)})")
+    original = read_model_data(model_file)
+    data, new = with_effects(original, effects, values)
+    out = Path(out_path) if out_path else model_file.with_name(
+        f"{model_file.stem}_{'_'.join(effects)}.toml")
+    header = f"{model_file.name} + {'+'.join(effects)} (kanegen add-effect)"
+    write_model(data, out, header, overwrite, protect=[model_file])
+    model = None
+    if build:
+        from .build import load
+        model = load(out)
+    return out, new, model
+
+
+def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -> Path:
+    """A before/after report in ``folder``: report.md, overlay.png (measurement, the model,
+    the model with the candidate) and errors.png (error per channel before and after). The
+    'after' numbers are those of ``compare`` on the written model file when one is given (an
+    independent check that the file reproduces the fit), else the candidate's own."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    d = diagnosis
+    cand = d.candidates[index] if d.candidates else None
+    after, label = None, ""
+    if cand is not None:
+        after, label = cand.model, f"with {cand.effect}"
+        after_err = dict(cand.per_channel)
+        after_total = cand.error
+    if fixed_model_file is not None and cand is not None:
+        from .build import load
+        from .validation import compare
+        cmp = compare(load(fixed_model_file), d.measurement)
+        after, after_err, after_total = cmp.model, {k: v["error"] for k, v in
+                                                     cmp.per_channel.items()}, cmp.error
+        label = f"{Path(fixed_model_file).name}"
+    d.plot(folder / "overlay.png", after=after, after_label=label)
+    _plot_errors(d, folder / "errors.png", after_err if cand else None, label)
+    lines = [f"# {Path(d.model_file).name} against {Path(d.measurement.source).name}", "",
+             f"Verdict: **{d.verdict}**", "",
+             f"Noise level estimated from the data: {d.noise_level:.4f} (NRMSE); the model "
+             f"counts as adequate below {d.floor:.4f}.", ""]
+    lines += ["| channel | error before | error after |", "|---|---|---|"]
+    for ch, v in d.baseline["per_channel"].items():
+        a = f"{after_err[ch]:.4f}" if cand else "-"
+        lines.append(f"| {ch} | {v['error']:.4f} | {a} |")
+    lines.append(f"| **mean** | **{d.baseline['error']:.4f}** | "
+                 f"**{after_total:.4f}** |" if cand else f"| **mean** | "
+                 f"**{d.baseline['error']:.4f}** | - |")
+    lines += ["", "![measurement, model before and after](overlay.png)", "",
+              "![error per channel before and after](errors.png)", ""]
+    if cand is not None:
+        lines += [f"The model was changed by adding **{cand.effect}**" +
+                  (f", written to `{Path(fixed_model_file).name}`" if fixed_model_file else "") +
+                  ", fitted values: " + (", ".join(f"`{k}` = {v:.6g}" for k, v in
+                                                    {**cand.parameters,
+                                                     **cand.refitted}.items()) or "none") + ".",
+                  "", f"Evidence: {cand.evidence}.", ""]
+    if d.candidates:
+        lines += ["## All candidates", "", "| effect | error | improvement | parameters | "
+                  "evidence |", "|---|---|---|---|---|"]
+        for c in d.candidates:
+            lines.append(f"| {c.effect} | {c.error:.4f} | x{c.improvement:.1f} | "
+                         f"{_fmt(c.parameters)} | {c.evidence} |")
+        lines.append("")
+    if d.refit:
+        lines += [f"Refit of the uncertain parameters alone: error {d.refit['error']:.4f}, "
+                  f"{_fmt(d.refit['parameters'])}.", ""]
+    lines += [f"note: {n}" for n in d.notes]
+    lines.append(f"\n({d.seconds:.1f} s, {d.simulations} simulations)")
+    path = folder / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _plot_errors(d, path, after_err, label):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    chans = list(d.baseline["per_channel"])
+    before = [d.baseline["per_channel"][c]["error"] for c in chans]
+    fig, ax = plt.subplots(figsize=(max(5.5, 1.4 * len(chans) + 3.0), 4.0))
+    x = np.arange(len(chans))
+    w = 0.38
+    b1 = ax.bar(x - w / 2, before, w, color="0.55", label="model as given")
+    bars = [b1]
+    if after_err is not None:
+        b2 = ax.bar(x + w / 2, [after_err[c] for c in chans], w, color="C2",
+                    label=f"after ({label})")
+        bars.append(b2)
+    for bs in bars:
+        for b in bs:
+            ax.annotate(f"{b.get_height():.3g}", (b.get_x() + b.get_width() / 2,
+                                                  b.get_height()),
+                        ha="center", va="bottom", fontsize=8, xytext=(0, 2),
+                        textcoords="offset points",
+                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+    ax.axhline(d.noise_level, color="C3", lw=1, ls="--",
+               label=f"noise level {d.noise_level:.3g}")
+    ax.set_yscale("log")
+    ax.set_xticks(x, chans, fontsize=9)
+    ax.set_xlim(-0.9, len(chans) - 0.1)
+    ax.set_ylabel("NRMSE  rms(model - data) / rms(data)", fontsize=9)
+    ax.set_title("error per channel, before and after", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(axis="y", alpha=0.3, which="both")
+    lo = min([v for v in before + (list(after_err.values()) if after_err else []) if v > 0] +
+             [d.noise_level or 1e-3])
+    ax.set_ylim(lo / 3, max(before) * 30)   # room for the legend above the bars
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

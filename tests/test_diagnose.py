@@ -308,3 +308,59 @@ def test_hidden_gravity(build_model, workdir):
     assert best.parameters["g_fit"] == pytest.approx(9.81, rel=0.01)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert d.refit["error"] > 10 * best.error
+
+
+def test_add_effect_cli_writes_a_new_file_and_builds_it(workdir, capsys):
+    """add-effect: the new damper at the given value, the same physics as writing it by hand
+    (a 2 kg mass on 800 N/m with c = 2 + 12 N s/m: damping ratio 14 / (2 sqrt(k m)))."""
+    from kanegen.cli import main
+    src = workdir / "osc_for_add.toml"
+    src.write_text(BASE.replace('name = "osc"', 'name = "osc_add"').replace(
+        ', damping = "c"', ""))
+    out = workdir / "osc_damped.toml"
+    assert main(["add-effect", str(src), "viscous_damping", "--param", "c_cart_tx=14",
+                 "-o", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["new_parameters"] == ["c_cart_tx"] and rep["left_at_zero"] == [] and rep["built"]
+    model = kanegen.load(out)
+    from kanegen.analysis import modes
+    zeta = modes(model.linearize()).damping_ratios[0]
+    assert zeta == pytest.approx(14.0 / (2 * np.sqrt(800.0 * 2.0)), rel=1e-9)
+    # never overwrites an existing file, least of all the source, unless --force
+    assert main(["add-effect", str(src), "viscous_damping", "-o", str(out)]) == 1
+    assert "exists" in capsys.readouterr().err
+    assert main(["add-effect", str(src), "viscous_damping", "-o", str(src)]) == 1
+    assert "refusing to overwrite the model file itself" in capsys.readouterr().err
+    assert main(["add-effect", str(src), "viscous_damping", "--param", "c_cart_tx=3", "-o",
+                 str(out), "--force", "--no-build"]) == 0
+    assert 'value = 3.0' in out.read_text()
+    capsys.readouterr()
+    assert main(["add-effect", str(src), "viscous_damping", "--param", "c_cart=1",
+                 "-o", str(workdir / "x.toml")]) == 1
+    err = capsys.readouterr().err
+    assert "c_cart" in err and "c_cart_tx" in err and not (workdir / "x.toml").exists()
+    assert main(["add-effect", str(src), "centrifugal", "-o", str(workdir / "y.toml")]) == 1
+    assert "prescribed rotation" in capsys.readouterr().err
+    assert "damping" not in src.read_text()
+
+
+def test_report_and_python_api(build_model, workdir):
+    data = measure(build_model, workdir, "friction", ", friction = 3.0, friction_velocity = 0.05")
+    cmp = kanegen.compare(workdir / "osc.toml", data)
+    assert cmp.error == pytest.approx(0.70, abs=0.05)
+    d = kanegen.diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
+    assert d.best.effect == "coulomb_friction"
+    fig = d.plot()
+    assert len(fig.axes) == 2
+    from kanegen.diagnose import apply_candidate, write_report
+    fixed = apply_candidate(d, workdir / "osc_friction_report.toml")
+    report = write_report(d, workdir / "report", fixed_model_file=fixed)
+    text = report.read_text()
+    assert "coulomb_friction" in text and "| cart_tx |" in text
+    # the 'after' column is compare on the written file: it reproduces the fitted error
+    after = float(text.split("| cart_tx |")[1].split("|")[1])
+    assert after == pytest.approx(d.best.error, abs=0.002) and after < 2 * NOISE
+    for png in ("overlay.png", "errors.png"):
+        assert (workdir / "report" / png).stat().st_size > 10000
+    with pytest.raises(InputError, match="model file"):
+        kanegen.diagnose(kanegen.load(workdir / "osc.toml"), data)

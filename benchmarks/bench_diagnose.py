@@ -7,8 +7,11 @@ from it in gravity, alternately about x and y. The model handed to diagnose is l
 springs), so all seven candidates apply; the "measurement" (4 s at 200 Hz, every coordinate,
 0.5 % noise, fixed seed) comes from the same rig with one effect (or two) present.
 
-Each case runs twice: "cold" with an empty build cache (every variant compiled), "warm" with
-the builds cached (the second diagnose of a model; the fits alone).
+Each case runs twice: "cold" with an empty build cache (every variant compiled: the superset,
+and with a rotation in the model one build per combination of centrifugal and coriolis),
+"warm" with the builds cached (the second diagnose of a model; the fits alone). "builds" is
+the time diagnose waited for compilations (the rotation variants build in the background
+while the other candidates are fitted).
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python3 benchmarks/bench_diagnose.py [--quick]
 """
@@ -87,8 +90,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="only the 3-DOF seven-candidate case")
     args = ap.parse_args()
-    os.environ.setdefault("KANEGEN_CACHE", tempfile.mkdtemp(prefix="kanegen-bench-diagnose-"))
-    folder = Path(tempfile.mkdtemp(prefix="bench-diagnose-"))
+    base = Path(tempfile.mkdtemp(prefix="bench-diagnose-"))
     rows = [(3, "viscous_damping", None)] if args.quick else [
         (1, "viscous_damping", None), (2, "viscous_damping", None),
         (3, "viscous_damping", ["viscous_damping", "coulomb_friction", "cubic_stiffness"]),
@@ -99,7 +101,11 @@ def main():
     print("| DOF | hidden | candidates | pairs tried | cold (s) | of which builds | warm (s) | "
           "simulations | found | error before -> after |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for n, hidden, cands in rows:
+    for k, (n, hidden, cands) in enumerate(rows):
+        # every row cold: its own empty build cache (and diagnose cache)
+        folder = base / f"row{k}"
+        folder.mkdir()
+        os.environ["KANEGEN_CACHE"] = str(folder / "kanegen-cache")
         res = case(folder, n, hidden, cands)
         (_, t_cold, d_cold), (_, t_warm, d) = res
         ncand = len([c for c in d.candidates if "+" not in c.effect])

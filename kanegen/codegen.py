@@ -6,7 +6,8 @@ Writes ``<out>/<model>/``::
                        double and for double complex (complex-step derivatives)
     <model>_model.h    model-specific symbolic parts (joint kinematics with CSE, inertia,
                        joint forces, loads, gravity and base motion)
-    kg_tree.h, kg_equations.h, kg_laws.h   the generic tree assembly (copied from templates/)
+    kg_tree.h, kg_equations.h, kg_rhs.h, kg_laws.h   the generic tree assembly (copied from
+                       templates/; kg_explicit.h instead of kg_equations.h for rod models)
     _kernels.pyx       Cython wrapper with the model's metadata
     __init__.py        ``model`` = CompiledModel of the kernels
     equations.txt      readable per-body listing of every symbolic quantity (review diffs)
@@ -31,7 +32,7 @@ from .kane import FORCE_KINDS, KaneEquations, derive
 from .kinematics import coordinate_symbols
 from .model import ModelDescription
 
-TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_laws.h")
+TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h")
 
 
 def template_dir() -> Path:
@@ -197,7 +198,8 @@ def _input_blocks(model, sn, pr_real, param_locals):
 
 
 def _includes(name: str, public: str) -> str:
-    return (f'#include "kg_tree.h"\n#include "{name}_model.h"\n#include "{public}"')
+    return (f'#include "kg_tree.h"\n#include "{name}_model.h"\n#include "{public}"\n'
+            '#include "kg_rhs.h"')
 
 
 def render(eqs) -> dict:
@@ -368,31 +370,43 @@ def render(eqs) -> dict:
         parameter_locals_base=param_locals_b, base_lines=base_lines,
         coordinate_locals_q=coord_q_lines, spring_energy=pr.doprint(sp.expand(spring_energy)),
         parameter_locals_rest=param_locals_r, rest_lines=rest_lines)
-    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
     velocity_kinds = {"centrifugal", "coriolis", "euler"}
     has_prescribed = any(d.prescribed is not None for b in model.bodies for d in b.dofs)
     single_pass = int(not has_prescribed or velocity_kinds <= set(eqs.kinds))
-    files[f"{name}.c"] = Template(_load("model.c.tmpl")).substitute(
-        subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n, n_parameters=max(len(params), 1),
-        n_inputs_alloc=max(n_in, 1), n_kinds=len(eqs.kinds), single_pass=single_pass,
+    files.update(_driver_and_package(
+        eqs, subs, header, (tables, input_laws, bp_lines, n_break), single_pass,
+        _includes(name, "kg_equations.h"), TEMPLATE_FILES, _metadata(eqs), listing(eqs)))
+    return files
+
+
+def _driver_and_package(eqs, subs, header, inputs, single_pass, includes, template_files,
+                        metadata, listing_text) -> dict:
+    """The files every model has: the C driver (sizes, tree arrays, input laws, the real and
+    complex instantiations), the copied generic headers, the Cython wrapper with the metadata,
+    the package's __init__ and the equations listing."""
+    model, topo = eqs.model, eqs.topology
+    tables, input_laws, bp_lines, n_break = inputs
+    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
+    files = {f"{model.name}.c": Template(_load("model.c.tmpl")).substitute(
+        subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n,
+        n_parameters=max(len(model.parameters), 1), n_inputs_alloc=max(len(model.inputs), 1),
+        n_kinds=len(eqs.kinds), single_pass=single_pass,
         kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
         parent=", ".join(str(p - 1) for p in topo.lower_body),
         dof_start=", ".join(map(str, topo.dof_start)),
         dof_count=", ".join(map(str, topo.dof_count)),
         dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
-        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines,
-        kernel_includes=_includes(name, "kg_equations.h"))
-    for fname in TEMPLATE_FILES:
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, kernel_includes=includes)}
+    for fname in template_files:
         files[fname] = _load(fname)
-    metadata = _metadata(eqs)
     hdr_py = "\n".join(f"# {h}" for h in header)
     files["_kernels.pyx"] = Template(_load("kernels.pyx.tmpl")).substitute(
         subs, header_py=hdr_py, metadata=_py_literal(metadata))
     files["__init__.py"] = Template(_load("package_init.py.tmpl")).substitute(
-        subs, header_py=hdr_py, description=model.description or f"Model {name}.")
+        subs, header_py=hdr_py, description=model.description or f"Model {model.name}.")
     files["equations.txt"] = Template(_load("equations.txt.tmpl")).substitute(
-        subs, header_txt="\n".join(f"# {h}" for h in header), body=listing(eqs))
+        subs, header_txt="\n".join(f"# {h}" for h in header), body=listing_text)
     return files
 
 
@@ -508,7 +522,7 @@ def code_hash(folder) -> str:
 # ----------------------------------------------------------------------------------------
 # Explicit equations (elastic rods, kanegen.elastic)
 # ----------------------------------------------------------------------------------------
-ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_laws.h")
+ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h")
 
 
 def render_rods(eqs: RodEquations) -> dict:
@@ -598,29 +612,11 @@ def render_rods(eqs: RodEquations) -> dict:
     files[f"{name}_model.h"] = Template(_load("rod_model.h.tmpl")).substitute(
         subs, mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
         energy_body=energy_body)
-    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
-    files[f"{name}.c"] = Template(_load("model.c.tmpl")).substitute(
-        subs, n_bodies=topo.n_bodies, n_coordinates=n, n_parameters=max(len(params), 1),
-        n_inputs_alloc=max(len(model.inputs), 1), n_kinds=len(eqs.kinds), single_pass=0,
-        kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
-        parent=", ".join(str(p - 1) for p in topo.lower_body),
-        dof_start=", ".join(map(str, topo.dof_start)),
-        dof_count=", ".join(map(str, topo.dof_count)),
-        dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
-        input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
-        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines,
-        kernel_includes=_includes(name, "kg_explicit.h"))
-    for fname in ROD_TEMPLATE_FILES:
-        files[fname] = _load(fname)
     metadata = _metadata(eqs)
     metadata["rods"] = rod_metadata(eqs)
-    hdr_py = "\n".join(f"# {h}" for h in header)
-    files["_kernels.pyx"] = Template(_load("kernels.pyx.tmpl")).substitute(
-        subs, header_py=hdr_py, metadata=_py_literal(metadata))
-    files["__init__.py"] = Template(_load("package_init.py.tmpl")).substitute(
-        subs, header_py=hdr_py, description=model.description or f"Model {name}.")
-    files["equations.txt"] = Template(_load("equations.txt.tmpl")).substitute(
-        subs, header_txt="\n".join(f"# {h}" for h in header), body=rod_listing(eqs))
+    files.update(_driver_and_package(
+        eqs, subs, header, (tables, input_laws, bp_lines, n_break), 0,
+        _includes(name, "kg_explicit.h"), ROD_TEMPLATE_FILES, metadata, rod_listing(eqs)))
     return files
 
 

@@ -356,15 +356,21 @@ DOF_KEYS = {"stiffness", "damping", "rest", "cubic_stiffness", "friction", "fric
             "prescribed"}
 
 
-def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
+def _read_name(ctx: _Ctx, spec, index: int, what: str, keys) -> str:
+    """The name of a [[body]] or [[rod]] table (set as the error context), keys checked."""
     if not isinstance(spec, dict):
-        raise ctx.error(f"body #{index + 1} must be a table", "body")
+        raise ctx.error(f"{what} #{index + 1} must be a table", what)
     name = spec.get("name")
-    ctx.body = name if isinstance(name, str) else f"#{index + 1}"
+    ctx.body = name if isinstance(name, str) else f"{what} #{index + 1}"
     if not isinstance(name, str) or not IDENTIFIER.match(name) or name == GROUND:
-        raise ctx.error("every body needs a name made of letters, digits and '_' "
+        raise ctx.error(f"every {what} needs a name made of letters, digits and '_' "
                         f"(not starting with a digit, not '{GROUND}'), got {name!r}", "name")
-    _check_keys(ctx, spec, BODY_KEYS)
+    _check_keys(ctx, spec, keys)
+    return name
+
+
+def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
+    name = _read_name(ctx, spec, index, "body", BODY_KEYS)
     parent = spec.get("parent")
     if not isinstance(parent, str):
         raise ctx.error(f"expected the parent body's name or '{GROUND}'", "parent")
@@ -424,14 +430,7 @@ ROD_KEYS = {"name", "parent", "length", "density", "area", "young", "damping", "
 def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     """A ``[[rod]]`` table -> a Body carrying its :class:`Rod` (prescribed rotation about z +
     modal coordinates ``<name>_u1..`` and, in plane, ``<name>_v1..``)."""
-    if not isinstance(spec, dict):
-        raise ctx.error(f"rod #{index + 1} must be a table", "rod")
-    name = spec.get("name")
-    ctx.body = name if isinstance(name, str) else f"rod #{index + 1}"
-    if not isinstance(name, str) or not IDENTIFIER.match(name) or name == GROUND:
-        raise ctx.error("every rod needs a name made of letters, digits and '_' "
-                        f"(not starting with a digit, not '{GROUND}'), got {name!r}", "name")
-    _check_keys(ctx, spec, ROD_KEYS)
+    name = _read_name(ctx, spec, index, "rod", ROD_KEYS)
     parent = spec.get("parent", GROUND)
     if not isinstance(parent, str):
         raise ctx.error(f"expected the parent rod's name or '{GROUND}'", "parent")

@@ -1,9 +1,9 @@
 /*
- * kanegen public kernels for models whose equations are explicit (elastic rods, see
+ * kanegen total force for models whose equations are explicit (elastic rods, see
  * kanegen.elastic), copied verbatim into every such model. The model-specific header gives
- * mass_matrix and forcing_terms entry by entry; this file adds the total force and the
- * first-order form. KG_SCALAR / KG_FN as in kg_tree.h (whose L^T D L factorisation along the
- * coordinate tree is reused: rods on different branches do not couple in M either).
+ * mass_matrix and forcing_terms entry by entry; kg_rhs.h adds the first-order form, reusing
+ * kg_tree.h's L^T D L factorisation along the coordinate tree (rods on different branches do
+ * not couple in M either). KG_SCALAR / KG_FN as in kg_tree.h.
  *
  * Units: SI. q in m (modal amplitudes), u = dq/dt, t in s, p the parameter vector, inputs the
  * load magnitudes (N).
@@ -21,14 +21,3 @@ static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, con
     }
 }
 
-/* first-order form x = (q, u): dx/dt = (u, M^-1 F) */
-static void KG_FN(rhs)(double t, const KG_SCALAR *x, const double *p, const KG_SCALAR *inputs,
-                       KG_SCALAR *dx)
-{
-    KG_SCALAR M[KG_NQ * KG_NQ];
-    KG_FN(mass_matrix)(x, p, t, M);
-    KG_FN(forcing)(x, x + KG_NQ, t, p, inputs, dx + KG_NQ);
-    KG_FN(ltdl)(M);
-    KG_FN(ltdl_solve)(M, dx + KG_NQ);
-    for (int r = 0; r < KG_NQ; ++r) dx[r] = x[KG_NQ + r];
-}

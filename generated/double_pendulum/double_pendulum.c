@@ -63,6 +63,7 @@ static int kg_breakpoints(const double *p, double *out)
 #include "kg_tree.h"
 #include "double_pendulum_model.h"
 #include "kg_equations.h"
+#include "kg_rhs.h"
 #undef KG_SCALAR
 #undef KG_FN
 #undef KG_SIN
@@ -88,6 +89,7 @@ static int kg_breakpoints(const double *p, double *out)
 #include "kg_tree.h"
 #include "double_pendulum_model.h"
 #include "kg_equations.h"
+#include "kg_rhs.h"
 
 /* complex entry points on interleaved (re, im) doubles, for the Cython wrapper */
 static void kg_cs_forcing_d(const double *q, const double *u, double t, const double *p,

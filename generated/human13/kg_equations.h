@@ -109,18 +109,6 @@ static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, con
 #endif
 }
 
-/* first-order form x = (q, u): dx/dt = (u, M^-1 F) */
-static void KG_FN(rhs)(double t, const KG_SCALAR *x, const double *p, const KG_SCALAR *inputs,
-                       KG_SCALAR *dx)
-{
-    KG_SCALAR M[KG_NQ * KG_NQ];
-    KG_FN(mass_matrix)(x, p, t, M);
-    KG_FN(forcing)(x, x + KG_NQ, t, p, inputs, dx + KG_NQ);
-    KG_FN(ltdl)(M);
-    KG_FN(ltdl_solve)(M, dx + KG_NQ);
-    for (int r = 0; r < KG_NQ; ++r) dx[r] = x[KG_NQ + r];
-}
-
 /*
  * Body states in ground (base) axes: origin position (m) and rotation relative to the base,
  * velocity (omega; v of the origin) relative to the base, and absolute acceleration

@@ -522,6 +522,8 @@ def code_hash(folder) -> str:
 # ----------------------------------------------------------------------------------------
 # Explicit equations (elastic rods, kanegen.elastic)
 # ----------------------------------------------------------------------------------------
+# above this many characters of kernel code, the rod header asks GCC for -O1 (see snippets)
+LARGE_EXPLICIT_HEADER = 200_000
 ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h")
 
 
@@ -609,9 +611,13 @@ def render_rods(eqs: RodEquations) -> dict:
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
     files = {}
+    bodies = dict(mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
+                  energy_body=energy_body)
+    size = sum(len(v) for v in bodies.values())
+    optimize = (sn["optimize_o1"].substitute(kb=size // 1000)
+                if size > LARGE_EXPLICIT_HEADER else "")
     files[f"{name}_model.h"] = Template(_load("rod_model.h.tmpl")).substitute(
-        subs, mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
-        energy_body=energy_body)
+        subs, optimize=optimize, **bodies)
     metadata = _metadata(eqs)
     metadata["rods"] = rod_metadata(eqs)
     files.update(_driver_and_package(

@@ -146,29 +146,36 @@ class Diagnosis:
                                  gridspec_kw={"height_ratios": [2.2, 1] * len(chans)})
         for k, ch in enumerate(chans):
             a1, a2 = axes[2 * k][0], axes[2 * k + 1][0]
-            d = np.real(self.measurement.channels[ch])
-            m0 = np.real(self.comparison.model[ch])
+            freq = self.measurement.kind == "frequency"
+            conv = np.abs if freq else np.real
+            d = conv(self.measurement.channels[ch])
+            m0 = conv(self.comparison.model[ch])
             e0 = self.baseline["per_channel"][ch]["error"]
             a1.plot(t, d, color="0.1", lw=2.6, label="measurement")
             a1.plot(t, m0, color="C3", lw=1.0, ls="--",
-                    label=f"model as given, initial state fitted ({e0:.3f})")
+                    label=f"model as given{'' if freq else ', initial state fitted'} "
+                          f"({e0:.3f})")
             a2.plot(t, m0 - d, color="C3", lw=0.9, label="model as given")
             if after is not None:
-                m1 = np.real(after[ch])
-                e1 = float(np.sqrt(np.mean((m1 - d) ** 2)) / max(np.sqrt(np.mean(d ** 2)),
-                                                                1e-300))
+                m1 = conv(after[ch])
+                raw = self.measurement.channels[ch]
+                e1 = float(np.sqrt(np.mean(np.abs(after[ch] - raw) ** 2)) /
+                           max(np.sqrt(np.mean(np.abs(raw) ** 2)), 1e-300))
                 a1.plot(t, m1, color="#7CFC00", lw=0.9, label=f"{after_label} ({e1:.3f})")
                 a2.plot(t, m1 - d, color="C2", lw=0.9, label=after_label)
-            a1.set_ylabel(ch, fontsize=9)
+            if freq:
+                a1.set_yscale("log")
+            a1.set_ylabel(f"|{ch}|" if freq else ch, fontsize=9)
             a1.set_title(f"{ch}: measurement and models (NRMSE in brackets)", fontsize=10,
                          loc="left")
             a1.legend(fontsize=8, loc="upper right", framealpha=0.85)
-            a2.set_ylabel("model - data", fontsize=9)
+            a2.set_ylabel("|model| - |data|" if freq else "model - data", fontsize=9)
             a2.legend(fontsize=7, loc="upper right", framealpha=0.85)
             for a in (a1, a2):
                 a.grid(alpha=0.3)
                 a.tick_params(labelsize=8)
-        axes[-1][0].set_xlabel("time (s)", fontsize=9)
+        axes[-1][0].set_xlabel("frequency (Hz)" if self.measurement.kind == "frequency"
+                               else "time (s)", fontsize=9)
         fig.suptitle(f"{Path(self.model_file).name}: {self.verdict}", fontsize=10)
         fig.tight_layout()
         if path:
@@ -529,6 +536,102 @@ class _Fit:
         return p, r, sim, x0
 
 
+class _FitFRF:
+    """Least squares on frequency-domain data: the model's transfer functions (from its
+    linearisation about the equilibrium) against the measured ones, real and imaginary parts,
+    each channel scaled by its rms magnitude. There is no initial state to fit."""
+
+    def __init__(self, data, max_nfev):
+        self.data, self.max_nfev = data, max_nfev
+        self.n_res = 2 * sum(len(v) for v in data.channels.values())
+        self.simulations = 0
+
+    def residual(self, model, params, linear=True, x0=None):
+        from .validation import model_frfs
+        self.simulations += 1
+        sim = model_frfs(model, self.data, params)
+        parts = []
+        for name, d in self.data.channels.items():
+            sc = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0
+            r = (sim[name] - d) / sc
+            parts += [r.real, r.imag]
+        return np.concatenate(parts), sim
+
+    def start(self, model, params, linear):
+        return None
+
+    def sq(self, model, params, linear, x0=None):
+        with np.errstate(all="ignore"):
+            try:
+                r = self.residual(model, params)[0]
+            except (InputError, ValueError, np.linalg.LinAlgError):
+                return np.inf
+        e = float(np.sum(r ** 2))
+        return e if np.isfinite(e) else np.inf
+
+    def run(self, model, names, fixed, linear, logs, scales):
+        from scipy.optimize import least_squares
+        fixed = dict(fixed)
+        fresh = [n for n in names if n not in logs]
+        if fresh:   # a resonance-shifting parameter has narrow basins: scan first
+            best_p, best_e = fixed, self.sq(model, fixed, True)
+            e_start, changed = best_e, False
+            for sign in ((1.0, -1.0) if any(n.startswith("k3_") for n in fresh) else (1.0,)):
+                for mult in np.logspace(-3, 1, 17):
+                    trial = dict(fixed)
+                    for n in fresh:
+                        trial[n] = sign * mult * scales[n]
+                    e = self.sq(model, trial, True)
+                    changed |= bool(abs(e - e_start) > 1e-9 * e_start)
+                    if e < best_e:
+                        best_p, best_e = trial, e
+            fixed = best_p
+            if not changed:
+                names = [n for n in names if n in logs]
+
+        def unpack(z):
+            p = dict(fixed)
+            for n, v in zip(names, z):
+                p[n] = float(np.exp(v)) if n in logs else float(v) * scales[n]
+            return p
+
+        def res(z):
+            with np.errstate(all="ignore"):
+                try:
+                    r = self.residual(model, unpack(z))[0]
+                except (InputError, ValueError, np.linalg.LinAlgError):
+                    r = np.full(self.n_res, 1e3)
+            return np.where(np.isfinite(r), r, 1e3)
+        if names:
+            z0 = np.array([np.log(fixed[n]) if n in logs else fixed[n] / scales[n]
+                           for n in names])
+            lo = np.array([-np.inf if n in logs else _bounds(n)[0] for n in names])
+            hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names])
+            z = least_squares(res, np.clip(z0, lo, hi), bounds=(lo, hi), method="trf",
+                              diff_step=1e-6, max_nfev=self.max_nfev).x
+        else:
+            z = np.array([])
+        p = unpack(z)
+        r, sim = self.residual(model, p)
+        return p, r, sim, None
+
+
+def frf_noise_level(data) -> float:
+    """Measurement noise of transfer functions relative to their rms magnitude, from what a
+    smoothing filter along frequency removes from the real and imaginary parts."""
+    from scipy.signal import savgol_filter
+    levels = []
+    for d in data.channels.values():
+        w = min(11, len(d) - (1 - len(d) % 2))
+        if w < 5:
+            continue
+        removed = 0.0
+        for part in (d.real, d.imag):
+            removed += np.mean((part - savgol_filter(part, w, 3)) ** 2) / (1 - 4 / w)
+        levels.append(np.sqrt(removed) / max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
+    return float(np.mean(levels)) if levels else 0.0
+
+
 def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
              max_nfev=40, cache_dir=None) -> Diagnosis:
     """Rank the candidate effects by how much they reduce the model-vs-data error.
@@ -604,8 +707,15 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     model = variants.get()
     data = data_file if isinstance(data_file, Measurement) else read_measurement(data_file,
                                                                                  model)
-    if data.kind != "time":
-        raise InputError(f"{data.source}: diagnose works on time-domain data (t,<channel>,...)")
+    frequency = data.kind == "frequency"
+    if frequency:
+        # a transfer function is a property of the linearised model: effects without a linear
+        # part cannot show in it
+        dropped = [c for c in cands if c in NONLINEAR]
+        if dropped:
+            notes.append(f"{', '.join(dropped)}: not identifiable from frequency-domain data "
+                         "(a transfer function is the linearised model's)")
+        cands = [c for c in cands if c not in NONLINEAR]
     linear_base = "large_motion" not in has
     uncertain = _uncertain_default(model, original) if uncertain is None else list(uncertain)
     for u in uncertain:
@@ -614,11 +724,11 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                              f"{model_file}{did_you_mean(u, model.parameters)}")
     p0 = {k: 0.0 for eff in new_params.values() for k in eff}
     base_p = {**{k: model.parameters[k] for k in uncertain}, **p0}
-    fitter = _Fit(data, max_nfev)
+    fitter = _FitFRF(data, max_nfev) if frequency else _Fit(data, max_nfev)
     baseline = compare(model, data, params=base_p, linear=linear_base)
     fitter.start(model, base_p, linear_base)
     e0 = baseline.error
-    nl = noise_level(data)
+    nl = frf_noise_level(data) if frequency else noise_level(data)
     floor = 1.5 * nl + 1e-3
     logs = set(uncertain)
     scales = {n: _probe_scale(n, model, data) for eff in new_params.values() for n in eff}
@@ -641,8 +751,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                                                     for n in new_params[e_])
                          for e_ in effects)
         return Candidate("+".join(effects), e, e0 / max(e, 1e-300), {k: p[k] for k in own}, "",
-                         {c: float(np.sqrt(np.mean((sim[c] - d) ** 2)) /
-                                   max(np.sqrt(np.mean(d ** 2)), 1e-300))
+                         {c: float(np.sqrt(np.mean(np.abs(sim[c] - d) ** 2)) /
+                                   max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
                           for c, d in data.channels.items()},
                          {k: p[k] for k in uncertain}, shift_of(p), negligible, x0=x0,
                          model=sim)
@@ -683,7 +793,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                                  f"{len(combos)}, {cand.effect} closes the gap")
                     break
             results.sort(key=lambda c: _rank(c, floor))
-    features = _features(data, baseline)
+    features = ({"channel": max(baseline.per_channel, key=lambda c: baseline.per_channel[c][
+        "rms_residual"])} if frequency else _features(data, baseline))
     def without(cand, keep):
         """The channels of the model with only the effects ``keep`` of a candidate, at the
         model's own values of the uncertain parameters (what the missing one must explain)."""
@@ -740,9 +851,11 @@ def _rank(c, floor):
 
 
 def _mean_error(r, data):
+    """Mean over channels of the NRMSE, from a stacked residual (time: one block a channel;
+    frequency: real then imaginary block a channel)."""
     n = len(next(iter(data.channels.values())))
-    parts = r.reshape(len(data.channels), n)
-    return float(np.mean(np.sqrt(np.mean(parts ** 2, axis=1))))
+    parts = r.reshape(len(data.channels), -1)
+    return float(np.mean(np.sqrt(np.sum(parts ** 2, axis=1) / n)))
 
 
 def _probe_scale(name, model, data):
@@ -881,28 +994,59 @@ def _gap(fd, fr):
     return float(np.mean([100 * (min(fr, key=lambda b: abs(b - a)) / a - 1) for a in fd]))
 
 
+def frf_peaks(mag, f, rel=0.1, count=4):
+    """Frequencies (Hz) of the resonance peaks of a transfer-function magnitude: local maxima
+    higher and more prominent than ``rel`` of the largest, by a parabola through the log
+    magnitudes."""
+    from scipy.signal import find_peaks
+    mag = np.asarray(np.abs(mag), dtype=float)
+    if len(mag) < 3 or not np.any(mag > 0):
+        return []
+    # prominence, not height alone: measurement noise makes small local maxima everywhere
+    idx, props = find_peaks(mag, height=rel * mag.max(), prominence=rel * mag.max())
+    idx = sorted(sorted(idx, key=lambda i: -mag[i])[:count])
+    out = []
+    for i in idx:
+        a, b, c_ = np.log(mag[i - 1:i + 2] + 1e-300)
+        den = a - 2 * b + c_
+        off = float(np.clip(0.5 * (a - c_) / den, -1, 1)) if den != 0 else 0.0
+        h = f[i + 1] - f[i] if off > 0 else f[i] - f[i - 1]
+        out.append(float(f[i] + off * h))
+    return out
+
+
 def _rotation_evidence(c, data, baseline, variants, base_p, channel, without):
     """Sentences on the resonances in a rotating frame: the measured spectrum against the
     model without the effect (the baseline, or for a pair the other effect's fitted single)."""
     parts = []
     t = data.x
     model = variants.get()
-    spin = spin_rates(model, base_p, t)
-    d = np.real(data.channels[channel])
-    steady = _steady_part(spin, t)
-    W = float(np.mean(spin[steady]))
     effects = c.effect.split("+")
+    freq = data.kind == "frequency"
+    if freq:   # a transfer function: its peaks, at the (constant) spin rate of the model
+        spin = np.full(len(t), spin_rates(model, base_p, [0.0])[0])
+        d = np.abs(data.channels[channel])
+
+        def peaks(x, f, count=4):   # the resonance peaks of |H|
+            return frf_peaks(x, f, count=count)
+    else:
+        spin = spin_rates(model, base_p, t)
+        d = np.real(data.channels[channel])
+        peaks = spectral_peaks
+    steady = np.ones(len(t), bool) if freq else _steady_part(spin, t)
+    W = float(np.mean(spin[steady]))
+    conv = np.abs if freq else np.real
 
     def reference(effect):
         other = [e for e in effects if e != effect]
         if other and without is not None:
             sim = without(c, other)
             if sim is not None:
-                return np.real(sim[channel]), f"the model with {other[0]} alone"
-        return np.real(baseline.model[channel]), "the model"
+                return conv(sim[channel]), f"the model with {other[0]} alone"
+        return conv(baseline.model[channel]), "the model"
     if "centrifugal" in effects:
         ref, who = reference("centrifugal")
-        fd, fr = spectral_peaks(d[steady], t[steady]), spectral_peaks(ref[steady], t[steady])
+        fd, fr = peaks(d[steady], t[steady]), peaks(ref[steady], t[steady])
         if fd and fr:
             gap = _gap(fd, fr)
             sentence = (f"resonances sit {'high' if gap > 0 else 'low'}: {who} has "
@@ -910,7 +1054,7 @@ def _rotation_evidence(c, data, baseline, variants, base_p, channel, without):
                         f"{W:.2f} rad/s")
             early = (spin > 0.05 * spin.max()) & (spin <= 0.7 * spin.max()) & ~steady
             if early.sum() >= len(t) // 10:
-                ad, ar = spectral_peaks(d[early], t[early]), spectral_peaks(ref[early], t[early])
+                ad, ar = peaks(d[early], t[early]), peaks(ref[early], t[early])
                 if ad and ar:
                     g0 = _gap(ad, ar)
                     w0 = float(np.mean(spin[early]))
@@ -921,7 +1065,7 @@ def _rotation_evidence(c, data, baseline, variants, base_p, channel, without):
             parts.append(sentence)
     if "coriolis" in effects:
         ref, who = reference("coriolis")
-        fd, fr = spectral_peaks(d[steady], t[steady]), spectral_peaks(ref[steady], t[steady])
+        fd, fr = peaks(d[steady], t[steady]), peaks(ref[steady], t[steady])
         if len(fd) > len(fr) and len(fd) >= 2:
             gaps = np.diff(fd)
             k = int(np.argmax(gaps))
@@ -942,7 +1086,19 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
     expo = f.get("amplitude_exponent", 0.0)
     effects = c.effect.split("+")
     parts = []
-    if "viscous_damping" in effects and decay_d is not None and decay_m is not None:
+    if data is not None and data.kind == "frequency":
+        ch = f["channel"]
+        fd, fm = frf_peaks(data.channels[ch], data.x), frf_peaks(baseline.model[ch], data.x)
+        if "viscous_damping" in effects and fd and fm:
+            hd, hm = np.max(np.abs(data.channels[ch])), np.max(np.abs(baseline.model[ch]))
+            parts.append(f"the measured resonance peak is {hd / hm:.3g} x the model's height: "
+                         f"{'more' if hd < hm else 'less'} damping")
+        if "gravity" in effects and fd and fm:
+            gap = _gap(fd, fm)   # > 0: the model's resonances sit above the measured ones
+            parts.append(f"the model's resonances {_hz(fm)} sit {gap:+.1f} % off the measured "
+                         f"{_hz(fd)}" + (": a restoring force the model lacks" if gap < 0
+                                          else ""))
+    elif "viscous_damping" in effects and decay_d is not None and decay_m is not None:
         if decay_d < 1:
             parts.append(f"the measured oscillation decays to {decay_d:.2f} of its first peak, "
                          f"the model's to {decay_m:.2f}; envelope {f.get('envelope', 'n/a')}")

@@ -364,3 +364,39 @@ def test_report_and_python_api(build_model, workdir):
         assert (workdir / "report" / png).stat().st_size > 10000
     with pytest.raises(InputError, match="model file"):
         kanegen.diagnose(kanegen.load(workdir / "osc.toml"), data)
+
+
+def test_frequency_domain_hidden_coriolis(build_model, workdir):
+    """A measured FRF of the turntable (constant 3 rad/s, dampers, a force on the slider): the
+    model without Coriolis terms has one resonance sqrt(k/m - W^2) where the data have two,
+    sqrt(k/m) -+ W (closed form, rotating frame)."""
+    text = TURNTABLE.replace('{ type = "spin_up", rate = "W", duration = 2.0 }',
+                             '{ type = "constant_rate", rate = "W" }').replace(
+        'value = 5.0, unit = "rad/s"', 'value = 3.0, unit = "rad/s"').replace(
+        'slider_tx = { stiffness = "k" }', 'slider_tx = { stiffness = "k", damping = 4.0 }').replace(
+        'slider_ty = { stiffness = "k" }', 'slider_ty = { stiffness = "k", damping = 4.0 }') + \
+        '[[load]]\nname = "push"\nbody = "slider"\ndirection = "x"\nlaw = { type = "constant", ' \
+        'value = 0.0 }\n'
+    truth = build_model(text.replace('name = "turntable"', 'name = "truth_frf"'), "truth_frf")
+    from kanegen.analysis import frf
+    f = np.linspace(1.0, 6.0, 400)
+    H = frf(truth, f, "push", "slider_tx").response
+    rng = np.random.default_rng(4)
+    H = H + NOISE * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.normal(size=len(f)) +
+                                                        1j * rng.normal(size=len(f))) / np.sqrt(2)
+    data = workdir / "frf.csv"
+    np.savetxt(data, np.column_stack([f, H.real, H.imag]), delimiter=",", comments="",
+               header="f,slider_tx/push.re,slider_tx/push.im")
+    model = workdir / "turntable_frf.toml"
+    model.write_text(text.replace('name = "turntable"', 'name = "turntable_frf"\neffects = '
+                                  '["large_motion", "centrifugal", "viscous_damping"]'))
+    d = diagnose(model, data, cache_dir=workdir / "cache")
+    best = d.candidates[0]
+    assert best.effect == "coriolis" and d.verdict.startswith("missing effect: coriolis")
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert any("not identifiable from frequency-domain data" in n for n in d.notes)
+    assert "mode pairs split in the rotating frame" in best.evidence
+    from kanegen.diagnose import frf_peaks
+    np.testing.assert_allclose(frf_peaks(np.loadtxt(data, delimiter=",", skiprows=1)[:, 1] +
+                                         1j * np.loadtxt(data, delimiter=",", skiprows=1)[:, 2], f),
+                               (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)

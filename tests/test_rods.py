@@ -243,3 +243,15 @@ def test_rod_model_errors_name_the_rod_and_key():
     with pytest.raises(ModelError, match="either rigid"):
         model_from_dict({**base, "rod": [rod()], "body": [{"name": "b", "parent": "ground",
                                                             "mass": 1}]})
+
+
+def test_large_rod_headers_ask_for_O1(monkeypatch, repo):
+    """Straight-line kernels of 10^4 statements cost GCC minutes at -O2; the generated header
+    then asks for -O1 itself (bundled models are below the threshold)."""
+    from kanegen import codegen
+    from kanegen.model import read_model
+    model = read_model(repo / "kanegen" / "models" / "rod_chain2.toml")
+    name = "rod_chain2_model.h"
+    assert "#pragma GCC optimize" not in codegen.render(codegen.derive(model))[name]
+    monkeypatch.setattr(codegen, "LARGE_EXPLICIT_HEADER", 1000)
+    assert '#pragma GCC optimize ("O1")' in codegen.render(codegen.derive(model))[name]

@@ -618,17 +618,20 @@ class _FitFRF:
 
 def frf_noise_level(data) -> float:
     """Measurement noise of transfer functions relative to their rms magnitude, from what a
-    smoothing filter along frequency removes from the real and imaginary parts."""
+    smoothing filter along frequency removes from the real and imaginary parts -- by the median
+    (a robust scale): a sharp resonance spans few samples, so near it the filter removes signal
+    too, while most of the band is smooth."""
     from scipy.signal import savgol_filter
     levels = []
     for d in data.channels.values():
         w = min(11, len(d) - (1 - len(d) % 2))
         if w < 5:
             continue
-        removed = 0.0
+        var = 0.0
         for part in (d.real, d.imag):
-            removed += np.mean((part - savgol_filter(part, w, 3)) ** 2) / (1 - 4 / w)
-        levels.append(np.sqrt(removed) / max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
+            r = part - savgol_filter(part, w, 3)
+            var += (1.4826 * np.median(np.abs(r - np.median(r)))) ** 2 / (1 - 4 / w)
+        levels.append(np.sqrt(var) / max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
     return float(np.mean(levels)) if levels else 0.0
 
 

@@ -100,6 +100,16 @@ def test_diagnose_cli_json(build_model, workdir, capsys):
     assert set(out) >= {"baseline", "failures", "candidates", "adequate"}
     assert out["candidates"][0]["effect"] == "coulomb_friction"
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--candidates", "frict"]) == 1
+    assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--report",
+                 str(workdir / "r")]) == 1
+    assert "--report DIR needs --apply" in capsys.readouterr().err
+    fixed = workdir / "osc_cli_fixed.toml"
+    assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--json", "--candidates",
+                 "coulomb_friction,viscous_damping", "--no-pairs", "--apply", "--out",
+                 str(fixed), "--report", str(workdir / "cli_report")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["applied"] == str(fixed) and fixed.is_file()
+    assert (workdir / "cli_report" / "report.md").read_text().count("coulomb_friction") >= 2
 
 
 def test_hidden_viscous_damping(build_model, workdir):
@@ -400,3 +410,31 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
     np.testing.assert_allclose(frf_peaks(np.loadtxt(data, delimiter=",", skiprows=1)[:, 1] +
                                          1j * np.loadtxt(data, delimiter=",", skiprows=1)[:, 2], f),
                                (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)
+
+
+def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
+    """Seed 001's elastic rod turning at 150 rad/s (three assumed modes a field), its measured
+    tip-force FRF near the first resonances; the model file leaves the centrifugal terms out."""
+    from kanegen.analysis import frf
+    from kanegen.model import to_toml
+    from kanegen.models.rods import rod_chain
+    (workdir / "rod_truth.toml").write_text(to_toml(rod_chain(1, modes=3,
+                                                              name="rod_truth").to_dict()))
+    user = rod_chain(1, modes=3, name="rod_user",
+                     effects=("large_motion", "coriolis", "viscous_damping"))
+    (workdir / "rod_user.toml").write_text(to_toml(user.to_dict()))
+    truth = kanegen.load(workdir / "rod_truth.toml")
+    f = np.linspace(300.0, 500.0, 400)
+    H = frf(truth, f, "F", "rod1_u1").response
+    rng = np.random.default_rng(5)
+    H = H + NOISE * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.normal(size=len(f)) +
+                                                        1j * rng.normal(size=len(f))) / np.sqrt(2)
+    data = workdir / "rod_frf.csv"
+    np.savetxt(data, np.column_stack([f, H.real, H.imag]), delimiter=",", comments="",
+               header="f,rod1_u1/F.re,rod1_u1/F.im")
+    d = diagnose(workdir / "rod_user.toml", data, cache_dir=workdir / "cache")
+    best = d.candidates[0]
+    assert best.effect == "centrifugal" and d.verdict == "missing effect: centrifugal"
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert d.noise_level == pytest.approx(NOISE, rel=0.4)   # robust to the sharp resonances
+    assert "resonances sit" in best.evidence and "150.00 rad/s" in best.evidence

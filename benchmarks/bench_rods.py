@@ -7,6 +7,8 @@ Table 1: derive (Kane, SymPy) + generate (C text) time for n rods x N modes per 
 Table 2: compile time of a few of them (the C compiler, -O2, double + complex instantiation).
 Table 3: a 1000-point receptance sweep (one complex solve per frequency) against a baseline
 measured in the same run: 1000 numpy solves of a random complex system of the same size.
+Table 4: rhs per call of the bundled rod_chain3 (36 DOF) compiled at -O2 (as bundled) and with
+the -O1 pragma that headers above 200 kB carry.
 """
 import argparse
 import tempfile
@@ -17,6 +19,9 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from kanegen import flexibility as fx
+import timeit
+
+from kanegen import codegen
 from kanegen.build import build_folder, import_extension
 from kanegen.codegen import generate
 from kanegen.kane import derive
@@ -74,6 +79,22 @@ def main():
             t_base = time.perf_counter() - t0
             print(f"{f'{key[0]} rods x {key[1]}':>18} {n:>5} {t_sweep:8.3f} {t_base:11.3f} "
                   f"{t_sweep / t_base:6.2f}")
+    print("\nTable 4: rod_chain3 rhs per call (us), -O2 vs the -O1 pragma")
+    from kanegen.model import read_model
+    from kanegen.models import model_path
+    model = read_model(model_path("rod_chain3"))
+    eqs = derive(model)
+    times = {}
+    for label, limit in (("-O2", codegen.LARGE_EXPLICIT_HEADER), ("-O1", 1000)):
+        codegen.LARGE_EXPLICIT_HEADER = limit
+        folder = generate(model, tmp / label.strip("-"), eqs)
+        compiled = CompiledModel(import_extension(build_folder(folder), "rod_chain3"))
+        x, pv = np.zeros(2 * compiled.n), compiled.param_vector()
+        inp, out = np.zeros(1), np.empty(2 * compiled.n)
+        k = compiled.kernels
+        times[label] = min(timeit.repeat(lambda: k.rhs_inputs(0.0, x, pv, inp, out),
+                                         number=2000, repeat=5)) / 2000 * 1e6
+    print(f"-O2 {times['-O2']:.1f}   -O1 {times['-O1']:.1f}   ratio {times['-O1'] / times['-O2']:.2f}")
 
 
 if __name__ == "__main__":

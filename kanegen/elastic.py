@@ -409,7 +409,6 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                                             for j in path_rods), sp.S(0))
         intermediates[WD_of[r.index]] = sum((coordinate_symbols(rods[j].angle)[2]
                                              for j in path_rods), sp.S(0))
-    num = {s: v for s, v in zip(model.symbols().values(), model.parameters.values())}
 
     def rod_subs(r: RodInfo, at_tip: bool):
         """Substitutions of the generic section symbols for rod r (tip: x = l, fields = tip
@@ -590,8 +589,8 @@ def derive_rods(model: ModelDescription) -> RodEquations:
         ax_, ay_ = angles.ground(acc_all)
         c, s = sp.cos(th), sp.sin(th)
         z = sp.S(0)
-        states.append(([px, py, sp.sympify(r.body.location[2]) if r.body.parent == GROUND else
-                        sp.sympify(rods[r.ancestors[0]].body.location[2])],
+        root = rods[(r.ancestors or [r.index])[0]].body       # the rod on the ground
+        states.append(([px, py, sp.sympify(root.location[2])],
                        [c, -s, z, s, c, z, z, z, sp.S(1)],
                        [z, z, W_of[r.index], vx, vy, z],
                        [z, z, WD_of[r.index], ax_, ay_, z]))
@@ -600,7 +599,6 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     forcing = {kd: forcing[kd] for kd in kinds}
     M = {k: sp.expand(v) for k, v in M.items() if sp.expand(v) != 0}
     prescribed = [(b.dofs[0].name, b.dofs[0].prescribed) for b in model.bodies]
-    del num
     return RodEquations(model, topo, rods, coords, kinds, M, forcing,
                         (kinetic, gravity_pot, strain), states,
                         prescribed, tip_definitions, parameters=list(model.parameters))
@@ -620,12 +618,3 @@ def rod_metadata(eqs: RodEquations) -> dict:
                             "fields": rod.fields, "u": list(r.u), "v": list(r.v),
                             "angle": r.angle}
     return out
-
-
-def section_field(meta_rod: dict, length: float, x, q_by_name: dict):
-    """(u(x), v(x)) of a rod section from its coordinate values (m); x in m."""
-    fam = ModeFamily(meta_rod["family"], tuple(meta_rod["indices"]))
-    phi = fam.values(np.asarray(x, dtype=float) / length)[:, 0]
-    u = sum(phi[a] * q_by_name[c] for a, c in enumerate(meta_rod["u"]))
-    v = sum(phi[a] * q_by_name[c] for a, c in enumerate(meta_rod["v"]))
-    return float(u) if np.isscalar(u) else u, float(v) if np.isscalar(v) else v

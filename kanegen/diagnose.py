@@ -291,19 +291,32 @@ def _bounds(name):
 # ----------------------------------------------------------------------------------------
 # the diagnosis
 # ----------------------------------------------------------------------------------------
+def _removed_noise(x, robust=False):
+    """White-noise standard deviation of a sampled signal from what a local cubic
+    (Savitzky-Golay) filter removes: the residual at a sample keeps 1 - h of the noise variance,
+    h the filter's central weight. Over windows of 5..11 samples the smallest estimate (the
+    least signal leaked into the residual: a fast oscillation or a sharp resonance spans few
+    samples); ``robust``: by the median absolute deviation instead of the rms."""
+    from scipy.signal import savgol_coeffs, savgol_filter
+    best = np.inf
+    for w in (5, 7, 9, 11):
+        if w > len(x):
+            break
+        r = x - savgol_filter(x, w, 3)
+        h = float(savgol_coeffs(w, 3)[w // 2])
+        var = (1.4826 * np.median(np.abs(r - np.median(r)))) ** 2 if robust else np.mean(r ** 2)
+        best = min(best, float(np.sqrt(var / (1 - h))))
+    return best
+
+
 def noise_level(data) -> float:
-    """Measurement noise relative to the signal, from what a smoothing filter removes."""
-    from scipy.signal import savgol_filter
+    """Measurement noise relative to the signal (mean over channels of sigma / rms)."""
     levels = []
     for d in data.channels.values():
         d = np.real(d)
-        w = min(11, len(d) - (1 - len(d) % 2))
-        if w < 5:
-            continue
-        smooth = savgol_filter(d, w, 3)
-        # a cubic through 11 points keeps 4/11 of white noise: scale the removed part back up
-        levels.append(np.sqrt(np.mean((d - smooth) ** 2) / (1 - 4 / w)) /
-                      max(np.sqrt(np.mean(d ** 2)), 1e-300))
+        s = _removed_noise(d)
+        if np.isfinite(s):
+            levels.append(s / max(np.sqrt(np.mean(d ** 2)), 1e-300))
     return float(np.mean(levels)) if levels else 0.0
 
 
@@ -389,6 +402,10 @@ class _Fit:
         self.n_res = sum(len(v) for v in data.channels.values())
         self.x_start = None      # initial state refined on the baseline
         self.simulations = 0
+        # relative finite-difference step of the (O(1)-scaled) fit variables: large enough that
+        # integration error does not swamp the difference (a measured input, interpolated
+        # linearly, kinks at every sample: with 1e-5 a cubic-spring fit stalled at 13x the noise)
+        self.diff_step = 1e-3
 
     def indices(self, model):
         measured = [model.coordinates.index(c) for c in self.data.channels
@@ -514,7 +531,7 @@ class _Fit:
         hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names] +
                       [np.inf] * len(idx))
         z0 = np.clip(z0, lo, hi)
-        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=1e-5, x_scale=1.0)
+        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=self.diff_step, x_scale=1.0)
         if fresh and len(fresh) < len(names):
             # stage 1: the new parameters (and the initial state) alone, so an uncertain
             # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
@@ -621,17 +638,12 @@ def frf_noise_level(data) -> float:
     smoothing filter along frequency removes from the real and imaginary parts -- by the median
     (a robust scale): a sharp resonance spans few samples, so near it the filter removes signal
     too, while most of the band is smooth."""
-    from scipy.signal import savgol_filter
     levels = []
     for d in data.channels.values():
-        w = min(11, len(d) - (1 - len(d) % 2))
-        if w < 5:
-            continue
-        var = 0.0
-        for part in (d.real, d.imag):
-            r = part - savgol_filter(part, w, 3)
-            var += (1.4826 * np.median(np.abs(r - np.median(r)))) ** 2 / (1 - 4 / w)
-        levels.append(np.sqrt(var) / max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
+        sr, si = _removed_noise(d.real, robust=True), _removed_noise(d.imag, robust=True)
+        if np.isfinite(sr) and np.isfinite(si):
+            levels.append(np.sqrt(sr ** 2 + si ** 2) /
+                          max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))
     return float(np.mean(levels)) if levels else 0.0
 
 

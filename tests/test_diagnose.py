@@ -203,7 +203,9 @@ def test_hidden_coriolis(workdir, spin_data):
     peaks = spectral_peaks(data[steady, 1], data[steady, 0])
     np.testing.assert_allclose(peaks, (np.sqrt(400.0) + np.array([-5.0, 5.0])) / (2 * np.pi),
                                rtol=0.01)
-    assert f"{peaks[1] - peaks[0]:.3f} Hz" in best.evidence
+    split = float(best.evidence.split("; split ")[1].split(" Hz")[0])
+    assert split == pytest.approx(peaks[1] - peaks[0], abs=0.005)
+    assert split == pytest.approx(2 * 5.0 / (2 * np.pi), rel=0.01)
 
 
 def test_hidden_centrifugal(workdir, spin_data):

@@ -377,7 +377,8 @@ def build_parser():
     c.set_defaults(func=cmd_compare)
     d = sub.add_parser("diagnose", help="which physical effect is missing: add, fit, rank")
     d.add_argument("model", help="model TOML file")
-    d.add_argument("data", help="time-domain measurement CSV (t,<channel>,...)")
+    d.add_argument("data", help="measurement CSV: t,<channel>,... (time domain) or "
+                                "f,<ch>.re,<ch>.im,... (frequency domain: the linear candidates)")
     d.add_argument("--candidates", help="comma-separated effects to try (default: all the model "
                                         "lacks)")
     d.add_argument("--uncertain", help="comma-separated parameters refitted with each candidate "

@@ -2,7 +2,8 @@
 
 * :func:`receptance` -- Y(Omega) = u / F between sections of a compiled rod model, from the
   generated linear matrices: (K - Omega^2 M + i Omega C)^-1 (one complex solve per frequency).
-  Displacements and forces are taken along the rod's own axes (axial or transverse).
+  Displacements and forces are taken along the rod's own axes (axial or transverse);
+  :func:`receptance_matrix` gives the 2 x 2 in-plane matrix at once.
 * Closed forms of a uniform rod for checks: :func:`fixed_free_receptance` (u(l)/F at the tip,
   optionally spinning: centrifugal stretch only) and :func:`free_free_receptances`
   (Ya, Yb, Yc, Yd of the seed's Pasek formula).
@@ -85,6 +86,21 @@ def receptance(model, freqs_hz, response, excitation=None, response_axis="axial"
     H = receptance_vector(lin, f, b) @ c
     return FrequencyResponse(f, H, in_label, f"{response[0]}@{response[1]:g}.{response_axis}",
                              "N", "m", {"model": model.name})
+
+
+def receptance_matrix(model, freqs_hz, response, excitation, lin=None, p=None) -> np.ndarray:
+    """In-plane receptance matrix Y[f, i, j] (m/N, nf x 2 x 2): displacement along axis i
+    (axial, transverse) of section ``response`` = (rod, x) per unit force along axis j of rod
+    section ``excitation`` = (rod, x), both in their rods' axes. One linearisation and one
+    complex solve per frequency serve all four entries."""
+    lin = lin or model.linearize(p=p)
+    check_time_invariant(model, p, lin.q0)
+    c = np.array(section_rows(model, response[0], response[1], lin, p))      # 2 x n
+    b = np.array(section_rows(model, excitation[0], excitation[1], lin, p))  # 2 x n
+    out = np.empty((len(freqs_hz), 2, 2), dtype=complex)
+    for j in range(2):
+        out[:, :, j] = receptance_vector(lin, np.asarray(freqs_hz, dtype=float), b[j]) @ c.T
+    return out
 
 
 # ----------------------------------------------------------------------------------------

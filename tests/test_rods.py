@@ -33,18 +33,71 @@ def chain_model(name, modes, fields="axial", shape="seed", spin=0.0, beta=0.0, r
     return m
 
 
+def _partial_specs(tag, modes, fields, shape, spin, beta):
+    free_shape = "polynomial" if shape == "polynomial" else "cosine"
+    return {f"{tag}_r1": lambda: rod_model(f"{tag}_r1", modes, fields, shape=shape, spin=spin,
+                                           beta=beta),
+            f"{tag}_r2": lambda: rod_model(f"{tag}_r2", modes, fields, shape=free_shape,
+                                           base="free", offset=1.0, spin=spin, beta=beta,
+                                           length=0.8),
+            f"{tag}_ch": lambda: chain_model(f"{tag}_ch", modes, fields, shape=shape, spin=spin,
+                                             beta=beta)}
+
+
+# every model the tests compile, built two at a time up front (the compiler is most of the time)
+SPECS = {
+    "ff6": lambda: rod_model("ff6", 6),
+    "ff24": lambda: rod_model("ff24", 24),
+    "ffpoly": lambda: rod_model("ffpoly", 8, shape="polynomial"),
+    "cf_sine": lambda: rod_model("cf_sine", 5, spin=300.0, effects=["centrifugal"]),
+    "cf_poly": lambda: rod_model("cf_poly", 8, shape="polynomial", spin=300.0,
+                                 effects=["centrifugal"]),
+    "cf_off": lambda: rod_model("cf_off", 5, spin=300.0, effects=[]),
+    "ip_split": lambda: rod_model("ip_split", 3, fields="in_plane", spin=400.0,
+                                  effects=["centrifugal", "coriolis"]),
+    "eq37_sine": lambda: rod_model("eq37_sine", 6, fields="in_plane", shape="seed",
+                                   base="attached", spin=300.0, beta=50.0),
+    "eq37_cosine_free": lambda: rod_model("eq37_cosine_free", 6, fields="in_plane",
+                                          shape="cosine", base="free", spin=300.0, beta=50.0),
+    **_partial_specs("pk", 8, "axial", "polynomial", 0.0, 0.0),
+    **_partial_specs("pkip", 6, "in_plane", "polynomial", 300.0, 40.0),
+    "seedch4": lambda: chain_model("seedch4", 4),
+    "seedch12": lambda: chain_model("seedch12", 12),
+    "spin": lambda: rod_model("spin", 3, fields="in_plane", spin=200.0,
+                              effects=["large_motion", "centrifugal", "coriolis"],
+                              rotation={"type": "spin_up", "rate": "W", "duration": 0.02}),
+    "relrot": lambda: chain_model("relrot", 2, spin=50.0, rate2="W"),
+}
+
+
 @pytest.fixture(scope="module")
-def build(build_model):
-    return lambda m: build_model(to_toml(m.to_dict()), m.to_dict()["name"])
+def models(tmp_path_factory):
+    """Derive and generate one after the other (SymPy is not thread-safe), compile two at a
+    time (the compiler runs in a subprocess)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from kanegen.build import build_folder, import_extension
+    from kanegen.codegen import generate
+    from kanegen.model import read_model
+    from kanegen.runtime import CompiledModel
+    out = tmp_path_factory.mktemp("rod_models")
+    folders = {}
+    for key, spec in SPECS.items():
+        path = out / f"{key}.toml"
+        path.write_text(to_toml(spec().to_dict()))
+        folders[key] = generate(read_model(path), out / "generated")
+    with ThreadPoolExecutor(2) as pool:
+        libs = dict(zip(folders, pool.map(build_folder, folders.values())))
+    return {key: CompiledModel(import_extension(libs[key], key)) for key in SPECS}
 
 
 F = np.linspace(20.0, 1500.0, 60)
 
 
-def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(build):
+def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(models):
     errors = {}
     for n in (6, 24):
-        model = build(rod_model(f"ff{n}", n))
+        model = models[f"ff{n}"]
         lin = model.linearize()
         f, _ = lin.undamped_modes()
         exact = A_WAVE * (2 * np.arange(n) + 1) / 4.0           # a (2n+1) pi / (2 l), in Hz
@@ -59,33 +112,32 @@ def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(build):
     # tends to tan(Omega l / a) / (E A Omega / a) as modes are added (1/N at the load point)
     assert errors[24] < errors[6] / 3 and errors[24] < 0.03
     # a family with the right end slope converges spectrally
-    poly = build(rod_model("ffpoly", 8, shape="polynomial"))
+    poly = models["ffpoly"]
     Y = fx.receptance(poly, F, ("rod", 1.0), ("rod", 1.0)).response
     ex = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0)
     assert np.median(np.abs(Y - ex) / np.abs(ex)) < 1e-6
 
 
-def test_centrifugal_softening_of_the_longitudinal_field(build):
+def test_centrifugal_softening_of_the_longitudinal_field(models):
     spin = 300.0
-    sine = build(rod_model("cf_sine", 5, spin=spin, effects=["centrifugal"]))
+    sine = models["cf_sine"]
     f, _ = sine.linearize().undamped_modes()
     kappa = (2 * np.arange(5) + 1) * np.pi / 2.0
     assert np.allclose(2 * np.pi * f, np.sqrt((A_WAVE * kappa) ** 2 - spin ** 2), rtol=1e-10)
     # the continuum with the centrifugal term: k^2 = (Omega^2 + W^2) / a^2
-    poly = build(rod_model("cf_poly", 8, shape="polynomial", spin=spin, effects=["centrifugal"]))
+    poly = models["cf_poly"]
     Y = fx.receptance(poly, F, ("rod", 1.0), ("rod", 1.0)).response
     ex = fx.fixed_free_receptance(F, E, AREA, RHO, 1.0, spin=spin)
     assert np.median(np.abs(Y - ex) / np.abs(ex)) < 1e-6
     # switching the effect off restores the non-rotating frequencies
-    off = build(rod_model("cf_off", 5, spin=spin, effects=[]))
+    off = models["cf_off"]
     f0, _ = off.linearize().undamped_modes()
     assert np.allclose(2 * np.pi * f0, A_WAVE * kappa, rtol=1e-10)
 
 
-def test_coriolis_splits_each_mode_in_plane(build):
+def test_coriolis_splits_each_mode_in_plane(models):
     spin, n = 400.0, 3
-    model = build(rod_model("ip_split", n, fields="in_plane", spin=spin,
-                            effects=["centrifugal", "coriolis"]))
+    model = models["ip_split"]
     lin = model.linearize()
     A, _ = lin.state_matrices()
     lam = np.linalg.eigvals(A)
@@ -107,10 +159,9 @@ def test_coriolis_splits_each_mode_in_plane(build):
 
 @pytest.mark.parametrize("shape,base,family", [("seed", "attached", "sine"),
                                                ("cosine", "free", "cosine_free")])
-def test_seed_partial_flexibility_formula(build, shape, base, family):
+def test_seed_partial_flexibility_formula(models, shape, base, family):
     spin, beta = 300.0, 50.0
-    model = build(rod_model(f"eq37_{family}", 6, fields="in_plane", shape=shape, base=base,
-                            spin=spin, beta=beta))
+    model = models[f"eq37_{family}"]
     Y = fx.receptance(model, F, ("rod", 0.7), ("rod", 1.0)).response
     Ys = fx.seed_partial_flexibility(F, 0.7, 1.0, 1.0, E, AREA, RHO, spin=spin, beta=beta,
                                      modes=6, family=family)
@@ -127,21 +178,12 @@ def test_pasek_formula_is_receptance_coupling_and_exact_for_closed_forms():
                        fx.fixed_free_receptance(F, E, AREA, RHO, 1.8), rtol=1e-9)
 
 
-def _partial_models(build, tag, modes, fields, shape, spin, beta):
-    rod1 = build(rod_model(f"{tag}_r1", modes, fields, shape=shape, spin=spin, beta=beta))
-    free_shape = "polynomial" if shape == "polynomial" else "cosine"
-    rod2 = build(rod_model(f"{tag}_r2", modes, fields, shape=free_shape, base="free", offset=1.0,
-                           spin=spin, beta=beta, length=0.8))
-    chain = build(chain_model(f"{tag}_ch", modes, fields, shape=shape, spin=spin, beta=beta))
-    return rod1, rod2, chain
-
-
 def _Y(model, rr, xr, rf, xf, ar="axial", af="axial"):
     return fx.receptance(model, F, (rr, xr), (rf, xf), ar, af).response
 
 
-def test_pasek_substitute_flexibility_equals_the_assembled_chain(build):
-    rod1, rod2, chain = _partial_models(build, "pk", 8, "axial", "polynomial", 0.0, 0.0)
+def test_pasek_substitute_flexibility_equals_the_assembled_chain(models):
+    rod1, rod2, chain = models["pk_r1"], models["pk_r2"], models["pk_ch"]
     Yz = fx.pasek_substitute(_Y(rod2, "rod", 0, "rod", 0), _Y(rod2, "rod", 0.8, "rod", 0.8),
                              _Y(rod2, "rod", 0, "rod", 0.8), _Y(rod2, "rod", 0.8, "rod", 0),
                              _Y(rod1, "rod", 1.0, "rod", 1.0))
@@ -151,15 +193,16 @@ def test_pasek_substitute_flexibility_equals_the_assembled_chain(build):
     assert np.median(np.abs(Ych - exact) / np.abs(exact)) < 1e-6
 
 
-def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(build):
-    rod1, rod2, chain = _partial_models(build, "pkip", 6, "in_plane", "polynomial", 300.0, 40.0)
+def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(models):
+    rod1, rod2, chain = models["pkip_r1"], models["pkip_r2"], models["pkip_ch"]
+
+    lins = {id(m): m.linearize() for m in (rod1, rod2, chain)}
 
     def mat(model, rr, xr, rf, xf):
-        out = np.empty((len(F), 2, 2), complex)
-        for i, ar in enumerate(fx.AXES):
-            for j, af in enumerate(fx.AXES):
-                out[:, i, j] = _Y(model, rr, xr, rf, xf, ar, af)
-        return out
+        Y = fx.receptance_matrix(model, F, (rr, xr), (rf, xf), lin=lins[id(model)])
+        assert np.allclose(Y[:, 1, 0], _Y(model, rr, xr, rf, xf, "transverse", "axial"),
+                           rtol=1e-12) if model is rod1 else True
+        return Y
     Yz = fx.substitute_flexibility(mat(rod2, "rod", 0, "rod", 0), mat(rod2, "rod", 0.8, "rod", 0.8),
                                    mat(rod2, "rod", 0, "rod", 0.8), mat(rod2, "rod", 0.8, "rod", 0),
                                    mat(rod1, "rod", 1.0, "rod", 1.0))
@@ -167,14 +210,14 @@ def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(build):
     assert np.median(np.abs(Yz - Ych) / np.abs(Ych)) < 1e-4
 
 
-def test_seed_families_converge_in_the_chain(build):
+def test_seed_families_converge_in_the_chain(models):
     """The seed's families have zero strain at the junction (sin' = 0 at the tip of rod 1,
     cos' = 0 at the base of rod 2), so the chain converges only algebraically -- checked and
     documented, with the polynomial family as the accurate alternative."""
     exact = fx.fixed_free_receptance(F, E, AREA, RHO, 1.8)
     err = []
     for n in (4, 12):
-        ch = build(chain_model(f"seedch{n}", n))
+        ch = models[f"seedch{n}"]
         Y = _Y(ch, "rod2", 0.8, "rod2", 0.8)
         err.append(np.median(np.abs(Y - exact) / np.abs(exact)))
         f, _ = ch.linearize().undamped_modes()
@@ -182,14 +225,12 @@ def test_seed_families_converge_in_the_chain(build):
     assert err[1] < err[0] / 2
 
 
-def test_spin_up_energy_balance_with_the_drive_torque(build):
+def test_spin_up_energy_balance_with_the_drive_torque(models):
     """Spin-up from rest with the large-motion terms: the change of kinetic + strain energy
     (kernels) equals the drive work int W dH_z, H_z the angular momentum about the hub computed
     here by quadrature over the sections' positions and velocities."""
     import kanegen
-    model = build(rod_model("spin", 3, fields="in_plane", spin=200.0,
-                            effects=["large_motion", "centrifugal", "coriolis"],
-                            rotation={"type": "spin_up", "rate": "W", "duration": 0.02}))
+    model = models["spin"]
     t = np.linspace(0.0, 0.03, 1201)
     sol = kanegen.simulate(model, (0.0, 0.03), t_eval=t, rtol=1e-11, atol=1e-14)
     xg, wg = np.polynomial.legendre.leggauss(24)
@@ -213,8 +254,8 @@ def test_spin_up_energy_balance_with_the_drive_torque(build):
     assert np.max(np.abs(energy - energy[0] - work)) < 1e-5 * energy[-1]
 
 
-def test_relative_rotation_has_no_receptance(build):
-    compiled = build(chain_model("relrot", 2, spin=50.0, rate2="W"))
+def test_relative_rotation_has_no_receptance(models):
+    compiled = models["relrot"]
     with pytest.raises(InputError, match="periodic"):
         fx.receptance(compiled, F, ("rod2", 0.8), ("rod2", 0.8))
 

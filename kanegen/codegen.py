@@ -158,9 +158,19 @@ def _used(exprs) -> set:
     return syms
 
 
-def _input_blocks(model, sn, pr_real, param_locals):
+def _param_locals(sn, model, names) -> str:
+    """C declarations of the parameters a function uses, in parameter order."""
+    return "".join(sn["parameter_local"].substitute(
+        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        for i, p in enumerate(model.parameters) if p in names)
+
+
+def _input_blocks(model, sn, pr_real):
     """C text of the input laws, their tables and breakpoints (shared by both model kinds)."""
     gm, used = model.ground_motion, _used
+
+    def param_locals(names):
+        return _param_locals(sn, model, names)
     # --- input laws and tables ----------------------------------------------------------
     laws = [(ld.name, ld.law) for ld in model.loads]
     if gm:
@@ -181,9 +191,7 @@ def _input_blocks(model, sn, pr_real, param_locals):
     bp_lines, n_break, bp_exprs = "", 0, []
     for lname, law in laws:
         times = []
-        if law.kind == "pulse":
-            times = [law.args["start"], law.args["start"] + law.args["duration"]]
-        elif law.kind == "sweep":
+        if law.kind in ("pulse", "sweep"):
             times = [law.args["start"], law.args["start"] + law.args["duration"]]
         elif law.kind == "table":
             times = [sp.Float(x) for x in law.table_t]
@@ -215,17 +223,10 @@ def render(eqs) -> dict:
     header = _header_lines(model, eqs)
     free_index = {c: i for i, c in enumerate(eqs.coordinates)}
 
-    def used(exprs):
-        syms = set()
-        for e in exprs:
-            syms |= {s.name for s in sp.sympify(e).free_symbols}
-        return syms
+    used = _used
 
     def param_locals(names):
-        """C declarations of the parameters a function uses, in parameter order."""
-        return "".join(sn["parameter_local"].substitute(
-            name=p, index=i, unit=model.units.get(p, "") or "parameter")
-            for i, p in enumerate(params) if p in names)
+        return _param_locals(sn, model, names)
 
     # --- joint kinematics ---------------------------------------------------------------
     all_joint = []
@@ -357,7 +358,7 @@ def render(eqs) -> dict:
     used_b = used(base_exprs)
     param_locals_b = param_locals(used_b)
 
-    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real, param_locals)
+    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real)
 
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
@@ -541,9 +542,7 @@ def render_rods(eqs: RodEquations) -> dict:
     n = eqs.n
 
     def param_locals(names):
-        return "".join(sn["parameter_local"].substitute(
-            name=p, index=i, unit=model.units.get(p, "") or "parameter")
-            for i, p in enumerate(params) if p in names)
+        return _param_locals(sn, model, names)
 
     tip_names = {sym.name: (sym, e) for sym, e in eqs.intermediates.items()}
 
@@ -607,7 +606,7 @@ def render_rods(eqs: RodEquations) -> dict:
                           for i, e in enumerate(eqs.energy) if e == 0)
     energy_body += body(list(eqs.energy), [f"out[{i}]" for i in range(3)])
 
-    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real, param_locals)
+    tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real)
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
     files = {}

@@ -165,7 +165,7 @@ def _integrals(name, indices):
     return N, P, X, D, tip
 
 
-def mode_family(body, model: ModelDescription) -> ModeFamily:
+def mode_family(body) -> ModeFamily:
     """The mode family of a rod body from its ``shape`` and ``base`` settings."""
     rod = body.elastic
     on_ground = body.parent == GROUND
@@ -385,16 +385,17 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     v_rel, a_rel = section_kinematics()
     a_parts = [_split_acceleration(c) for c in a_rel]
     index = {b.name: k for k, b in enumerate(model.bodies)}
-    rods, path = [], []
+    rods = []
     for k, b in enumerate(model.bodies):
         anc = [] if b.parent == GROUND else rods[index[b.parent]].ancestors + [index[b.parent]]
-        fam = mode_family(b, model)
         names = [d.name for d in b.dofs]
-        rods.append(RodInfo(b, k, fam, [n for n, d in zip(names, b.dofs) if d.kind == "u"],
+        rods.append(RodInfo(b, k, mode_family(b),
+                            [n for n, d in zip(names, b.dofs) if d.kind == "u"],
                             [n for n, d in zip(names, b.dofs) if d.kind == "v"], names[0], anc))
-        angle = coordinate_symbols(names[0])[0]
-        path.append(([] if b.parent == GROUND else list(path[index[b.parent]])) + [angle])
-    angles = _Angles(path)
+    # the rods from the ground to each rod, whose prescribed angles, rates and accelerations
+    # add up to its frame's absolute angle, rate W_<rod> and acceleration Wd_<rod>
+    paths = [[rods[j] for j in r.ancestors + [r.index]] for r in rods]
+    angles = _Angles([[coordinate_symbols(j.angle)[0] for j in path] for path in paths])
     coords = [d.name for b in model.bodies for d in b.dofs if d.prescribed is None]
     n = len(coords)
     cidx = {c: i for i, c in enumerate(coords)}
@@ -403,12 +404,10 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     W_of = [sp.Symbol(f"W_{r.body.name}", real=True) for r in rods]
     WD_of = [sp.Symbol(f"Wd_{r.body.name}", real=True) for r in rods]
     intermediates = {}
-    for r in rods:
-        path_rods = r.ancestors + [r.index]
-        intermediates[W_of[r.index]] = sum((coordinate_symbols(rods[j].angle)[1]
-                                            for j in path_rods), sp.S(0))
-        intermediates[WD_of[r.index]] = sum((coordinate_symbols(rods[j].angle)[2]
-                                             for j in path_rods), sp.S(0))
+    for r, path in zip(rods, paths):
+        intermediates[W_of[r.index]] = sum((coordinate_symbols(j.angle)[1] for j in path), sp.S(0))
+        intermediates[WD_of[r.index]] = sum((coordinate_symbols(j.angle)[2] for j in path),
+                                            sp.S(0))
 
     def rod_subs(r: RodInfo, at_tip: bool):
         """Substitutions of the generic section symbols for rod r (tip: x = l, fields = tip
@@ -421,12 +420,11 @@ def derive_rods(model: ModelDescription) -> RodEquations:
             sub[XS] = rod.length
         return sub
 
-    tip_definitions = intermediates
     for r in rods:
         tip = r.family.tip
         for key, names in (("U", r.u), ("V", r.v)):
             for suffix, which in (("", 0), ("d", 1), ("dd", 2)):
-                tip_definitions[tip_symbol(r.body.name, key + suffix)] = sum(
+                intermediates[tip_symbol(r.body.name, key + suffix)] = sum(
                     (tip[a] * sym[c][which] for a, c in enumerate(names)), sp.S(0))
 
     def rel_vector(r, comps, at_tip):
@@ -601,7 +599,7 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     prescribed = [(b.dofs[0].name, b.dofs[0].prescribed) for b in model.bodies]
     return RodEquations(model, topo, rods, coords, kinds, M, forcing,
                         (kinetic, gravity_pot, strain), states,
-                        prescribed, tip_definitions, parameters=list(model.parameters))
+                        prescribed, intermediates, parameters=list(model.parameters))
 
 
 # ----------------------------------------------------------------------------------------

@@ -41,6 +41,7 @@ class CompiledModel:
         self._n_in = max(len(self.inputs), 1)
         self._p_default = np.array(meta["defaults"] or [0.0], dtype=float)
         self.rods = dict(meta.get("rods", {}))   # elastic rods: mode families per rod
+        self._rod_lengths = {}                    # (rod, parameters) -> (length, offset), m
 
     def __repr__(self):
         return (f"<kanegen model '{self.name}': {self.n} coordinates, {len(self.bodies)} bodies, "
@@ -281,7 +282,7 @@ class CompiledModel:
         import sympy as sp
         pv = self.param_vector(p)
         key = (rod, pv.tobytes())
-        cache = self.__dict__.setdefault("_rod_lengths", {})
+        cache = self._rod_lengths
         if key not in cache:
             meta = self.rods[rod]
             syms = {n: sp.Symbol(n, real=True) for n in self.parameters}

@@ -8,6 +8,7 @@ Writes ``<out>/<model>/``::
                        joint forces, loads, gravity and base motion)
     kg_tree.h, kg_equations.h, kg_rhs.h, kg_laws.h   the generic tree assembly (copied from
                        templates/; kg_explicit.h instead of kg_equations.h for rod models)
+    kg_integrate.h     the adaptive Dormand-Prince integrator in C (copied from templates/)
     _kernels.pyx       Cython wrapper with the model's metadata
     __init__.py        ``model`` = CompiledModel of the kernels
     equations.txt      readable per-body listing of every symbolic quantity (review diffs)
@@ -32,7 +33,8 @@ from .kane import FORCE_KINDS, KaneEquations, derive
 from .kinematics import coordinate_symbols
 from .model import ModelDescription
 
-TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h")
+TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h",
+                  "kg_integrate.h")
 
 
 def template_dir() -> Path:
@@ -525,7 +527,8 @@ def code_hash(folder) -> str:
 # ----------------------------------------------------------------------------------------
 # above this many characters of kernel code, the rod header asks GCC for -O1 (see snippets)
 LARGE_EXPLICIT_HEADER = 200_000
-ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h")
+ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h",
+                      "kg_integrate.h")
 
 
 def render_rods(eqs: RodEquations) -> dict:

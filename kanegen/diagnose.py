@@ -45,11 +45,14 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ModelError, did_you_mean
+from .validation import measured_inputs
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
 NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")   # need the nonlinear rhs
 CANDIDATES = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
+PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_"}
+MAX_LOCAL = 3      # a per-coordinate effect is fitted at its most telling coordinates first
 REFIT_SHIFT = 0.01
 NEGLIGIBLE = 2e-3     # a fitted parameter below this fraction of its probe scale counts as zero
 
@@ -228,11 +231,12 @@ def _gravity_given(data: dict) -> bool:
     return any(str(g).strip() not in ("0", "0.0", "-0.0") for g in data.get("gravity", [0, 0, 0]))
 
 
-def add_effect(data: dict, effect: str, friction_velocity=0.05) -> tuple:
+def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None) -> tuple:
     """A copy of a model dictionary with ``effect`` added; returns (data, {new param: start}).
 
     Parametric effects get one new parameter per free coordinate (or ``g_fit`` / ``g_scale``)
-    at zero, so the result equals the original until they are fitted."""
+    at zero, so the result equals the original until they are fitted; ``coordinates`` limits
+    a per-coordinate effect to those coordinates."""
     if effect not in CANDIDATES:
         raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
                          f"candidates: {', '.join(CANDIDATES)}")
@@ -268,7 +272,15 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05) -> tuple:
     key, prefix, unit = {"viscous_damping": ("damping", "c_", "damper"),
                          "coulomb_friction": ("friction", "Fc_", "Coulomb level"),
                          "cubic_stiffness": ("cubic_stiffness", "k3_", "cubic spring")}[effect]
-    for bi, coord in free_coordinates(data):
+    free = free_coordinates(data)
+    if coordinates is not None:
+        names = [c for _, c in free]
+        for c in coordinates:
+            if c not in names:
+                raise InputError(f"'{c}' is not a free coordinate of the model"
+                                 f"{did_you_mean(c, names)}")
+        free = [(bi, c) for bi, c in free if c in coordinates]
+    for bi, coord in free:
         body = data["body"][bi]
         dofs = body.setdefault("dof", {})
         entry = dofs.setdefault(coord, {})
@@ -394,6 +406,31 @@ class _Variants:
             self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _threaded_jacobian(fun, diff_step, lo, hi, pool):
+    """A forward-difference Jacobian of ``fun`` for scipy's least_squares, its columns
+    evaluated two at a time: the simulations run in C with the GIL released, so the two
+    cores work at once. Steps as least_squares' own 2-point scheme (relative, reversed at an
+    upper bound); f(x) is reused from the call least_squares made just before."""
+    last = {}
+
+    def f(z):
+        r = fun(z)
+        last["z"], last["r"] = z.copy(), r
+        return r
+
+    def jac(z):
+        r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else fun(z)
+        h = diff_step * np.where(z >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(z))
+        h = np.where(z + h > hi, -np.abs(h), h)
+
+        def column(j):
+            zj = z.copy()
+            zj[j] += h[j]
+            return (fun(zj) - r0) / h[j]
+        return np.column_stack(list(pool.map(column, range(len(z)))))
+    return f, jac
+
+
 class _Fit:
     """Least-squares fits of parameters and the measured coordinates' initial state."""
 
@@ -401,6 +438,9 @@ class _Fit:
         self.data, self.max_nfev = data, max_nfev
         self.n_res = sum(len(v) for v in data.channels.values())
         self.x_start = None      # initial state refined on the baseline
+        self.inputs = measured_inputs(data)
+        from concurrent.futures import ThreadPoolExecutor
+        self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
         self.simulations = 0
         # relative finite-difference step of the (O(1)-scaled) fit variables: large enough that
         # integration error does not swamp the difference (a measured input, interpolated
@@ -422,11 +462,7 @@ class _Fit:
             idx = self.indices(model)
             eq[idx] = x[idx]
             x = eq
-        inputs = None
-        if self.data.inputs:
-            t = self.data.x
-            inputs = {k: (lambda tk, v=v: float(np.interp(tk, t, v)))
-                      for k, v in self.data.inputs.items()}
+        inputs = self.inputs
         self.simulations += 1
         sim, _ = _channels_from(model, self.data, pv, inputs, linear, x)
         return _stack(sim, self.data), sim
@@ -440,6 +476,7 @@ class _Fit:
         self.x_data = np.concatenate([res.q[0], res.u[0]])
         sim, res = simulate_channels(model, self.data, params, linear, fit_initial=True)
         self.x_start = np.concatenate([res.q[0], res.u[0]])
+        self.motion = res.q   # the baseline's coordinates: the size of unmeasured ones
         return sim
 
     def sq(self, model, params, linear, x0=None):
@@ -511,7 +548,7 @@ class _Fit:
         def unpack(z):
             p = dict(fixed)
             for n, v in zip(names, z):
-                p[n] = float(np.exp(v)) if n in logs else float(v) * scales[n]
+                p[n] = float(np.exp(min(v, 700.0))) if n in logs else float(v) * scales[n]
             x0 = x_start.copy()
             x0[idx] = x_start[idx] + z[n_p:] * ic_scale
             return p, x0
@@ -531,7 +568,7 @@ class _Fit:
         hi = np.array([np.inf if n in logs else _bounds(n)[1] for n in names] +
                       [np.inf] * len(idx))
         z0 = np.clip(z0, lo, hi)
-        kw = dict(max_nfev=self.max_nfev, method="trf", diff_step=self.diff_step, x_scale=1.0)
+        kw = dict(max_nfev=self.max_nfev, method="trf", x_scale=1.0)
         if fresh and len(fresh) < len(names):
             # stage 1: the new parameters (and the initial state) alone, so an uncertain
             # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
@@ -541,10 +578,12 @@ class _Fit:
                 z = z0.copy()
                 z[sel] = zs
                 return res(z)
-            s1 = least_squares(res1, z0[sel], bounds=(lo[sel], hi[sel]), **kw)
+            f1, j1 = _threaded_jacobian(res1, self.diff_step, lo[sel], hi[sel], self.pool)
+            s1 = least_squares(f1, z0[sel], jac=j1, bounds=(lo[sel], hi[sel]), **kw)
             z0[sel] = s1.x
         if len(z0):
-            sol = least_squares(res, z0, bounds=(lo, hi), **kw)
+            f, j = _threaded_jacobian(res, self.diff_step, lo, hi, self.pool)
+            sol = least_squares(f, z0, jac=j, bounds=(lo, hi), **kw)
             z = sol.x
         else:
             z = z0
@@ -575,6 +614,7 @@ class _FitFRF:
         return np.concatenate(parts), sim
 
     def start(self, model, params, linear):
+        self.motion = None
         return None
 
     def sq(self, model, params, linear, x0=None):
@@ -609,7 +649,7 @@ class _FitFRF:
         def unpack(z):
             p = dict(fixed)
             for n, v in zip(names, z):
-                p[n] = float(np.exp(v)) if n in logs else float(v) * scales[n]
+                p[n] = float(np.exp(min(v, 700.0))) if n in logs else float(v) * scales[n]
             return p
 
         def res(z):
@@ -746,24 +786,29 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     nl = frf_noise_level(data) if frequency else noise_level(data)
     floor = 1.5 * nl + 1e-3
     logs = set(uncertain)
-    scales = {n: _probe_scale(n, model, data) for eff in new_params.values() for n in eff}
+    lin0 = model.linearize(p=base_p)
+    scales = {n: _probe_scale(n, model, data, fitter.motion, lin0)
+              for eff in new_params.values() for n in eff}
 
     def shift_of(p):
         return max([abs(p[k] / base_p[k] - 1) for k in uncertain if base_p[k]] or [0.0])
 
+    active = {e: list(v) for e, v in new_params.items()}   # the parameters each effect fits
+    located = {}                                            # effect -> sentence on where
+
     def run(effects):
         effects = list(effects)
-        names = [n for e in effects for n in new_params.get(e, {})] + uncertain
+        names = [n for e in effects for n in active.get(e, [])] + uncertain
         linear = linear_base and not any(e in NONLINEAR for e in effects)
         m = variants.get(tuple(e for e in effects if e in COMPILED))
         p, r, sim, x0 = fitter.run(m, names, base_p, linear, logs, scales)
         e = _mean_error(r, data)
-        own = [n for e_ in effects for n in new_params.get(e_, {})]
+        own = [n for e_ in effects for n in active.get(e_, [])]
         # a parametric effect fitted to ~0 explains nothing itself (what it gains comes from
         # the refit, or -- for friction and cubic springs in a linear model -- from the
         # nonlinear equations it is simulated with)
-        negligible = any(new_params.get(e_) and all(abs(p[n]) < NEGLIGIBLE * scales[n]
-                                                    for n in new_params[e_])
+        negligible = any(active.get(e_) and all(abs(p[n]) < NEGLIGIBLE * scales[n]
+                                                for n in active[e_])
                          for e_ in effects)
         return Candidate("+".join(effects), e, e0 / max(e, 1e-300), {k: p[k] for k in own}, "",
                          {c: float(np.sqrt(np.mean(np.abs(sim[c] - d) ** 2)) /
@@ -777,12 +822,33 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         notes.append("the baseline error is already at the noise level: no candidate can "
                      "improve it beyond what the noise allows, so none was fitted")
     else:
+        ref_p, ref_x = dict(base_p), None   # where the per-coordinate effects are screened
         if uncertain:
-            p_r, r_r, _, _ = fitter.run(model, uncertain, base_p, linear_base, logs, scales)
+            p_r, r_r, _, x_r = fitter.run(model, uncertain, base_p, linear_base, logs, scales)
             refit = {"error": _mean_error(r_r, data),
                      "parameters": {k: p_r[k] for k in uncertain}, "shift": shift_of(p_r)}
+            ref_p, ref_x = dict(p_r), x_r
         for eff in sorted(cands, key=lambda e: e in COMPILED):   # their builds overlap
-            results.append(run([eff]))
+            every = list(new_params.get(eff, {}))
+            if eff in PER_DOF and len(every) > 1 and not frequency:
+                # where does it act? first-order gains of each coordinate's parameter, then a
+                # fit at the telling ones; at every coordinate only if that falls short
+                linear = linear_base and eff not in NONLINEAR
+                active[eff], located[eff] = _screen(fitter, model, every, ref_p, ref_x,
+                                                     linear, scales, uncertain, fitter.pool)
+                cand = run([eff])
+                if cand.error > floor and len(active[eff]) < len(every) <= 4 * MAX_LOCAL:
+                    subset = active[eff]
+                    active[eff] = every
+                    full = run([eff])
+                    if _rank(full, floor) < _rank(cand, floor):
+                        cand = full
+                        located[eff] = f"fitted at every coordinate ({located[eff]})"
+                    else:
+                        active[eff] = subset
+                results.append(cand)
+            else:
+                results.append(run([eff]))
         results.sort(key=lambda c: _rank(c, floor))
         best = results[0] if results else None
         refit_closes = bool(refit) and refit["error"] <= floor
@@ -810,6 +876,12 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
             results.sort(key=lambda c: _rank(c, floor))
     features = ({"channel": max(baseline.per_channel, key=lambda c: baseline.per_channel[c][
         "rms_residual"])} if frequency else _features(data, baseline))
+    if not frequency and data.inputs:
+        # a forced response: how what the model cannot fit (after the refit) scales with the
+        # motion tells a nonlinear force from a wrong parameter
+        features["forced"] = True
+        features["residual_exponent"] = _amplitude_exponent(
+            r_r if refit else _stack_of(baseline, data), data)
     def without(cand, keep):
         """The channels of the model with only the effects ``keep`` of a candidate, at the
         model's own values of the uncertain parameters (what the missing one must explain)."""
@@ -825,6 +897,9 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     for c in results:
         c.evidence = _evidence(c, features, e0, data=data, baseline=baseline, variants=variants,
                                base_p=base_p, without=without)
+        where = [located[e] for e in c.effect.split("+") if e in located]
+        if where:
+            c.evidence = "; ".join(where + [c.evidence])
     best = results[0] if results else None
     if e0 <= floor:
         verdict, adequate = "adequate: the error is at the noise level", True
@@ -858,6 +933,54 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                      comparison=baseline, measurement=data)
 
 
+def _screen(fitter, model, names, ref_p, ref_x, linear, scales, uncertain, pool):
+    """The coordinates where a per-coordinate effect tells most (a score test): at the refit of
+    the uncertain parameters (``ref_p``, ``ref_x``), the share of its residual that a small
+    step of each candidate parameter (1 % of its probe scale) explains to first order, beyond
+    what the uncertain parameters can (its Jacobian column is projected off theirs): a spring
+    that only stiffens a joint at the operating point is a refit, not a located effect. One
+    simulation a parameter, two at a time. Keeps those within a tenth of the best (at most
+    MAX_LOCAL); returns (names kept, sentence)."""
+    r0 = fitter.residual(model, ref_p, linear, ref_x)[0]
+    rr = float(r0 @ r0) or 1.0
+
+    def column(item):
+        n, step = item
+        try:
+            with np.errstate(all="ignore"):
+                r = fitter.residual(model, {**ref_p, n: ref_p[n] + step}, linear, ref_x)[0]
+        except (InputError, ValueError, np.linalg.LinAlgError):
+            return None
+        col = (r - r0) / step
+        return col if np.all(np.isfinite(col)) else None
+    steps = [(u, 0.01 * ref_p[u]) for u in uncertain if ref_p[u]] + \
+        [(n, 0.01 * scales[n]) for n in names]
+    cols = list(pool.map(column, steps))
+    JU = [c for c, (n, _) in zip(cols, steps) if n not in names and c is not None]
+    Q = np.linalg.qr(np.column_stack(JU))[0] if JU else np.zeros((len(r0), 0))
+    gains = {}
+    for (n, _), J in zip(steps, cols):
+        if n not in names:
+            continue
+        if J is None:
+            gains[n] = 0.0
+            continue
+        J = J - Q @ (Q.T @ J)
+        jj = float(J @ J)
+        a = -float(J @ r0) / jj if jj > 0 else 0.0
+        ok = jj > 0 and np.isfinite(a) and not (a < 0 and _bounds(n)[0] >= 0)
+        gains[n] = float(J @ r0) ** 2 / (jj * rr) if ok else 0.0   # a negative damper: none
+    order = sorted(names, key=lambda n: -gains[n])
+    top = gains[order[0]]
+    keep = [n for n in order if top > 0 and gains[n] >= 0.1 * top][:MAX_LOCAL] or order[:1]
+    coord = lambda n: n.split("_", 1)[1]   # noqa: E731
+    shown = ", ".join(f"{coord(n)} {100 * gains[n]:.0f} %" for n in order[:4])
+    beyond = " beyond a refit" if JU else ""
+    sentence = (f"located at {', '.join(coord(n) for n in keep)} (share of the residual a "
+                f"small amount of it explains{beyond}, of {len(names)} coordinates: {shown})")
+    return keep, sentence
+
+
 def _rank(c, floor):
     """Sort key: candidates at the noise level first, among them those that keep the model's
     own parameter values, then by error."""
@@ -873,13 +996,13 @@ def _mean_error(r, data):
     return float(np.mean(np.sqrt(np.sum(parts ** 2, axis=1) / n)))
 
 
-def _probe_scale(name, model, data):
+def _probe_scale(name, model, data, motion=None, lin=None):
     """Typical size of a candidate parameter from the model's own linear dynamics: critical
-    damping 2 sqrt(k m), a Coulomb level of k q_rms, a cubic spring doubling k at q_rms."""
-    key = (id(model), name)
-    if key in _SCALES:
-        return _SCALES[key]
-    lin = model.linearize()
+    damping 2 sqrt(k m), a Coulomb level of k q_rms, a cubic spring doubling k at q_rms. q_rms:
+    the coordinate's measured rms, or for an unmeasured one the rms of its motion in the
+    baseline simulation (``motion``, samples x n) -- about its rest value for the cubic spring
+    (which acts on the deflection from rest), about its mean for the friction level."""
+    lin = model.linearize() if lin is None else lin
     coord = name.split("_", 1)[1] if "_" in name else ""
     i = model.coordinates.index(coord) if coord in model.coordinates else 0
     m_i = float(lin.M[i, i])
@@ -887,22 +1010,50 @@ def _probe_scale(name, model, data):
     if k_i <= 0:
         k_i = m_i * (2 * np.pi * 1.0) ** 2
     q = data.channels.get(coord)
-    q_rms = float(np.sqrt(np.mean(np.real(q) ** 2))) if q is not None else 0.1
+    prefix = name.split("_", 1)[0]
+    if q is not None:
+        q_rms = float(np.sqrt(np.mean(np.real(q) ** 2)))
+    elif motion is not None and coord in model.coordinates:
+        qi = motion[:, i]
+        ref = model.rest_position()[i] if prefix == "k3" else np.mean(qi)
+        q_rms = float(np.sqrt(np.mean((qi - ref) ** 2)))
+    else:
+        q_rms = 0.1
     q_rms = max(q_rms, 1e-9)
     scale = {"c": 2 * np.sqrt(k_i * m_i), "Fc": k_i * q_rms, "k3": k_i / q_rms ** 2}.get(
-        name.split("_", 1)[0], 1.0)
+        prefix, 1.0)
     if name == "g_fit":
         scale = 9.81
-    _SCALES[key] = scale
     return scale
-
-
-_SCALES = {}
 
 
 # ----------------------------------------------------------------------------------------
 # evidence from the residual
 # ----------------------------------------------------------------------------------------
+def _stack_of(comparison, data):
+    from .validation import _stack
+    return _stack(comparison.model, data)
+
+
+def _amplitude_exponent(r, data, windows=10):
+    """Slope of log(residual rms) against log(response rms) over windows of the record, in
+    the channel with the largest residual (stacked, data-rms scaled residual ``r``): 1 for an
+    error proportional to the motion (a wrong parameter of a linear model), about 3 for a
+    cubic spring, below 1 for a force of fixed size (friction)."""
+    parts = r.reshape(len(data.channels), -1)
+    k = int(np.argmax(np.sum(parts ** 2, axis=1)))
+    d = np.real(list(data.channels.values())[k])
+    d = d - np.mean(d)
+    res = parts[k]
+    edges = np.linspace(0, len(d), windows + 1).astype(int)
+    amp = np.array([np.sqrt(np.mean(d[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:])])
+    err = np.array([np.sqrt(np.mean(res[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:])])
+    ok = (amp > 0) & (err > 0)
+    if ok.sum() < 3 or np.ptp(np.log(amp[ok])) < 0.3:   # no range of amplitudes to judge by
+        return None
+    return float(np.polyfit(np.log(amp[ok]), np.log(err[ok]), 1)[0])
+
+
 def _features(data, baseline):
     out = {}
     # the channel with the largest residual carries the evidence
@@ -1097,6 +1248,8 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
     gain = f"error {e0:.3f} -> {c.error:.3f}"
     decay_d, decay_m = f.get("decay_data"), f.get("decay_model")
     drift = f.get("period_drift")
+    if f.get("forced"):   # a forced response has no free decay to read envelopes from
+        decay_d = decay_m = drift = None
     ratio = f.get("period_ratio")
     expo = f.get("amplitude_exponent", 0.0)
     effects = c.effect.split("+")
@@ -1123,6 +1276,22 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
         env = f.get("envelope", "n/a")
         parts.append(f"decay envelope is {env}" + (", not exponential" if env == "linear"
                                                    else ""))
+    expo_r = f.get("residual_exponent")
+    if f.get("forced") and expo_r is not None and any(
+            e in effects for e in ("cubic_stiffness", "coulomb_friction", "large_motion")):
+        if expo_r > 1.3:
+            parts.append(f"the residual grows faster than the response (exponent {expo_r:.2f} "
+                         "against the window amplitude" + (", after the refit" if c.refitted
+                                                          else "") +
+                         "): a force not proportional to the motion" +
+                         (", a stiffness that grows with amplitude"
+                          if "cubic_stiffness" in effects else ""))
+        elif expo_r < 0.7:
+            parts.append(f"the residual is relatively largest where the response is small "
+                         f"(exponent {expo_r:.2f}): a force of fixed size, as friction gives")
+        else:
+            parts.append(f"the residual scales with the response (exponent {expo_r:.2f}): "
+                         "no amplitude dependence seen")
     if "cubic_stiffness" in effects and drift is not None:
         parts.append(f"oscillation period changes by {100 * drift:+.1f} % as the amplitude "
                      "decays" + (": the frequency depends on amplitude" if abs(drift) > 0.01
@@ -1154,10 +1323,11 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
     return "; ".join(parts + [gain])
 
 
-def with_effects(data: dict, effects, values=None) -> tuple:
+def with_effects(data: dict, effects, values=None, coordinates=None) -> tuple:
     """A model dictionary with ``effects`` added and parameter ``values`` set; returns
-    (data, names of the new parameters). Friction and cubic springs have no linear part: added
-    to a linear model (no large_motion) they bring the nonlinear equations with them, as
+    (data, names of the new parameters). ``coordinates``: effect -> coordinates it is limited
+    to (per-coordinate effects; default all). Friction and cubic springs have no linear part:
+    added to a linear model (no large_motion) they bring the nonlinear equations with them, as
     diagnose simulated them."""
     from .model import EFFECTS, default_effects, model_from_dict
     data = copy.deepcopy(data)
@@ -1165,7 +1335,7 @@ def with_effects(data: dict, effects, values=None) -> tuple:
                default_effects(model_from_dict(copy.deepcopy(data))))
     new = []
     for eff in effects:
-        data, added = add_effect(data, eff)
+        data, added = add_effect(data, eff, coordinates=(coordinates or {}).get(eff))
         new += list(added)
     if any(e in ("coulomb_friction", "cubic_stiffness") for e in effects) and \
             "large_motion" not in had:
@@ -1220,8 +1390,12 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
                                                       "the model already has every candidate "
                                                       "effect") + ")")
     cand = diagnosis.candidates[index]
-    data, _ = with_effects(diagnosis.model_data, cand.effect.split("+"),
-                           {**cand.refitted, **cand.parameters})
+    effects = cand.effect.split("+")
+    # a per-coordinate effect goes where it was fitted (screened to its telling coordinates)
+    where = {e: [n[len(PER_DOF[e]):] for n in cand.parameters if n.startswith(PER_DOF[e])]
+             for e in effects if e in PER_DOF}
+    data, _ = with_effects(diagnosis.model_data, effects, {**cand.refitted, **cand.parameters},
+                           coordinates=where)
     header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
               f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
     return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])

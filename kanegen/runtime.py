@@ -277,6 +277,69 @@ class CompiledModel:
                 "velocity": s["velocity"][k] + np.cross(w, c),
                 "acceleration": s["acceleration"][k] + np.cross(al, c) + np.cross(w, np.cross(w, c))}
 
+    def input_samples(self, t, p=None, inputs=None) -> np.ndarray:
+        """Input channels at every time of ``t``: (len(t), padded input count); measured
+        inputs given as :class:`~kanegen.validation.SampledInputs` on ``t`` are used as they
+        are, the others come from :meth:`input_vector`."""
+        from .validation import SampledInputs
+        pv = self.param_vector(p)
+        t = np.asarray(t, dtype=float)
+        on_grid = inputs.on_grid(self, t) if isinstance(inputs, SampledInputs) else None
+        if on_grid is not None and on_grid[1] is None:
+            return on_grid[0]
+        w = np.array([self.input_vector(tk, pv, inputs) for tk in t]).reshape(len(t), -1)
+        return w
+
+    def point_trajectory(self, body, point, t, q, u, qdd=None, p=None, inputs=None) -> dict:
+        """:meth:`body_point` along a trajectory: q, u, qdd (len(t), n) -> 'position',
+        'velocity' (relative to the base), 'acceleration' (absolute), each (len(t), 3) in ground
+        axes (m, m/s, m/s^2). The kernels run in one C loop over the samples."""
+        if body not in self.bodies:
+            raise InputError(f"model '{self.name}' has no body '{body}'"
+                             f"{did_you_mean(body, self.bodies)}")
+        pv = self.param_vector(p)
+        t = np.ascontiguousarray(t, dtype=float)
+        N, nb, k = len(t), len(self.bodies), self.bodies.index(body)
+        q = np.ascontiguousarray(q, dtype=float).reshape(N, self.n)
+        u = np.ascontiguousarray(u, dtype=float).reshape(N, self.n)
+        qdd = np.zeros((N, self.n)) if qdd is None else \
+            np.ascontiguousarray(qdd, dtype=float).reshape(N, self.n)
+        w = np.ascontiguousarray(self.input_samples(t, pv, inputs))
+        pos, R = np.empty((N, nb, 3)), np.empty((N, nb, 9))
+        vel, acc = np.empty((N, nb, 6)), np.empty((N, nb, 6))
+        self.kernels.body_states_trajectory(t, q, u, qdd, pv, w, pos, R, vel, acc)
+        R = R[:, k].reshape(N, 3, 3)
+        w_, al = vel[:, k, :3], acc[:, k, :3]
+        if body in self.rods:   # a rod's material section at x = point[0], deformed
+            if abs(point[1]) > 0 or abs(point[2]) > 0:
+                raise InputError(f"a point on rod '{body}' is a section (x, 0, 0), got "
+                                 f"{list(point)}")
+            rows = self.section_shapes(body, float(point[0]), pv)
+            _, offset = self.rod_length(body, pv)
+            loc = [np.zeros((N, 3)) for _ in range(3)]
+            for j, v in enumerate((q, u, qdd)):
+                loc[j][:, :2] = v @ rows.T
+            loc[0][:, 0] += offset + point[0]
+            c, cv, ca = (np.einsum("kij,kj->ki", R, v) for v in loc)
+        else:
+            c = np.einsum("kij,j->ki", R, np.asarray(point, dtype=float))
+            cv = ca = np.zeros((N, 3))
+        return {"position": pos[:, k] + c,
+                "velocity": vel[:, k, 3:] + np.cross(w_, c) + cv,
+                "acceleration": acc[:, k, 3:] + np.cross(al, c) +
+                np.cross(w_, np.cross(w_, c)) + 2 * np.cross(w_, cv) + ca}
+
+    def accelerations(self, t, q, u, p=None, inputs=None) -> np.ndarray:
+        """qdd = M^-1 F along a trajectory (len(t), n), in one C loop."""
+        pv = self.param_vector(p)
+        t = np.ascontiguousarray(t, dtype=float)
+        x = np.ascontiguousarray(np.hstack([np.reshape(q, (len(t), self.n)),
+                                            np.reshape(u, (len(t), self.n))]))
+        w = np.ascontiguousarray(self.input_samples(t, pv, inputs))
+        out = np.empty((len(t), 2 * self.n))
+        self.kernels.rhs_trajectory(t, x, pv, w, out)
+        return out[:, self.n:]
+
     def rod_length(self, rod, p=None) -> tuple:
         """(length, offset) of a rod in m for the parameters p."""
         import sympy as sp

@@ -190,9 +190,7 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
     with a wrong rate, whose lightly damped transient then pollutes the whole comparison.
     """
     t = data.x
-    inputs = None
-    if data.inputs:
-        inputs = {k: (lambda tk, v=v: float(np.interp(tk, t, v))) for k, v in data.inputs.items()}
+    inputs = measured_inputs(data)
     pv = model.param_vector(params)
     x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
     k = 7   # a local fit: over a longer window a quadratic no longer follows an oscillation
@@ -265,39 +263,174 @@ class single_blas_thread:
         return False
 
 
+class SampledInputs(dict):
+    """Measured inputs as samples on a time grid: a dict of name -> callable of t (linear
+    interpolation, what every consumer of an ``inputs`` dict understands) that also keeps the
+    samples, so :func:`integrate` can hand them to the C integrator or to the exact linear
+    solution without calling back into Python."""
+
+    def __init__(self, t, samples: dict):
+        self.t = np.asarray(t, dtype=float)
+        self.samples = {k: np.asarray(v, dtype=float) for k, v in samples.items()}
+        self._vanish = {}
+        super().__init__({k: (lambda tk, v=v: float(np.interp(tk, self.t, v)))
+                          for k, v in self.samples.items()})
+
+    def on_grid(self, model, t):
+        """(w, flags) on the grid ``t``: w (len(t), padded input count) holds the samples in
+        the model's input order, flags marks the sampled channels (None: every input is
+        sampled; the others come from the model's laws). None when the samples are not on t."""
+        t = np.asarray(t, dtype=float)
+        if len(t) != len(self.t) or not np.array_equal(t, self.t):
+            return None
+        n_alloc = max(len(model.inputs), 1)
+        w, flags = np.zeros((len(t), n_alloc)), np.zeros(n_alloc, dtype=np.intc)
+        for j, name in enumerate(model.inputs):
+            if name in self.samples:
+                w[:, j], flags[j] = self.samples[name], 1
+        return w, (None if flags[:len(model.inputs)].all() else flags)
+
+    def laws_vanish(self, model, pv, flags):
+        """Whether the inputs left to the model's laws are zero on the grid and at the laws'
+        breakpoints (a pulse of zero amplitude): then the samples alone drive the model."""
+        key = (id(model), np.asarray(pv).tobytes())
+        if key not in self._vanish:
+            free = [j for j in range(len(model.inputs)) if not flags[j]]
+            times = np.concatenate([self.t, model.kernels.breakpoints(pv)])
+            self._vanish[key] = all(not np.any(model.input_vector(tk, pv)[free])
+                                    for tk in times)
+        return self._vanish[key]
+
+
+def measured_inputs(data):
+    """The measurement's input columns as :class:`SampledInputs` (None without any)."""
+    return SampledInputs(data.x, data.inputs) if data.inputs else None
+
+
 class _Diverged(InputError):
     """A simulation whose state ran away (raised from inside the integrator's callback)."""
 
 
 def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
-              samples_linear=False):
-    """The model's response at the samples ``t`` from state ``x0``: the same equations as
-    :func:`kanegen.runtime.simulate` (nonlinear kernels with their exact Jacobian, or the
-    linearised M0 x'' + C x' + K x = B w about the equilibrium), restarted at the edges of the
-    model's input laws, integrated by LSODA through ``scipy.integrate.odeint``, which keeps the
-    output grid inside Fortran: about 7x faster than ``solve_ivp``'s LSODA at the same
-    tolerance (1.2 ms vs 8.5 ms for a 600-sample free decay of a 1-DOF model; results agree
-    to 1e-11).
+              method="auto"):
+    """The model's response at the samples ``t`` (s) from state ``x0``: the same equations as
+    :func:`kanegen.runtime.simulate` -- the nonlinear kernels, or the linearised
+    M0 x'' + C x' + K x = B w about the equilibrium.
 
-    The linear model on a uniform grid is solved exactly instead (matrix exponential, no
-    integration error) when it has no inputs, or when ``samples_linear`` says every input is
-    given as samples on ``t`` and interpolated linearly between them (a first-order hold is
-    then exact)."""
-    from scipy.integrate import odeint
+    ``inputs``: None (the model's time laws), a dict as :meth:`CompiledModel.input_vector`
+    takes, or :class:`SampledInputs` (measured inputs, linear between their samples).
 
+    method "auto" picks, in order:
+      * the linear model on a uniform grid, with no inputs or with every input sampled on ``t``:
+        its exact solution (matrix exponential; a first-order hold is exact for a linearly
+        interpolated input);
+      * "dopri": the generated C integrator (Dormand-Prince 5(4), every step ending on the next
+        sample, so the kinks of a sampled input cost nothing): one Python call per simulation;
+      * "lsoda": LSODA through ``scipy.integrate.odeint`` with the kernels' exact Jacobian, for
+        inputs given as Python callables, and as the fallback when the explicit method meets a
+        stiff system (more than 20000 steps in one sample interval).
+    The integration restarts at the edges of the model's own input laws (pulses, sweeps)."""
     from .runtime import SimulationResult
     t = np.asarray(t, dtype=float)
     n = model.n
     x = np.array(x0, dtype=float)
     if linear is None:
         linear = "large_motion" not in model.effects
+    if method not in ("auto", "dopri", "lsoda"):
+        raise InputError(f"integrate: method must be 'auto', 'dopri' or 'lsoda', got {method!r}")
     bound2 = (1e8 * (1.0 + float(np.max(np.abs(x))))) ** 2   # a diverging trial stops early
+    on_grid = inputs.on_grid(model, t) if isinstance(inputs, SampledInputs) else None
+    sampled = on_grid is not None
+    w, flags = on_grid if sampled else (None, None)
+    all_sampled = sampled and (flags is None or inputs.laws_vanish(model, pv, flags))
+    if model.inputs and inputs is not None and not sampled and method == "dopri":
+        raise InputError("integrate: method 'dopri' takes inputs as samples on t "
+                         "(SampledInputs) or the model's own laws")
+    lin_system = None
     if linear:
         lin = model.linearize(p=pv)
         Minv = np.linalg.inv(lin.M)
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ lin.K, -Minv @ lin.C]])
         Bm = Minv @ lin.B
         q0 = np.concatenate([lin.q0, np.zeros(n)])
+        lin_system = (A, Bm, q0)
+        if method == "auto":
+            exact = _exact_linear(model, t, x, pv, inputs, A, Bm, q0,
+                                  w if all_sampled else None)
+            if exact is not None:
+                return SimulationResult(t, exact[:, :n], exact[:, n:], list(model.coordinates),
+                                        model.name, {"linear": True, "restarts": 0,
+                                                     "method": "exact"})
+    # restart where an input law the model still computes has a jump or a kink (measured
+    # inputs on t replace every law)
+    edges = [] if all_sampled else [b for b in model.kernels.breakpoints(pv)
+                                    if t[0] < b < t[-1]]
+    if edges and len(t) > 1:   # an edge a rounding error off a sample is that sample
+        near = np.clip(np.searchsorted(t, edges), 1, len(t) - 1)
+        near = np.where(np.abs(t[near - 1] - edges) < np.abs(t[near] - edges), near - 1, near)
+        tol = 1e-9 * (np.abs(edges) + float(np.min(np.diff(t))))
+        edges = sorted(set(np.where(np.abs(t[near] - edges) < tol, t[near], edges)))
+        edges = [float(b) for b in edges if t[0] < b < t[-1]]
+    pieces = [t[0], *edges, t[-1]]
+    use_c = (not linear and method in ("auto", "dopri") and (sampled or inputs is None or
+                                                            not model.inputs))
+    out = np.empty((len(t), 2 * n))
+    info = {"linear": bool(linear), "restarts": len(pieces) - 2, "rhs_evaluations": 0}
+    with single_blas_thread():
+        for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
+            last = k == len(pieces) - 2
+            sel = np.where((t >= a) & ((t <= b) if last else (t < b)))[0]
+            starts_on_sample = len(sel) > 0 and t[sel[0]] == a
+            inner = t[sel[1:]] if starts_on_sample else t[sel]
+            grid = np.concatenate([[a], inner, [] if last else [b]])
+            y = None
+            if use_c:
+                wg = None if w is None else np.column_stack(
+                    [np.interp(grid, t, col) for col in w.T])   # samples at the piece's grid
+                y = _dopri(model, grid, x, pv, wg, None if all_sampled else flags, rtol, atol,
+                           bound2, info)
+                if y is None and method == "dopri":
+                    raise InputError(f"integration of model '{model.name}' is too stiff for "
+                                     "the explicit method near t = "
+                                     f"{info['t_stiff']:g} s; use method='lsoda'")
+            if y is None:
+                y = _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2)
+                info["method"] = "lsoda"
+            else:
+                info["method"] = "dopri"
+            keep = y[(0 if starts_on_sample else 1):(len(grid) if last else len(grid) - 1)]
+            out[sel] = keep
+            x = y[-1].copy()
+    return SimulationResult(t, out[:, :n], out[:, n:], list(model.coordinates), model.name,
+                            info)
+
+
+MAX_STEPS = 20000   # explicit steps in one sample interval before the system counts as stiff
+
+
+def _dopri(model, grid, x, pv, w, flags, rtol, atol, bound2, info):
+    """States on ``grid`` by the generated C integrator; None when it meets a stiff system."""
+    y = np.empty((len(grid), 2 * model.n))
+    status, t_reached, evals = model.kernels.integrate(
+        np.ascontiguousarray(grid), np.ascontiguousarray(x, dtype=float), pv, w, flags, rtol,
+        atol, 0.0, MAX_STEPS, bound2, y)
+    info["rhs_evaluations"] += int(evals)
+    if status == 0:
+        return y
+    if status == 3:
+        raise _Diverged(f"integration of model '{model.name}' diverged near t = "
+                        f"{t_reached:g} s")
+    info["t_stiff"] = t_reached
+    return None
+
+
+def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
+    """States on ``grid`` by LSODA (scipy.integrate.odeint keeps the output grid inside
+    Fortran: about 7x faster than solve_ivp's LSODA), with the exact Jacobian."""
+    from scipy.integrate import odeint
+    n = model.n
+    if lin_system is not None:
+        A, Bm, q0 = lin_system
         n_in = len(model.inputs)
 
         def fun(tk, y):
@@ -311,11 +444,6 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
 
         def jac(tk, y):
             return A
-        exact = _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear)
-        if exact is not None:
-            return SimulationResult(t, exact[:, :n], exact[:, n:], list(model.coordinates),
-                                    model.name, {"linear": True, "restarts": 0,
-                                                 "method": "exact"})
     else:
         f = model.rhs_function(pv, inputs)
         kern = model.kernels
@@ -332,38 +460,23 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
             w = zero_in if not model.inputs else model.input_vector(tk, pv, inputs)
             kern.rhs_jacobian(float(tk), np.ascontiguousarray(y, dtype=float), pv, w, J)
             return J
-    edges = []
-    if inputs is None:
-        edges = [b for b in model.kernels.breakpoints(pv) if t[0] < b < t[-1]]
-    pieces = [t[0], *edges, t[-1]]
-    out = np.empty((len(t), 2 * n))
-    with single_blas_thread():
-        for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
-            last = k == len(pieces) - 2
-            sel = np.where((t >= a) & ((t <= b) if last else (t < b)))[0]
-            starts_on_sample = len(sel) > 0 and t[sel[0]] == a
-            inner = t[sel[1:]] if starts_on_sample else t[sel]
-            grid = np.concatenate([[a], inner, [] if last else [b]])
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                y, info = odeint(fun, x, grid, Dfun=jac, rtol=rtol, atol=atol, tfirst=True,
-                                 full_output=True, mxstep=20000)
-            if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
-                rows = np.where(~np.all(np.isfinite(y), axis=1))[0]
-                bad = grid[rows[0]] if len(rows) else grid[-1]
-                raise InputError(f"integration of model '{model.name}' failed near t = "
-                                 f"{bad:g} s ({info['message'].strip()})")
-            keep = y[(0 if starts_on_sample else 1):(len(grid) if last else len(grid) - 1)]
-            out[sel] = keep
-            x = y[-1].copy()
-    return SimulationResult(t, out[:, :n], out[:, n:], list(model.coordinates), model.name,
-                            {"linear": bool(linear), "restarts": len(pieces) - 2})
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y, info = odeint(fun, x, grid, Dfun=jac, rtol=rtol, atol=atol, tfirst=True,
+                         full_output=True, mxstep=20000)
+    if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
+        rows = np.where(~np.all(np.isfinite(y), axis=1))[0]
+        bad = grid[rows[0]] if len(rows) else grid[-1]
+        raise InputError(f"integration of model '{model.name}' failed near t = "
+                         f"{bad:g} s ({info['message'].strip()})")
+    return y
 
 
-def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear):
+def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, w):
     """x(t_k) of x' = A (x - q0) + B w on a uniform grid, exactly: x_{k+1} - q0 = Phi (x_k - q0)
     + G0 w_k + G1 (w_{k+1} - w_k) / dt from one matrix exponential of the system augmented
-    with a linearly varying input; None when the grid or the inputs do not allow it."""
+    with a linearly varying input; None when the grid or the inputs do not allow it (inputs
+    from laws or callables: ``w`` the sampled inputs on t, or None)."""
     from scipy.linalg import expm
     n2 = A.shape[0]
     m = len(model.inputs)
@@ -372,8 +485,7 @@ def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear):
     dt = float(t[1] - t[0])
     if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
         return None
-    if m and not (samples_linear and isinstance(inputs, dict) and
-                  set(inputs) >= set(model.inputs)):
+    if m and w is None:
         return None
     out = np.empty((len(t), n2))
     y = np.asarray(x, dtype=float) - q0
@@ -389,7 +501,7 @@ def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear):
         M[n2:n2 + m, n2 + m:] = np.eye(m)
         E = expm(M * dt)
         Phi, G0, G1 = E[:n2, :n2], E[:n2, n2:n2 + m], E[:n2, n2 + m:]
-        w = np.array([model.input_vector(tk, pv, inputs)[:m] for tk in t])
+        w = w[:, :m]
         dw = np.diff(w, axis=0) / dt
         for k in range(len(t)):
             out[k] = y
@@ -401,28 +513,64 @@ def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, samples_linear):
 
 
 def _channels_from(model, data, pv, inputs, linear, x0):
+    """The model's samples of every data channel, simulated from x0; body-point outputs along
+    the whole trajectory in one C loop."""
     t = data.x
-    res = integrate(model, t, x0, pv, inputs, linear, samples_linear=True)
+    res = integrate(model, t, x0, pv, inputs, linear)
     out = {}
     need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
                    for n in data.channels)
     qdd = None
-    if need_acc:
-        qdd = np.array([model.rhs(tk, np.concatenate([q, u]), pv, inputs)[model.n:]
-                        for tk, q, u in zip(t, res.q, res.u)])
+    if need_acc and res.info["linear"]:
+        # the linear trajectory's own acceleration (the nonlinear rhs at its states is not
+        # the derivative of its rates)
+        lin = model.linearize(p=pv)
+        w = model.input_samples(t, pv, inputs)[:, :len(model.inputs)]
+        rhs = -(res.q - lin.q0) @ lin.K.T - res.u @ lin.C.T
+        if model.inputs:
+            rhs += w @ lin.B.T
+        qdd = np.linalg.solve(lin.M, rhs.T).T
+    elif need_acc:
+        qdd = model.accelerations(t, res.q, res.u, pv, inputs)
     for name in data.channels:
         if name in model.coordinates:
             out[name] = res[name]
             continue
         o = model.outputs[name]
-        ax = "xyz".index(o["axis"])
-        vals = np.empty_like(t)
-        for k, (tk, q, u) in enumerate(zip(t, res.q, res.u)):
-            s = model.body_point(o["body"], o["point"], q, u, None if qdd is None else qdd[k],
-                                 tk, pv, inputs)
-            vals[k] = s[o["quantity"] if o["quantity"] != "displacement" else "position"][ax]
-        out[name] = vals
+        s = model.point_trajectory(o["body"], o["point"], t, res.q, res.u, qdd, pv, inputs)
+        out[name] = s[o["quantity"] if o["quantity"] != "displacement" else "position"][
+            :, "xyz".index(o["axis"])]
     return out, res
+
+
+def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None, noise=0.0,
+                          seed=0, linear=None, path=None) -> Measurement:
+    """A measurement made with a model: its ``channels`` (coordinates or ``[[output]]`` names)
+    simulated on the uniform grid ``t`` (s) from ``x0`` (default: rest at the equilibrium),
+    driven by ``inputs`` (name -> samples on t, kept as measured input columns), plus white
+    noise of ``noise`` times each channel's standard deviation (fixed ``seed``). Written as a
+    time-domain CSV when ``path`` is given. For testing a model-vs-measurement workflow on data
+    whose truth is known."""
+    t = np.asarray(t, dtype=float)
+    known = channel_names(model)
+    for c in channels:
+        if c not in known:
+            raise InputError(f"synthetic_measurement: model '{model.name}' has no channel "
+                             f"'{c}'{did_you_mean(c, known)}")
+    pv = model.param_vector(params)
+    x = np.concatenate([model.equilibrium(pv), np.zeros(model.n)]) if x0 is None else \
+        model._vec(x0, 2 * model.n, "x0")
+    inputs = {k: np.asarray(v, dtype=float) for k, v in (inputs or {}).items()}
+    blank = Measurement("time", t, {c: t for c in channels}, inputs, "synthetic")
+    clean, _ = _channels_from(model, blank, pv, measured_inputs(blank), linear, x)
+    rng = np.random.default_rng(seed)
+    noisy = {c: clean[c] + noise * np.std(clean[c]) * rng.normal(size=len(t)) for c in channels}
+    data = Measurement("time", t, noisy, inputs, str(path) if path else "synthetic")
+    if path is not None:
+        cols = [t, *inputs.values(), *noisy.values()]
+        np.savetxt(path, np.column_stack(cols), delimiter=",", comments="",
+                   header=",".join(["t", *inputs, *noisy]))
+    return data
 
 
 def model_frfs(model, data: Measurement, params=None):

@@ -440,3 +440,46 @@ def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert d.noise_level == pytest.approx(NOISE, rel=0.4)   # robust to the sharp resonances
     assert "resonances sit" in best.evidence and "150.00 rad/s" in best.evidence
+
+
+# ---------------------------------------------------------------------------------------------
+# seed 002: the seated human's trunk (five segments on vertical joint springs and dampers) on a
+# vibrating seat, four accelerometers (pelvis, lumbar, chest, head), the seat's acceleration
+# measured and driving the model; the lumbar spring is stiffer at large deflection (cubic)
+# ---------------------------------------------------------------------------------------------
+K3_LUMBAR = 2.0e9   # N/m^3: at the 3 mm peak deflection the cubic adds ~20 % to k_lumbar_z
+
+
+def seat_sweep(t):
+    """Seat acceleration (m/s^2): a sweep 2 -> 9 Hz whose amplitude grows from 1 to 6 m/s^2."""
+    rate = 1 / (t[1] - t[0])
+    return (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / rate)
+
+
+def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
+    from kanegen.models.human import ACCELEROMETERS, trunk_accelerometers
+    from kanegen.validation import compare, synthetic_measurement
+    trunk = trunk_accelerometers()
+    (workdir / "trunk.toml").write_text(trunk)
+    truth = build_model(trunk.replace('name = "human13_trunk_chain"', 'name = "truth_spine"')
+                        .replace('damping = "c_lumbar_z" }', 'damping = "c_lumbar_z", '
+                                 f'cubic_stiffness = {K3_LUMBAR} }}'), "truth_spine")
+    t = np.arange(0, 6, 1 / 200)
+    data = workdir / "spine.csv"
+    synthetic_measurement(truth, t, list(ACCELEROMETERS), {"ground_acceleration": seat_sweep(t)},
+                          noise=NOISE, seed=5, path=data)   # from sitting still
+    # the spine springs are the suspects: refitted with every candidate
+    d = diagnose(workdir / "trunk.toml", data, cache_dir=workdir / "cache", pairs=False,
+                 uncertain=["k_lumbar_z", "k_thoracic_z"])
+    best = d.best
+    assert best.effect == "cubic_stiffness" and d.verdict == "missing effect: cubic_stiffness"
+    assert best.evidence.startswith("located at center_torso_tz")   # the lumbar joint
+    assert best.parameters["k3_center_torso_tz"] == pytest.approx(K3_LUMBAR, rel=0.1)
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert d.refit["error"] > 2 * best.error    # a stiffer linear spring is not enough
+    assert "grows faster than the response" in best.evidence
+    # --apply puts the spring where it was found, and compare on the file confirms the fit
+    out = apply_candidate(d, workdir / "trunk_spine.toml")
+    text = out.read_text()
+    assert "k3_center_torso_tz" in text and "k3_head_tz" not in text
+    assert compare(kanegen.load(out), data).error < 2 * NOISE

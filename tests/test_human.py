@@ -52,3 +52,33 @@ def test_full_tree_with_supported_limbs_meets_the_seed_window(build_model):
     fp, peak = max(H.peaks(3), key=lambda x: x[1])
     assert abs(fp / 4.85 - 1) < 0.10 and 1.5 < peak < 2.5
     assert fp == pytest.approx(4.55, abs=0.05) and peak == pytest.approx(2.16, abs=0.05)
+
+
+def test_c_integrator_with_measured_seat_acceleration(trunk_chain):
+    """The trunk chain moves by vertical translations only, so its nonlinear equations are
+    linear: the C integrator (Dormand-Prince, stepping from sample to sample of a measured,
+    linearly interpolated seat acceleration) must reproduce the exact first-order-hold solution
+    of the linearised model (matrix exponential), and LSODA."""
+    from kanegen.validation import SampledInputs, integrate
+    m = trunk_chain
+    pv = m.param_vector()
+    t = np.arange(0, 2.0, 1 / 500)
+    rng = np.random.default_rng(3)
+    seat = 3.0 * np.sin(2 * np.pi * 4.0 * t) + 2.0 * rng.standard_normal(len(t))   # m/s^2
+    w = SampledInputs(t, {"ground_acceleration": seat})
+    x0 = np.concatenate([m.equilibrium(pv), np.zeros(m.n)])
+    x0[m.n] = 0.05   # lower torso moving up at 5 cm/s
+    exact = integrate(m, t, x0, pv, w, linear=True)
+    dopri = integrate(m, t, x0, pv, w, linear=False)
+    lsoda = integrate(m, t, x0, pv, w, linear=False, method="lsoda")
+    assert exact.info["method"] == "exact" and dopri.info["method"] == "dopri"
+    scale = np.max(np.abs(exact.q - exact.q[0]))
+    assert np.max(np.abs(dopri.q - exact.q)) < 1e-6 * scale
+    assert np.max(np.abs(lsoda.q - exact.q)) < 1e-5 * scale
+    # the impulse load (zero amplitude here) is left to the model's law: a law input that
+    # vanishes does not stop the exact solution, and one that acts is integrated with its edges
+    pulse = integrate(m, t, x0, m.param_vector({"impulse_force": 15.0}), w, linear=True)
+    assert pulse.info["method"] == "lsoda" and pulse.info["restarts"] == 2
+    pulse_c = integrate(m, t, x0, m.param_vector({"impulse_force": 15.0}), w, linear=False)
+    assert pulse_c.info["method"] == "dopri"
+    assert np.max(np.abs(pulse_c.q - pulse.q)) < 1e-5 * np.max(np.abs(pulse.q - pulse.q[0]))

@@ -105,3 +105,24 @@ def test_short_pulse_is_not_stepped_over():
     z_lin, z_nl = lin["lower_torso_tz"], nl["lower_torso_tz"]
     assert np.ptp(z_lin) > 1e-4 and len(lin.t) == len(t)
     np.testing.assert_allclose(z_lin, z_nl, atol=1e-3 * np.ptp(z_nl))
+
+
+@pytest.mark.parametrize("name, body, point", [("human13", "head", [0.006, 0.01, 0.028]),
+                                               ("rod_chain2", "rod2", [0.7, 0.0, 0.0])])
+def test_point_trajectory_equals_body_point(name, body, point):
+    """The C loop over samples (point_trajectory, accelerations) gives what body_point and rhs
+    give sample by sample: a 3-D tree at random states, and a deformed section of a rotating
+    rod (prescribed motion, time-dependent)."""
+    model = kanegen.load(name)
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 0.3, 7)
+    q = model.equilibrium() + 0.05 * rng.standard_normal((len(t), model.n))
+    u = 0.3 * rng.standard_normal((len(t), model.n))
+    qdd = model.accelerations(t, q, u)
+    s = model.point_trajectory(body, point, t, q, u, qdd)
+    for k, tk in enumerate(t):
+        x = np.concatenate([q[k], u[k]])
+        np.testing.assert_allclose(qdd[k], model.rhs(tk, x)[model.n:], rtol=1e-12, atol=1e-12)
+        ref = model.body_point(body, point, q[k], u[k], qdd[k], tk)
+        for key in ("position", "velocity", "acceleration"):
+            np.testing.assert_allclose(s[key][k], ref[key], rtol=1e-12, atol=1e-12)

@@ -159,3 +159,6 @@ static void kg_linear_matrices(const double *q0, double t, const double *p, doub
         for (int i = 0; i < KG_NQ; ++i) B[i * KG_NIN + j] = cimag(out[i]) / h;
     }
 }
+
+/* ---- adaptive time integration in C (real kernels) ---- */
+#include "kg_integrate.h"

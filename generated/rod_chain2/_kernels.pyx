@@ -30,6 +30,10 @@ cdef extern from "rod_chain2.c":
                          double *jac) nogil
     void kg_linear_matrices(const double *q0, double t, const double *p, double *K, double *C,
                             double *B) nogil
+    int kg_integrate(const double *grid, int n_grid, const double *x0, const double *p,
+                     const double *w, const int *sampled, double rtol, double atol, double h0,
+                     int max_steps,
+                     double bound2, double *out, double *t_fail, long *n_rhs) nogil
 
 import numpy as np
 
@@ -425,6 +429,28 @@ def body_states(const double[::1] q, const double[::1] u, const double[::1] qdd,
                    <double (*)[9]>&R[0, 0], <double (*)[6]>&vel[0, 0], <double (*)[6]>&acc[0, 0])
 
 
+def body_states_trajectory(const double[::1] t, const double[:, ::1] q, const double[:, ::1] u,
+                           const double[:, ::1] qdd, const double[::1] p,
+                           const double[:, ::1] inp, double[:, :, ::1] pos, double[:, :, ::1] R,
+                           double[:, :, ::1] vel, double[:, :, ::1] acc):
+    """body_states at every sample k of a trajectory (rows of q, u, qdd, inp), in one C loop."""
+    cdef Py_ssize_t k
+    with nogil:
+        for k in range(t.shape[0]):
+            kg_body_states(&q[k, 0], &u[k, 0], &qdd[k, 0], t[k], &p[0], &inp[k, 0],
+                           <double (*)[3]>&pos[k, 0, 0], <double (*)[9]>&R[k, 0, 0],
+                           <double (*)[6]>&vel[k, 0, 0], <double (*)[6]>&acc[k, 0, 0])
+
+
+def rhs_trajectory(const double[::1] t, const double[:, ::1] x, const double[::1] p,
+                   const double[:, ::1] inp, double[:, ::1] out):
+    """rhs at every sample k of a trajectory (rows of x and inp), in one C loop."""
+    cdef Py_ssize_t k
+    with nogil:
+        for k in range(t.shape[0]):
+            kg_rhs(t[k], &x[k, 0], &p[0], &inp[k, 0], &out[k, 0])
+
+
 def forcing_cs(const double complex[::1] q, const double complex[::1] u, double t,
                const double[::1] p, const double complex[::1] inp, double complex[::1] out):
     kg_cs_forcing_d(<const double *>&q[0], <const double *>&u[0], t, &p[0],
@@ -451,6 +477,37 @@ def linear_matrices(const double[::1] q0, double t, const double[::1] p, double[
                     double[:, ::1] C, double[:, ::1] B):
     """K = -dF/dq, C = -dF/du, B = dF/dw about (q0, u = 0); B has max(inputs, 1) columns."""
     kg_linear_matrices(&q0[0], t, &p[0], &K[0, 0], &C[0, 0], &B[0, 0])
+
+
+def integrate(const double[::1] grid, const double[::1] x0, const double[::1] p, w, sampled,
+              double rtol, double atol, double h0, int max_steps, double bound2,
+              double[:, ::1] out):
+    """States at the times ``grid`` (s) from x0 by Dormand-Prince 5(4) in C; every step ends on
+    the next grid time. w: None (inputs from the model's time laws) or (len(grid), N_INPUTS)
+    samples, linear between grid times; sampled: None (every channel of w) or a 0/1 flag per
+    channel (the others from the laws). Returns (status, time reached, rhs evaluations):
+    status 0 ok, 1 max_steps exceeded in one interval (stiff), 2 step underflow, 3 diverged."""
+    cdef const double[:, ::1] wv
+    cdef const int[::1] mv
+    cdef const double *wp = NULL
+    cdef const int *mp = NULL
+    cdef double t_fail = 0.0
+    cdef long n_rhs = 0
+    cdef int status
+    if w is not None:
+        wv = np.ascontiguousarray(w, dtype=np.float64).reshape(grid.shape[0], -1)
+        if wv.shape[1] != KG_NIN:
+            raise ValueError(f"w needs {KG_NIN} columns, got {wv.shape[1]}")
+        wp = &wv[0, 0]
+        if sampled is not None:
+            mv = np.ascontiguousarray(sampled, dtype=np.intc)
+            if mv.shape[0] != KG_NIN:
+                raise ValueError(f"sampled needs {KG_NIN} flags, got {mv.shape[0]}")
+            mp = &mv[0]
+    with nogil:
+        status = kg_integrate(&grid[0], <int>grid.shape[0], &x0[0], &p[0], wp, mp, rtol, atol,
+                              h0, max_steps, bound2, &out[0, 0], &t_fail, &n_rhs)
+    return status, t_fail, n_rhs
 
 
 def energy(const double[::1] q, const double[::1] u, double t, const double[::1] p,

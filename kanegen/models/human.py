@@ -10,6 +10,10 @@
   analysis;
 * ``trunk_chain`` -- the five trunk segments with vertical translations only, stacked on one
   vertical line (the 5-DOF chain of ../shared/reference, limbs omitted).
+
+``trunk_accelerometers()`` is the trunk chain with a vertical accelerometer ``[[output]]`` on
+each trunk segment but the neck (pelvis, lumbar, chest, head), as a vibration test would
+instrument a seated subject.
 """
 from __future__ import annotations
 
@@ -19,6 +23,16 @@ from . import model_path
 
 TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
 VARIANTS = ("human13", "legs_on_seat", "limbs_supported", "trunk_chain")
+ACCELEROMETERS = {"pelvis_acc_z": "lower_torso", "lumbar_acc_z": "center_torso",
+                  "chest_acc_z": "upper_torso", "head_acc_z": "head"}
+
+
+def trunk_accelerometers() -> str:
+    """Model file text: the trunk chain with vertical accelerometers (absolute acceleration,
+    m/s^2) named in ACCELEROMETERS."""
+    return variant_text("trunk_chain") + "".join(
+        f'\n[[output]]\nname = "{ch}"\nbody = "{body}"\nquantity = "acceleration"\n'
+        'axis = "z"\n' for ch, body in ACCELEROMETERS.items())
 
 
 def variant_text(kind: str) -> str:

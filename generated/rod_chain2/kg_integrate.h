@@ -1,0 +1,154 @@
+/*
+ * kanegen time integrator (copied verbatim into every generated model), included after the
+ * real first-order form kg_rhs. Dormand-Prince 5(4) with error control (Hairer, Norsett and
+ * Wanner, Solving ODEs I, II.5), run in C so that a fit's thousands of simulations do not pay
+ * a Python call per right-hand side.
+ *
+ * The output grid is also the integrator's set of stopping points: every step ends on or before
+ * the next grid time. That is what makes sampled inputs cheap and exact to their hold: a
+ * measured input is known at the samples and interpolated linearly between them, so it has a
+ * kink at every sample; a step that straddled a kink would lose its order and be rejected.
+ * With w == NULL the inputs come from the model's own time laws (kg_inputs); the caller
+ * restarts at their breakpoints.
+ */
+
+#define KG_N2 (2 * KG_NQ)
+
+/* inputs at time s in [t0, t1]: the model's laws, with the sampled channels (sampled[i] != 0,
+   or all when sampled == NULL) linear between the samples w0 and w1 */
+static void kg_inputs_at(double s, double t0, double t1, const double *w0, const double *w1,
+                         const int *sampled, const double *p, double *out)
+{
+    if (!w0 || sampled) kg_inputs(s, p, out);
+    if (!w0) return;
+    const double a = (t1 > t0) ? (s - t0) / (t1 - t0) : 0.0;
+    for (int i = 0; i < KG_NIN; ++i)
+        if (!sampled || sampled[i]) out[i] = w0[i] + a * (w1[i] - w0[i]);
+}
+
+static double kg_err_norm(const double *err, const double *y0, const double *y1, double rtol,
+                          double atol)
+{
+    double s = 0.0;
+    for (int i = 0; i < KG_N2; ++i) {
+        const double m = fabs(y0[i]) > fabs(y1[i]) ? fabs(y0[i]) : fabs(y1[i]);
+        const double e = err[i] / (atol + rtol * m);
+        s += e * e;
+    }
+    return sqrt(s / KG_N2);
+}
+
+/*
+ * Integrate from x0 at grid[0] and store the state at every grid time (out: n_grid rows of
+ * 2 KG_NQ, row 0 = x0). w: NULL, or n_grid rows of KG_NIN input samples, of which the
+ * channels flagged in ``sampled`` are used (NULL: all; the others from the laws). bound2: squared
+ * state norm taken as divergence. Returns 0 on success; 1 when a grid interval needs more
+ * than max_steps steps (a stiff or very fast system: the caller falls back to an implicit
+ * method), 2 when the step size underflows, 3 when the state diverges or turns NaN. *t_fail
+ * is the time reached, *n_rhs counts right-hand-side evaluations.
+ */
+static int kg_integrate(const double *grid, int n_grid, const double *x0, const double *p,
+                        const double *w, const int *sampled, double rtol, double atol, double h0, int max_steps,
+                        double bound2, double *out, double *t_fail, long *n_rhs)
+{
+    /* Dormand-Prince coefficients */
+    static const double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
+    static const double a21 = 1.0 / 5;
+    static const double a31 = 3.0 / 40, a32 = 9.0 / 40;
+    static const double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
+    static const double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
+                        a54 = -212.0 / 729;
+    static const double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
+                        a64 = 49.0 / 176, a65 = -5103.0 / 18656;
+    static const double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192,
+                        a75 = -2187.0 / 6784, a76 = 11.0 / 84;
+    /* fifth- minus fourth-order weights: the local error estimate */
+    static const double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920,
+                        e5 = -17253.0 / 339200, e6 = 22.0 / 525, e7 = -1.0 / 40;
+    double y[KG_N2], yn[KG_N2], ys[KG_N2], err[KG_N2];
+    double k1[KG_N2], k2[KG_N2], k3[KG_N2], k4[KG_N2], k5[KG_N2], k6[KG_N2], k7[KG_N2];
+    double in[KG_NIN];
+    const double *w0 = 0, *w1 = 0;
+    double t = grid[0], h = h0;
+    long evals = 0;
+
+    for (int i = 0; i < KG_N2; ++i) { y[i] = x0[i]; out[i] = y[i]; }
+    *t_fail = t;
+    if (n_grid < 2) { *n_rhs = 0; return 0; }
+    if (w) { w0 = w; w1 = w + KG_NIN; }
+    kg_inputs_at(t, grid[0], grid[1], w0, w1, sampled, p, in);
+    kg_rhs(t, y, p, in, k1);
+    ++evals;
+    if (!(h > 0)) {   /* first step from the size of the state and its rate */
+        double d0 = 0, d1 = 0;
+        for (int i = 0; i < KG_N2; ++i) {
+            const double sc = atol + rtol * fabs(y[i]);
+            d0 += (y[i] / sc) * (y[i] / sc);
+            d1 += (k1[i] / sc) * (k1[i] / sc);
+        }
+        h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 : 0.01 * sqrt(d0 / d1);
+    }
+    for (int g = 1; g < n_grid; ++g) {
+        const double t_end = grid[g];
+        if (w) { w0 = w + (g - 1) * KG_NIN; w1 = w + g * KG_NIN; }
+        const double ta = grid[g - 1];
+        /* k1 carries over the grid time: a sampled input is continuous there (only its slope
+           jumps), so the rate is the same on both sides */
+        int steps = 0;
+        while (t < t_end) {
+            if (++steps > max_steps) { *t_fail = t; *n_rhs = evals; return 1; }
+            if (!(h >= 1e-14 * (fabs(t) + 1.0))) { *t_fail = t; *n_rhs = evals; return 2; }
+            double hs = h;
+            int last = 0;
+            if (t + 1.01 * h >= t_end) { hs = t_end - t; last = 1; }
+#define KG_STAGE(kout, c, EXPR)                                                           \
+            for (int i = 0; i < KG_N2; ++i) ys[i] = y[i] + hs * (EXPR);                   \
+            kg_inputs_at(t + (c) * hs, ta, t_end, w0, w1, sampled, p, in);                \
+            kg_rhs(t + (c) * hs, ys, p, in, kout);
+            KG_STAGE(k2, c2, a21 * k1[i])
+            KG_STAGE(k3, c3, a31 * k1[i] + a32 * k2[i])
+            KG_STAGE(k4, c4, a41 * k1[i] + a42 * k2[i] + a43 * k3[i])
+            KG_STAGE(k5, c5, a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i])
+            KG_STAGE(k6, 1.0, a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i]
+                              + a65 * k5[i])
+#undef KG_STAGE
+            const double t_new = last ? t_end : t + hs;
+            for (int i = 0; i < KG_N2; ++i)
+                yn[i] = y[i] + hs * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i]
+                                     + a76 * k6[i]);
+            kg_inputs_at(t_new, ta, t_end, w0, w1, sampled, p, in);
+            kg_rhs(t_new, yn, p, in, k7);   /* first same as last: k1 of the next step */
+            evals += 6;
+            for (int i = 0; i < KG_N2; ++i)
+                err[i] = hs * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i]
+                               + e7 * k7[i]);
+            const double en = kg_err_norm(err, y, yn, rtol, atol);
+            if (!(en == en)) {   /* NaN: the trial state ran away; shrink hard */
+                h = 0.1 * hs;
+                continue;
+            }
+            double fac = (en > 0) ? 0.9 * pow(en, -0.2) : 10.0;
+            fac = fac < 0.2 ? 0.2 : (fac > 10.0 ? 10.0 : fac);
+            if (en <= 1.0) {
+                double norm2 = 0;
+                for (int i = 0; i < KG_N2; ++i) {
+                    y[i] = yn[i];
+                    k1[i] = k7[i];
+                    norm2 += y[i] * y[i];
+                }
+                t = t_new;
+                if (!(norm2 < bound2)) { *t_fail = t; *n_rhs = evals; return 3; }
+                /* a step cut short to land on the grid does not shrink the next one */
+                h = (last && fac >= 1.0) ? fmax(h, hs * fac) : hs * fac;
+            } else {
+                h = hs * fac;
+            }
+        }
+        for (int i = 0; i < KG_N2; ++i) out[g * KG_N2 + i] = y[i];
+    }
+    *t_fail = t;
+    *n_rhs = evals;
+    return 0;
+}
+
+#undef KG_N2

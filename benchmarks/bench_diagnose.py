@@ -11,7 +11,9 @@ Each case runs twice: "cold" with an empty build cache (every variant compiled: 
 and with a rotation in the model one build per combination of centrifugal and coriolis),
 "warm" with the builds cached (the second diagnose of a model; the fits alone). "builds" is
 the time diagnose waited for compilations (the rotation variants build in the background
-while the other candidates are fitted).
+while the other candidates are fitted). The last row is seed 002's seated trunk under a
+measured seat sweep with a cubic lumbar spring hidden (nonlinear simulations driven by a
+measured input, as tests/test_diagnose.py's spine test).
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python3 benchmarks/bench_diagnose.py [--quick]
 """
@@ -86,16 +88,56 @@ def case(folder, n_dof, hidden, candidates=None):
     return out
 
 
+def spine_case(folder, kind="trunk_chain"):
+    """Seed 002's seated human driven by a measured seat sweep, four accelerometers, a cubic
+    lumbar spring hidden; the lumbar and thoracic stiffnesses uncertain. kind "trunk_chain":
+    the 5-DOF trunk (effects large_motion, gravity, viscous_damping: friction and cubic
+    springs apply); "human13": the 78-DOF tree as a small-motion model (effects gravity,
+    viscous_damping: its joint laws in full, linearised kinematics)."""
+    import kanegen
+    from kanegen.diagnose import diagnose
+    from kanegen.models.human import ACCELEROMETERS, trunk_accelerometers
+    from kanegen.validation import synthetic_measurement
+    trunk = trunk_accelerometers(kind)
+    name = "human13_trunk_chain" if kind == "trunk_chain" else "human13"
+    if kind == "human13":
+        trunk = trunk.replace(f'name = "{name}"',
+                              f'name = "{name}"\neffects = ["gravity", "viscous_damping"]')
+    model = folder / "trunk.toml"
+    model.write_text(trunk)
+    truth = folder / "trunk_truth.toml"
+    truth.write_text(trunk.replace(f'name = "{name}"', 'name = "trunk_truth"')
+                     .replace('damping = "c_lumbar_z" }',
+                              'damping = "c_lumbar_z", cubic_stiffness = 2.0e9 }')
+                     .replace('"viscous_damping"]', '"viscous_damping", "cubic_stiffness"]'))
+    t = np.arange(0, 6, 1 / 200)
+    seat = (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / 200)
+    data = folder / "spine.csv"
+    synthetic_measurement(kanegen.load(truth), t, list(ACCELEROMETERS),
+                          {"ground_acceleration": seat}, noise=NOISE, seed=5, path=data)
+    out = []
+    for label in ("cold", "warm"):
+        t0 = time.perf_counter()
+        d = diagnose(model, data, uncertain=["k_lumbar_z", "k_thoracic_z"], pairs=False,
+                     cache_dir=folder / "cache")
+        out.append((label, time.perf_counter() - t0, d))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="only the 3-DOF seven-candidate case")
+    ap.add_argument("--rows", help="comma-separated row numbers of the full table (0-based)")
     args = ap.parse_args()
     base = Path(tempfile.mkdtemp(prefix="bench-diagnose-"))
     rows = [(3, "viscous_damping", None)] if args.quick else [
         (1, "viscous_damping", None), (2, "viscous_damping", None),
         (3, "viscous_damping", ["viscous_damping", "coulomb_friction", "cubic_stiffness"]),
         (3, "viscous_damping", None), (3, "centrifugal+coriolis", None),
-        (6, "viscous_damping", None)]
+        (6, "viscous_damping", None), (5, "spine cubic (forced)", None),
+        (78, "spine cubic (forced), human13", None)]
+    if args.rows:
+        rows = [rows[int(k)] for k in args.rows.split(",")]
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {sys.version.split()[0]}; {time.strftime('%Y-%m-%d')}")
     print("| DOF | hidden | candidates | pairs tried | cold (s) | of which builds | warm (s) | "
@@ -106,13 +148,18 @@ def main():
         folder = base / f"row{k}"
         folder.mkdir()
         os.environ["KANEGEN_CACHE"] = str(folder / "kanegen-cache")
-        res = case(folder, n, hidden, cands)
+        spine = hidden.startswith("spine")
+        res = spine_case(folder, "human13" if n == 78 else "trunk_chain") if spine else \
+            case(folder, n, hidden, cands)
         (_, t_cold, d_cold), (_, t_warm, d) = res
         ncand = len([c for c in d.candidates if "+" not in c.effect])
         best = d.best
+        found = best.effect if best else "-"
+        if spine and best:   # where and how much
+            found += " " + ", ".join(f"{k} = {v:.4g}" for k, v in best.parameters.items())
         print(f"| {n} | {hidden} | {ncand} | {'yes' if d.tried_pairs else 'no'} | {t_cold:.1f} | "
               f"{d_cold.build_seconds:.1f} | {t_warm:.1f} | {d.simulations} | "
-              f"{best.effect if best else '-'} | {d.baseline['error']:.3f} -> "
+              f"{found} | {d.baseline['error']:.3f} -> "
               f"{best.error if best else float('nan'):.4f} |", flush=True)
 
 

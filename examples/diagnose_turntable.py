@@ -16,42 +16,16 @@ import numpy as np
 
 import kanegen
 from kanegen.diagnose import apply_candidate, write_report
+from kanegen.models import turntable
 
-TURNTABLE = """
-name = "turntable"
-[parameters]
-m = { value = 2.0, unit = "kg" }
-k = { value = 800.0, unit = "N/m" }
-W = { value = 5.0, unit = "rad/s" }
-[[body]]
-name = "table"
-parent = "ground"
-joint = "revolute"
-axis = "z"
-mass = 5.0
-inertia = [1, 1, 2]
-[body.dof]
-table_rz = { prescribed = { type = "spin_up", rate = "W", duration = 2.0 } }
-[[body]]
-name = "slider"
-parent = "table"
-joint = "dofs"
-dofs = ["tx", "ty"]
-mass = "m"
-[body.dof]
-slider_tx = { stiffness = "k" }
-slider_ty = { stiffness = "k" }
-"""
 
 
 def main():
     out = Path("out/diagnose_turntable")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "truth.toml").write_text(TURNTABLE.replace('name = "turntable"',
-                                                      'name = "turntable_truth"'))
+    (out / "truth.toml").write_text(turntable(5.0, spin_up=2.0, name="turntable_truth"))
     model_file = out / "turntable.toml"
-    model_file.write_text(TURNTABLE.replace('name = "turntable"',
-                                            'name = "turntable"\neffects = ["large_motion"]'))
+    model_file.write_text(turntable(5.0, spin_up=2.0, effects=["large_motion"]))
     truth = kanegen.load(out / "truth.toml")
     t = np.arange(0, 6, 1 / 200)
     res = kanegen.simulate(truth, (0, t[-1]), x0={"slider_tx": 0.05}, t_eval=t)

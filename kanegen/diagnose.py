@@ -24,8 +24,10 @@ Candidate effects and their parameters (one per free coordinate, named after it)
 centrifugal and coriolis apply to models with a prescribed rotation (a turntable, a rotating
 rod); they are switched at code generation, so each combination is its own build of the
 superset model (built in parallel, cached by the generated code's hash). coulomb_friction and
-cubic_stiffness have no linear part: they are simulated with the nonlinear equations even when
-the model itself is linear.
+cubic_stiffness have no linear part: a small-motion model (no large_motion) keeps its
+linearised kinematics and gets the joint laws in full (CompiledModel.joint_law_remainder).
+Per-coordinate effects are located first (a score test at the refit, see _screen) and fitted
+at the coordinates that tell.
 
 Parsimony: when a single candidate reaches the noise level only by moving an uncertain
 parameter by more than REFIT_SHIFT (relative), pairs are tried as well, and a candidate or pair
@@ -49,7 +51,8 @@ from .validation import measured_inputs
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
-NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")   # need the nonlinear rhs
+# no linear part: invisible in a transfer function
+NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")
 CANDIDATES = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
 PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_"}
 MAX_LOCAL = 3      # a per-coordinate effect is fitted at its most telling coordinates first
@@ -799,7 +802,9 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     def run(effects):
         effects = list(effects)
         names = [n for e in effects for n in active.get(e, [])] + uncertain
-        linear = linear_base and not any(e in NONLINEAR for e in effects)
+        # friction and cubic springs keep small-motion kinematics (the laws are simulated in
+        # full either way); only large_motion asks for the nonlinear equations
+        linear = linear_base and "large_motion" not in effects
         m = variants.get(tuple(e for e in effects if e in COMPILED))
         p, r, sim, x0 = fitter.run(m, names, base_p, linear, logs, scales)
         e = _mean_error(r, data)
@@ -817,6 +822,15 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                          {k: p[k] for k in uncertain}, shift_of(p), negligible, x0=x0,
                          model=sim)
 
+    if "large_motion" in cands and candidates is None and not frequency:
+        # the nonlinear equations of a large, stiff model can cost seconds a simulation and a
+        # fit needs hundreds: estimate from a short stretch, and leave it out if too slow
+        cost = _nonlinear_cost(model, data, base_p, fitter.x_start)
+        if cost > MAX_SIMULATION_SECONDS:
+            cands.remove("large_motion")
+            notes.append(f"large_motion: not tried -- one simulation with the nonlinear "
+                         f"equations takes about {cost:.0f} s here ({model.n} DOF) and a fit "
+                         "needs hundreds; name it in the candidates to try it anyway")
     refit, results, tried_pairs = {}, [], False
     if e0 <= floor:
         notes.append("the baseline error is already at the noise level: no candidate can "
@@ -833,19 +847,23 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
             if eff in PER_DOF and len(every) > 1 and not frequency:
                 # where does it act? first-order gains of each coordinate's parameter, then a
                 # fit at the telling ones; at every coordinate only if that falls short
-                linear = linear_base and eff not in NONLINEAR
-                active[eff], located[eff] = _screen(fitter, model, every, ref_p, ref_x,
-                                                     linear, scales, uncertain, fitter.pool)
+                linear = linear_base
+                active[eff], located[eff], top = _screen(fitter, model, every, ref_p, ref_x,
+                                                          linear, scales, uncertain,
+                                                          fitter.pool)
                 cand = run([eff])
-                if cand.error > floor and len(active[eff]) < len(every) <= 4 * MAX_LOCAL:
+                # at every coordinate too when the telling ones fall short -- unless the effect
+                # explains next to nothing anywhere
+                if cand.error > floor and top > 0.02 and \
+                        len(active[eff]) < len(every) <= 4 * MAX_LOCAL:
                     subset = active[eff]
                     active[eff] = every
                     full = run([eff])
                     if _rank(full, floor) < _rank(cand, floor):
                         cand = full
-                        located[eff] = f"fitted at every coordinate ({located[eff]})"
                     else:
                         active[eff] = subset
+                _drop_negligible(cand, eff, scales)
                 results.append(cand)
             else:
                 results.append(run([eff]))
@@ -888,7 +906,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         params = dict(base_p)
         params.update({k: v for k, v in cand.parameters.items()
                        if any(k in new_params.get(e, {}) for e in keep)})
-        linear = linear_base and not any(e in NONLINEAR for e in keep)
+        linear = linear_base and "large_motion" not in keep
         try:
             m = variants.get(tuple(e for e in keep if e in COMPILED))
             return fitter.residual(m, params, linear, cand.x0)[1]
@@ -897,7 +915,11 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     for c in results:
         c.evidence = _evidence(c, features, e0, data=data, baseline=baseline, variants=variants,
                                base_p=base_p, without=without)
-        where = [located[e] for e in c.effect.split("+") if e in located]
+        where = []
+        for e in c.effect.split("+"):
+            if e in located:
+                at = [n[len(PER_DOF[e]):] for n in c.parameters if n.startswith(PER_DOF[e])]
+                where.append(f"located at {', '.join(at)} ({located[e]})")
         if where:
             c.evidence = "; ".join(where + [c.evidence])
     best = results[0] if results else None
@@ -940,7 +962,7 @@ def _screen(fitter, model, names, ref_p, ref_x, linear, scales, uncertain, pool)
     what the uncertain parameters can (its Jacobian column is projected off theirs): a spring
     that only stiffens a joint at the operating point is a refit, not a located effect. One
     simulation a parameter, two at a time. Keeps those within a tenth of the best (at most
-    MAX_LOCAL); returns (names kept, sentence)."""
+    MAX_LOCAL); returns (names kept, a sentence on the shares, the largest share)."""
     r0 = fitter.residual(model, ref_p, linear, ref_x)[0]
     rr = float(r0 @ r0) or 1.0
 
@@ -976,16 +998,52 @@ def _screen(fitter, model, names, ref_p, ref_x, linear, scales, uncertain, pool)
     coord = lambda n: n.split("_", 1)[1]   # noqa: E731
     shown = ", ".join(f"{coord(n)} {100 * gains[n]:.0f} %" for n in order[:4])
     beyond = " beyond a refit" if JU else ""
-    sentence = (f"located at {', '.join(coord(n) for n in keep)} (share of the residual a "
-                f"small amount of it explains{beyond}, of {len(names)} coordinates: {shown})")
-    return keep, sentence
+    shares = (f"share of the residual a small amount of it explains{beyond}, of {len(names)} "
+              f"coordinates: {shown}")
+    return keep, shares, top
+
+
+MAX_SIMULATION_SECONDS = 2.0   # a candidate whose simulations cost more is left out by default
+
+
+def _nonlinear_cost(model, data, params, x0):
+    """Seconds one simulation of the record with the nonlinear equations takes, from a
+    twentieth of it (at least 20 samples)."""
+    from .validation import SampledInputs, integrate
+    k = min(len(data.x), max(20, len(data.x) // 20))
+    t = data.x[:k]
+    inputs = SampledInputs(t, {n: v[:k] for n, v in data.inputs.items()}) if data.inputs \
+        else None
+    t0 = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):
+            integrate(model, t, x0, model.param_vector(params), inputs, linear=False)
+    except (InputError, ValueError, np.linalg.LinAlgError):
+        return 0.0   # it fails fast: the fit will say so
+    return (time.perf_counter() - t0) * len(data.x) / k
+
+
+def _drop_negligible(cand, effect, scales):
+    """A per-coordinate effect's parameters fitted to ~0 (below NEGLIGIBLE of their probe
+    scale) explain nothing: they leave the candidate (its largest one always stays), so the
+    reported and applied effect sits only where it acts."""
+    own = [n for n in cand.parameters if n.startswith(PER_DOF[effect])]
+    if len(own) < 2:
+        return
+    big = max(own, key=lambda n: abs(cand.parameters[n]) / scales[n])
+    for n in own:
+        if n != big and abs(cand.parameters[n]) < NEGLIGIBLE * scales[n]:
+            del cand.parameters[n]
 
 
 def _rank(c, floor):
     """Sort key: candidates at the noise level first, among them those that keep the model's
-    own parameter values, then by error."""
+    own parameter values, then those with fewer fitted parameters of their own (a pendulum's
+    large motion needs none; a softening cubic spring, its leading term, needs one), then by
+    error."""
     within = c.error <= floor
-    return (not within, within and c.shift > REFIT_SHIFT, c.negligible, c.error)
+    return (not within, within and c.shift > REFIT_SHIFT, c.negligible,
+            len(c.parameters) if within else 0, c.error)
 
 
 def _mean_error(r, data):
@@ -1279,16 +1337,19 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
     expo_r = f.get("residual_exponent")
     if f.get("forced") and expo_r is not None and any(
             e in effects for e in ("cubic_stiffness", "coulomb_friction", "large_motion")):
+        after = ", after the refit" if c.refitted else ""
         if expo_r > 1.3:
             parts.append(f"the residual grows faster than the response (exponent {expo_r:.2f} "
-                         "against the window amplitude" + (", after the refit" if c.refitted
-                                                          else "") +
-                         "): a force not proportional to the motion" +
-                         (", a stiffness that grows with amplitude"
-                          if "cubic_stiffness" in effects else ""))
+                         f"against the window amplitude{after}): a force not proportional to "
+                         "the motion" + (", a stiffness that grows with amplitude"
+                                         if "cubic_stiffness" in effects else
+                                         " -- not the fixed-size force friction gives"
+                                         if effects == ["coulomb_friction"] else ""))
         elif expo_r < 0.7:
             parts.append(f"the residual is relatively largest where the response is small "
-                         f"(exponent {expo_r:.2f}): a force of fixed size, as friction gives")
+                         f"(exponent {expo_r:.2f}{after}): a force of fixed size, as friction "
+                         "gives" + (" -- not a cubic spring, which grows with amplitude"
+                                    if effects == ["cubic_stiffness"] else ""))
         else:
             parts.append(f"the residual scales with the response (exponent {expo_r:.2f}): "
                          "no amplitude dependence seen")
@@ -1315,8 +1376,7 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
                      (": a missing restoring force" if ratio < 1 else ""))
     if c.negligible:
         parts.append("its fitted value is negligible: the gain is not its own (it comes from "
-                     "the refit" + (", or the nonlinear equations it is simulated with" if any(
-                         e in NONLINEAR for e in effects) else "") + ")")
+                     "the refit)")
     if any(e in COMPILED for e in effects) and data is not None:
         parts += _rotation_evidence(c, data, baseline, variants, base_p, f["channel"],
                                     without)
@@ -1326,20 +1386,14 @@ def _evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None, wi
 def with_effects(data: dict, effects, values=None, coordinates=None) -> tuple:
     """A model dictionary with ``effects`` added and parameter ``values`` set; returns
     (data, names of the new parameters). ``coordinates``: effect -> coordinates it is limited
-    to (per-coordinate effects; default all). Friction and cubic springs have no linear part:
-    added to a linear model (no large_motion) they bring the nonlinear equations with them, as
-    diagnose simulated them."""
-    from .model import EFFECTS, default_effects, model_from_dict
+    to (per-coordinate effects; default all). Friction and cubic springs added to a
+    small-motion model (no large_motion) keep it one: it is simulated with its joint laws in
+    full, as diagnose simulated it."""
     data = copy.deepcopy(data)
-    had = list(data["effects"] if data.get("effects") is not None else
-               default_effects(model_from_dict(copy.deepcopy(data))))
     new = []
     for eff in effects:
         data, added = add_effect(data, eff, coordinates=(coordinates or {}).get(eff))
         new += list(added)
-    if any(e in ("coulomb_friction", "cubic_stiffness") for e in effects) and \
-            "large_motion" not in had:
-        data["effects"] = [e for e in EFFECTS if e in set(data["effects"]) | {"large_motion"}]
     params = data.setdefault("parameters", {})
     for k, v in (values or {}).items():
         if k not in params:

@@ -138,6 +138,41 @@ class CompiledModel:
                                    pv, self.input_vector(t, pv, inputs), out)
         return {k: out[i].copy() for i, k in enumerate(self.kinds)}
 
+    def joint_law_remainder(self, p=None, q0=None):
+        """The part of the joint laws a linearisation drops: g(q, u) = F_laws(q, u) - F_laws(q0,
+        0) - their first-order terms, F_laws the friction and cubic-spring forces (N or N m;
+        each coordinate's law acts on its own q_i, u_i only). The small-oscillation model with
+        nonlinear joint laws is M0 x'' + C x' + K x = B w + g. Returns g (the coordinates where g
+        is not identically zero), or None when the model has no such law with a nonzero
+        parameter. The result is callable, g(q, u), and holds ``active`` (coordinate indices),
+        ``q0``, ``F0``, ``kd``, ``cd`` (the laws at the equilibrium and their slopes)."""
+        laws = [self.kinds.index(k) for k in ("friction", "cubic_spring") if k in self.kinds]
+        if not laws:
+            return None
+        pv = self.param_vector(p)
+        q0 = self.equilibrium(pv) if q0 is None else np.asarray(q0, dtype=float)
+        n = self.n
+        out = np.empty((len(self.kinds), n))
+        zero_in = np.zeros(self._n_in)
+
+        def F(q, u):
+            self.kernels.forcing_terms(np.ascontiguousarray(q, dtype=float),
+                                       np.ascontiguousarray(u, dtype=float), 0.0, pv, zero_in,
+                                       out)
+            return out[laws].sum(axis=0)
+        F0 = F(q0, np.zeros(n)).copy()
+        # the laws are diagonal: one central difference moving every coordinate at once
+        hq = 1e-6 * (1.0 + np.abs(q0))
+        kd = (F(q0 + hq, np.zeros(n)) - F(q0 - hq, np.zeros(n))) / (2 * hq)
+        hu = np.full(n, 1e-6)
+        cd = (F(q0, hu) - F(q0, -hu)) / (2 * hu)
+        probe = 0.01 * (1.0 + np.abs(q0))
+        active = np.where((F(q0 + probe, probe) - F0 != 0) | (kd != 0) | (cd != 0))[0]
+        if not len(active):
+            return None
+
+        return JointLawRemainder(F, active, q0, F0, kd, cd)
+
     def rhs(self, t, x, p=None, inputs=None) -> np.ndarray:
         """dx/dt for x = (q, u): (u, M^-1 F)."""
         pv = self.param_vector(p)
@@ -431,6 +466,22 @@ class SimulationResult:
         return fig
 
 
+@dataclass
+class JointLawRemainder:
+    """g(q, u) = F_laws(q, u) - F0 - kd (q - q0) - cd u: what the linearisation of a model's
+    friction and cubic-spring laws drops (N or N m per coordinate); see
+    :meth:`CompiledModel.joint_law_remainder`."""
+    laws: object          # (q, u) -> F_laws
+    active: np.ndarray    # coordinates whose laws are not identically zero
+    q0: np.ndarray
+    F0: np.ndarray
+    kd: np.ndarray
+    cd: np.ndarray
+
+    def __call__(self, q, u):
+        return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
+
+
 def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, inputs=None,
              method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf):
     """Integrate a compiled model with ``scipy.integrate.solve_ivp``.
@@ -438,7 +489,9 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
     t_span (s); x0 = (q, u) array, or a dict {coordinate: q} (rates zero), or None for rest at
     the static equilibrium; params: dict of overrides; inputs: see
     :meth:`CompiledModel.input_vector`. ``linear=True`` (default: when the model lacks the
-    ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) about the equilibrium.
+    ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) + g about the
+    equilibrium, g the nonlinear part of the joint laws (friction, cubic springs: small-motion
+    kinematics, the laws in full).
     The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
     explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
     """
@@ -483,11 +536,16 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
         lin = model.linearize(p=pv)
         Minv = np.linalg.inv(lin.M)
         A_q, A_u, Bm = -Minv @ lin.K, -Minv @ lin.C, Minv @ lin.B
+        # small-motion kinematics; joint laws (friction, cubic springs) kept in full
+        law = model.joint_law_remainder(pv, lin.q0)
 
         def fun(t, y):
             w = model.input_vector(t, pv, inputs)[:len(model.inputs)]
             dq = y[:n] - lin.q0
-            return np.concatenate([y[n:], A_q @ dq + A_u @ y[n:] + Bm @ w])
+            du = A_q @ dq + A_u @ y[n:] + Bm @ w
+            if law is not None:
+                du += Minv @ law(y[:n], y[n:])
+            return np.concatenate([y[n:], du])
         jac_lin = np.block([[np.zeros((n, n)), np.eye(n)], [A_q, A_u]])
         kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
     else:

@@ -353,14 +353,18 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ lin.K, -Minv @ lin.C]])
         Bm = Minv @ lin.B
         q0 = np.concatenate([lin.q0, np.zeros(n)])
-        lin_system = (A, Bm, q0)
+        # small-motion kinematics, but joint laws (friction, cubic springs) in full
+        law = model.joint_law_remainder(pv, lin.q0)
+        lin_system = (A, Bm, q0, None if law is None else (law, Minv))
         if method == "auto":
-            exact = _exact_linear(model, t, x, pv, inputs, A, Bm, q0,
-                                  w if all_sampled else None)
+            ww = w if all_sampled else None
+            exact = (_exact_linear(model, t, x, pv, inputs, A, Bm, q0, ww) if law is None else
+                     _exponential_laws(model, t, x, pv, A, Bm, q0, ww, law, Minv))
             if exact is not None:
                 return SimulationResult(t, exact[:, :n], exact[:, n:], list(model.coordinates),
                                         model.name, {"linear": True, "restarts": 0,
-                                                     "method": "exact"})
+                                                     "method": "exact" if law is None else
+                                                     "exponential", "joint_laws": law is not None})
     # restart where an input law the model still computes has a jump or a kink (measured
     # inputs on t replace every law)
     edges = [] if all_sampled else [b for b in model.kernels.breakpoints(pv)
@@ -430,7 +434,7 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
     from scipy.integrate import odeint
     n = model.n
     if lin_system is not None:
-        A, Bm, q0 = lin_system
+        A, Bm, q0, law = lin_system
         n_in = len(model.inputs)
 
         def fun(tk, y):
@@ -440,6 +444,8 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
             dy = A @ (y - q0)
             if n_in:
                 dy[n:] += Bm @ model.input_vector(tk, pv, inputs)[:n_in]
+            if law is not None:   # the joint laws' nonlinear remainder
+                dy[n:] += law[1] @ law[0](y[:n], y[n:])
             return dy
 
         def jac(tk, y):
@@ -470,6 +476,59 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
         raise InputError(f"integration of model '{model.name}' failed near t = "
                          f"{bad:g} s ({info['message'].strip()})")
     return y
+
+
+def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=1e-10):
+    """x(t_k) of the small-oscillation model with nonlinear joint laws, x' = A (x - q0) + B w
+    + [0; M0^-1 g(q, u)], g the laws' remainder (see CompiledModel.joint_law_remainder), on a
+    uniform grid: an exponential integrator in C (kg_integrate_laws) -- the linear part exact
+    (stiff joints cost nothing), inputs and g held first-order over each of ``substeps`` steps
+    per sample interval, the end value of g by fixed-point iteration (a small correction).
+    None when the grid or the inputs do not allow it, or the fixed point fails (then LSODA
+    integrates the same system)."""
+    from scipy.linalg import expm
+    n2 = A.shape[0]
+    n = n2 // 2
+    m = len(model.inputs)
+    if len(t) < 2:
+        return None
+    dt = float(t[1] - t[0])
+    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
+        return None
+    if m and w is None:
+        return None
+    h = dt / substeps
+    active = np.ascontiguousarray(law.active, dtype=np.intc)
+    na = len(active)
+    B = np.zeros((n2, m + na))
+    B[n:, :m] = Bm
+    B[n:, m:] = Minv[:, active]
+    mv = m + na
+    Maug = np.zeros((n2 + 2 * mv, n2 + 2 * mv))
+    Maug[:n2, :n2], Maug[:n2, n2:n2 + mv] = A, B
+    Maug[n2:n2 + mv, n2 + mv:] = np.eye(mv)
+    E = expm(Maug * h)
+    Phi, G0, G1 = E[:n2, :n2], E[:n2, n2:n2 + mv], E[:n2, n2 + mv:] / h
+
+    def block(M, cols):   # at least one column: the C side takes a pointer to [0, 0]
+        out = np.zeros((n2, max(cols.stop - cols.start, 1)))
+        out[:, :cols.stop - cols.start] = M[:, cols]
+        return np.ascontiguousarray(out)
+    n_alloc = max(m, 1)
+    wv = np.zeros((len(t), n_alloc)) if w is None else np.ascontiguousarray(w[:, :n_alloc])
+    y0 = np.ascontiguousarray(np.asarray(x, dtype=float) - q0)
+    out = np.empty((len(t), n2))
+    status = model.kernels.integrate_laws(
+        substeps, y0, pv, wv, m, np.ascontiguousarray(Phi), block(G0, slice(0, m)),
+        block(G1, slice(0, m)), active, block(G0, slice(m, mv)), block(G1, slice(m, mv)),
+        np.ascontiguousarray(law.q0, dtype=float), np.ascontiguousarray(law.F0),
+        np.ascontiguousarray(law.kd), np.ascontiguousarray(law.cd), tol, 50,
+        1e16 * (1.0 + float(y0 @ y0)), out)
+    if status == 3:
+        raise _Diverged(f"the model '{model.name}' diverges")
+    if status != 0:
+        return None
+    return out + q0
 
 
 def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, w):

@@ -151,4 +151,98 @@ static int kg_integrate(const double *grid, int n_grid, const double *x0, const 
     return 0;
 }
 
+
+/*
+ * The small-oscillation model with nonlinear joint laws, y = x - (q0, 0):
+ *     y' = A y + B w + [0; M0^-1 g(q, u)],   g = F_laws(q, u) - F0 - kd (q - q0) - cd u
+ * (F_laws the friction and cubic-spring forces, diagonal: kd, cd their first-order terms at
+ * the equilibrium), by an exponential integrator: over each of ``substeps`` steps h per grid
+ * interval, w and g are held first-order and the linear part is exact,
+ *     y1 = Phi y0 + G0w w0 + G1w (w1 - w0) + (G0g - G1g) g0 + G1g g1,
+ * the matrices from one matrix exponential of the augmented system (made by the caller; G1
+ * already divided by h), g1 by fixed-point iteration from its extrapolation. Only the
+ * ``n_active`` coordinates whose laws are not zero carry g. Row-major matrices: Phi (2n x 2n),
+ * G0w, G1w (2n x n_w), G0g, G1g (2n x n_active). w: n_grid rows of KG_NIN samples (the first
+ * n_w used), or NULL. Returns 0, 1 when the fixed point does not converge (the caller falls
+ * back to an implicit method), 3 when the state diverges.
+ */
+static int kg_integrate_laws(int n_grid, int substeps, const double *x0, const double *p,
+                             const double *w, int n_w, const double *Phi, const double *G0w,
+                             const double *G1w, int n_active, const int *active,
+                             const double *G0g, const double *G1g, const double *q0,
+                             const double *F0, const double *kd, const double *cd, double tol,
+                             int max_iter, double bound2, double *out)
+{
+    double y[KG_N2], base[KG_N2], yb[KG_N2], q[KG_NQ], terms[KG_NKIND * KG_NQ];
+    double ga[KG_NQ], gp[KG_NQ], gb[KG_NQ], gn[KG_NQ], wa[KG_NIN], wb[KG_NIN], zero_in[KG_NIN];
+    for (int i = 0; i < KG_NIN; ++i) zero_in[i] = 0.0;
+    for (int i = 0; i < KG_N2; ++i) { y[i] = x0[i]; out[i] = x0[i]; }
+#define KG_LAWS(Y, G)                                                                     \
+    do {                                                                                  \
+        for (int r = 0; r < KG_NQ; ++r) q[r] = (Y)[r] + q0[r];                            \
+        kg_forcing_terms(q, (Y) + KG_NQ, 0.0, p, zero_in, terms);                         \
+        for (int a = 0; a < n_active; ++a) {                                              \
+            const int r = active[a];                                                      \
+            double f = 0.0;                                                               \
+            for (int k = 0; k < KG_NKIND; ++k)                                            \
+                if (KG_KINDS[k] == KG_KIND_FRICTION || KG_KINDS[k] == KG_KIND_CUBIC)      \
+                    f += terms[k * KG_NQ + r];                                            \
+            (G)[a] = f - F0[r] - kd[r] * (Y)[r] - cd[r] * (Y)[KG_NQ + r];                 \
+        }                                                                                 \
+    } while (0)
+    KG_LAWS(y, ga);
+    for (int a = 0; a < n_active; ++a) gp[a] = ga[a];
+    for (int g = 1; g < n_grid; ++g) {
+        for (int j = 0; j < substeps; ++j) {
+            for (int i = 0; i < n_w; ++i) {
+                const double w0 = w[(g - 1) * KG_NIN + i], w1 = w[g * KG_NIN + i];
+                wa[i] = w0 + (w1 - w0) * ((double)j / substeps);
+                wb[i] = w0 + (w1 - w0) * ((double)(j + 1) / substeps);
+            }
+            for (int r = 0; r < KG_N2; ++r) {
+                double s = 0.0;
+                const double *Pr = Phi + r * KG_N2;
+                for (int c = 0; c < KG_N2; ++c) s += Pr[c] * y[c];
+                for (int i = 0; i < n_w; ++i)
+                    s += G0w[r * n_w + i] * wa[i] + G1w[r * n_w + i] * (wb[i] - wa[i]);
+                for (int a = 0; a < n_active; ++a)
+                    s += (G0g[r * n_active + a] - G1g[r * n_active + a]) * ga[a];
+                base[r] = s;
+            }
+            for (int a = 0; a < n_active; ++a) gb[a] = 2.0 * ga[a] - gp[a];   /* extrapolated */
+            int it = 0, done = 0;
+            while (!done) {
+                if (++it > max_iter) return 1;
+                for (int r = 0; r < KG_N2; ++r) {
+                    double s = base[r];
+                    for (int a = 0; a < n_active; ++a) s += G1g[r * n_active + a] * gb[a];
+                    yb[r] = s;
+                }
+                KG_LAWS(yb, gn);
+                double dmax = 0.0, gmax = 0.0;
+                for (int a = 0; a < n_active; ++a) {
+                    const double d = fabs(gn[a] - gb[a]);
+                    if (!(d <= dmax)) dmax = d;   /* NaN propagates */
+                    if (fabs(gn[a]) > gmax) gmax = fabs(gn[a]);
+                    gb[a] = gn[a];
+                }
+                if (!(dmax == dmax)) return 3;
+                done = dmax <= tol * (1.0 + gmax);
+            }
+            double norm2 = 0.0;
+            for (int r = 0; r < KG_N2; ++r) {
+                double s = base[r];
+                for (int a = 0; a < n_active; ++a) s += G1g[r * n_active + a] * gb[a];
+                y[r] = s;
+                norm2 += s * s;
+            }
+            if (!(norm2 < bound2)) return 3;
+            for (int a = 0; a < n_active; ++a) { gp[a] = ga[a]; ga[a] = gb[a]; }
+        }
+        for (int i = 0; i < KG_N2; ++i) out[g * KG_N2 + i] = y[i];
+    }
+#undef KG_LAWS
+    return 0;
+}
+
 #undef KG_N2

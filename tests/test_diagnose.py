@@ -8,6 +8,7 @@ import pytest
 import kanegen
 from kanegen.diagnose import apply_candidate, diagnose
 from kanegen.errors import InputError
+from kanegen.models import turntable
 
 BASE = """
 name = "osc"
@@ -122,43 +123,39 @@ def test_hidden_viscous_damping(build_model, workdir):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
 
 
+def test_two_hidden_effects_found_one_after_the_other(build_model, workdir):
+    """Damping and a cubic spring hidden at once, each of which helps alone: the first
+    diagnose finds one (not yet at the noise level), --apply writes it, and a second diagnose
+    of the written model finds the other; both values end near the truth."""
+    (workdir / "osc_bare.toml").write_text(BASE.replace(', damping = "c"', "").replace(
+        'name = "osc"', 'name = "osc_bare"'))
+    data = measure(build_model, workdir, "two", ", cubic_stiffness = 1.0e5",
+                   params={"c": 12.0})
+    first = diagnose(workdir / "osc_bare.toml", data, cache_dir=workdir / "cache", pairs=False)
+    one = first.best
+    assert one.effect in ("viscous_damping", "cubic_stiffness")
+    assert 2 * NOISE < one.error < first.baseline["error"] / 3   # helps, does not close
+    step = apply_candidate(first, workdir / "osc_step1.toml")
+    second = diagnose(step, data, cache_dir=workdir / "cache", pairs=False)
+    other = second.best
+    assert {one.effect, other.effect} == {"viscous_damping", "cubic_stiffness"}
+    assert other.error < 2 * NOISE and other.error < second.baseline["error"] / 3
+    values = {**one.parameters, **other.refitted, **other.parameters}
+    assert values["c_cart_tx"] == pytest.approx(12.0, rel=0.05)
+    assert values["k3_cart_tx"] == pytest.approx(1.0e5, rel=0.15)
+
+
 # ---------------------------------------------------------------------------------------------
 # rotating frame: a point mass on springs on a turntable spun up to W (see test_rotating_frame:
 # in the table frame the small-oscillation frequencies are sqrt(k/m) -+ W with both terms,
 # sqrt(k/m - W^2) twice with the centrifugal term alone)
 # ---------------------------------------------------------------------------------------------
-TURNTABLE = """
-name = "turntable"
-[parameters]
-m = { value = 2.0, unit = "kg" }
-k = { value = 800.0, unit = "N/m" }
-W = { value = 5.0, unit = "rad/s" }
-[[body]]
-name = "table"
-parent = "ground"
-joint = "revolute"
-axis = "z"
-mass = 5.0
-inertia = [1, 1, 2]
-[body.dof]
-table_rz = { prescribed = { type = "spin_up", rate = "W", duration = 2.0 } }
-[[body]]
-name = "slider"
-parent = "table"
-joint = "dofs"
-dofs = ["tx", "ty"]
-mass = "m"
-[body.dof]
-slider_tx = { stiffness = "k" }
-slider_ty = { stiffness = "k" }
-"""
 
 
 @pytest.fixture(scope="module")
 def spin_data(build_model, workdir):
     """6 s from a 5 cm offset while the table spins up to 5 rad/s in 2 s; 0.5 % noise."""
-    model = build_model(TURNTABLE.replace('name = "turntable"', 'name = "truth_turntable"'),
-                        "truth_turntable")
+    model = build_model(turntable(5.0, spin_up=2.0, name="truth_turntable"), "truth_turntable")
     t = np.arange(0, 6, 1 / 200)
     res = kanegen.simulate(model, (0, t[-1]), x0={"slider_tx": 0.05}, t_eval=t)
     rng = np.random.default_rng(2)
@@ -172,8 +169,7 @@ def spin_data(build_model, workdir):
 
 def turntable_without(workdir, effects):
     path = workdir / f"turntable_{'_'.join(effects) or 'plain'}.toml"
-    path.write_text(TURNTABLE.replace('name = "turntable"', 'name = "turntable"\neffects = '
-                                      + json.dumps(["large_motion"] + effects)))
+    path.write_text(turntable(5.0, spin_up=2.0, effects=["large_motion"] + effects))
     return path
 
 
@@ -382,11 +378,7 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
     """A measured FRF of the turntable (constant 3 rad/s, dampers, a force on the slider): the
     model without Coriolis terms has one resonance sqrt(k/m - W^2) where the data have two,
     sqrt(k/m) -+ W (closed form, rotating frame)."""
-    text = TURNTABLE.replace('{ type = "spin_up", rate = "W", duration = 2.0 }',
-                             '{ type = "constant_rate", rate = "W" }').replace(
-        'value = 5.0, unit = "rad/s"', 'value = 3.0, unit = "rad/s"').replace(
-        'slider_tx = { stiffness = "k" }', 'slider_tx = { stiffness = "k", damping = 4.0 }').replace(
-        'slider_ty = { stiffness = "k" }', 'slider_ty = { stiffness = "k", damping = 4.0 }') + \
+    text = turntable(3.0, damping=4.0) + \
         '[[load]]\nname = "push"\nbody = "slider"\ndirection = "x"\nlaw = { type = "constant", ' \
         'value = 0.0 }\n'
     truth = build_model(text.replace('name = "turntable"', 'name = "truth_frf"'), "truth_frf")

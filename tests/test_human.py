@@ -82,3 +82,46 @@ def test_c_integrator_with_measured_seat_acceleration(trunk_chain):
     pulse_c = integrate(m, t, x0, m.param_vector({"impulse_force": 15.0}), w, linear=False)
     assert pulse_c.info["method"] == "dopri"
     assert np.max(np.abs(pulse_c.q - pulse.q)) < 1e-5 * np.max(np.abs(pulse.q - pulse.q[0]))
+
+
+def test_small_motion_model_keeps_its_joint_laws(build_model):
+    """A model without large_motion keeps its friction and cubic springs in full: the
+    exponential integrator (linear part exact, the laws' remainder held first-order) must give
+    what the nonlinear kernels give -- for the trunk chain, whose kinematics are linear, the
+    two formulations describe the same system."""
+    from kanegen.validation import SampledInputs, integrate
+    text = variant_text("trunk_chain").replace('name = "human13_trunk_chain"',
+                                               'name = "trunk_laws"\neffects = ["gravity", '
+                                               '"viscous_damping", "coulomb_friction", '
+                                               '"cubic_stiffness"]')
+    text = text.replace('damping = "c_lumbar_z" }', 'damping = "c_lumbar_z", '
+                        'cubic_stiffness = 2.0e9 }').replace(
+        'damping = "c_neck_upper_z" }', 'damping = "c_neck_upper_z", friction = 20.0, '
+        'friction_velocity = 0.02 }')
+    m = build_model(text, "trunk_laws")
+    assert "large_motion" not in m.effects
+    pv = m.param_vector()
+    law = m.joint_law_remainder(pv)
+    assert [m.coordinates[i] for i in law.active] == ["center_torso_tz", "head_tz"]
+    q0 = m.equilibrium(pv)
+    assert np.max(np.abs(law(q0, np.zeros(m.n)))) < 1e-9     # no remainder at the equilibrium
+    t = np.arange(0, 3, 1 / 200)
+    seat = 6.0 * np.sin(2 * np.pi * (2 + 1.5 * t) * t)
+    w = SampledInputs(t, {"ground_acceleration": seat})
+    x0 = np.concatenate([q0, np.zeros(m.n)])
+    small = integrate(m, t, x0, pv, w, linear=True)
+    full = integrate(m, t, x0, pv, w, linear=False)
+    plain = integrate(m, t, x0, pv, w, linear=True, method="lsoda")
+    assert small.info["method"] == "exponential" and full.info["method"] == "dopri"
+    motion = np.max(np.abs(full.q - q0))
+    assert np.max(np.abs(small.q - full.q)) < 2e-3 * motion
+    assert np.max(np.abs(plain.q - full.q)) < 1e-5 * motion      # LSODA, same equations
+    # and the laws matter here: the plain linearisation (laws dropped) is far off
+    from kanegen.validation import _exact_linear
+    lin = m.linearize(p=pv)
+    Minv = np.linalg.inv(lin.M)
+    A = np.block([[np.zeros((m.n, m.n)), np.eye(m.n)], [-Minv @ lin.K, -Minv @ lin.C]])
+    dropped = _exact_linear(m, t, x0, pv, w, A, Minv @ lin.B, x0 * np.r_[np.ones(m.n),
+                                                                        np.zeros(m.n)],
+                            w.on_grid(m, t)[0])[:, :m.n]
+    assert np.max(np.abs(dropped - full.q)) > 20 * np.max(np.abs(small.q - full.q))

@@ -10,32 +10,9 @@ import numpy as np
 import pytest
 
 import kanegen
+from kanegen.models import turntable as turntable_text
 
-TURNTABLE = """
-name = "turntable"
-[parameters]
-m = { value = 2.0, unit = "kg" }
-k = { value = 800.0, unit = "N/m" }
-W = { value = 3.0, unit = "rad/s" }
-[[body]]
-name = "table"
-parent = "ground"
-joint = "revolute"
-axis = "z"
-mass = 5.0
-inertia = [1, 1, 2]
-[body.dof]
-table_rz = { prescribed = { type = "constant_rate", rate = "W" } }
-[[body]]
-name = "slider"
-parent = "table"
-joint = "dofs"
-dofs = ["tx", "ty"]
-mass = "m"
-[body.dof]
-slider_tx = { stiffness = "k" }
-slider_ty = { stiffness = "k" }
-"""
+TURNTABLE = turntable_text(spin_rate=3.0)
 
 
 @pytest.fixture(scope="module")
@@ -62,9 +39,8 @@ def test_coriolis_splits_the_modes(turntable):
 
 
 def test_switching_effects_off_removes_their_terms(build_model):
-    no_coriolis = build_model(TURNTABLE.replace('name = "turntable"',
-                                                'name = "turntable_nc"\neffects = ["large_motion", "centrifugal"]'),
-                              "turntable_nc")
+    no_coriolis = build_model(turntable_text(3.0, name="turntable_nc",
+                                             effects=["large_motion", "centrifugal"]), "turntable_nc")
     assert "coriolis" not in no_coriolis.kinds and "centrifugal" in no_coriolis.kinds
     q, u = np.array([0.3, -0.2]), np.array([0.5, 0.7])
     F = no_coriolis.forcing(q, u)

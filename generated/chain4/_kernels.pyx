@@ -34,6 +34,12 @@ cdef extern from "chain4.c":
                      const double *w, const int *sampled, double rtol, double atol, double h0,
                      int max_steps,
                      double bound2, double *out, double *t_fail, long *n_rhs) nogil
+    int kg_integrate_laws(int n_grid, int substeps, const double *x0, const double *p,
+                          const double *w, int n_w, const double *Phi, const double *G0w,
+                          const double *G1w, int n_active, const int *active,
+                          const double *G0g, const double *G1g, const double *q0,
+                          const double *F0, const double *kd, const double *cd, double tol,
+                          int max_iter, double bound2, double *out) nogil
 
 import numpy as np
 
@@ -383,6 +389,27 @@ def integrate(const double[::1] grid, const double[::1] x0, const double[::1] p,
         status = kg_integrate(&grid[0], <int>grid.shape[0], &x0[0], &p[0], wp, mp, rtol, atol,
                               h0, max_steps, bound2, &out[0, 0], &t_fail, &n_rhs)
     return status, t_fail, n_rhs
+
+
+def integrate_laws(int substeps, const double[::1] x0, const double[::1] p,
+                   const double[:, ::1] w, int n_w, const double[:, ::1] Phi,
+                   const double[:, ::1] G0w, const double[:, ::1] G1w, const int[::1] active,
+                   const double[:, ::1] G0g, const double[:, ::1] G1g, const double[::1] q0,
+                   const double[::1] F0, const double[::1] kd, const double[::1] cd, double tol,
+                   int max_iter, double bound2, double[:, ::1] out):
+    """The small-oscillation model with nonlinear joint laws on a uniform grid by the
+    exponential integrator in C (see kg_integrate_laws): y = x - (q0, 0) in and out. w:
+    (len(grid), N_INPUTS) samples, of which the first n_w are used (w, G0w, G1w have at least
+    one column). Returns the status: 0 ok, 1 fixed point failed, 3 diverged."""
+    cdef int status
+    if w.shape[1] != KG_NIN:
+        raise ValueError(f"w needs {KG_NIN} columns, got {w.shape[1]}")
+    with nogil:
+        status = kg_integrate_laws(<int>out.shape[0], substeps, &x0[0], &p[0], &w[0, 0], n_w,
+                                   &Phi[0, 0], &G0w[0, 0], &G1w[0, 0], <int>active.shape[0],
+                                   &active[0], &G0g[0, 0], &G1g[0, 0], &q0[0], &F0[0], &kd[0],
+                                   &cd[0], tol, max_iter, bound2, &out[0, 0])
+    return status
 
 
 def energy(const double[::1] q, const double[::1] u, double t, const double[::1] p,

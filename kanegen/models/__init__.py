@@ -37,3 +37,29 @@ def chain(n: int, name: str | None = None, spherical: bool = True) -> Model:
                    location=[0, 0, 0 if i == 1 else "-l"], mass="m",
                    mass_centre=[0, 0, "-l/2"], inertia=["m*l**2/12", "m*l**2/12", "m*l**2/200"])
     return m
+
+
+def turntable(spin_rate: float = 3.0, spin_up: float | None = None, name: str = "turntable",
+              effects=None, damping: float | None = None) -> str:
+    """Model file text of a turntable rig: a 2 kg point mass sliding in the plane of a table
+    that turns about z at ``spin_rate`` (rad/s; constant, or reached linearly over ``spin_up``
+    s from rest), held by springs k = 800 N/m along the table's x and y. In the table frame the
+    small-oscillation frequencies are sqrt(k/m) -+ W with centrifugal and Coriolis terms, and
+    sqrt(k/m - W^2) twice with the centrifugal term alone. ``effects``: the file's effect list
+    (None: the default); ``damping``: a damper on each slider DOF (N s/m)."""
+    law = (f'{{ type = "spin_up", rate = "W", duration = {spin_up} }}' if spin_up else
+           '{ type = "constant_rate", rate = "W" }')
+    lines = [f'name = "{name}"']
+    if effects is not None:
+        lines.append("effects = [" + ", ".join(f'"{e}"' for e in effects) + "]")
+    lines += ["[parameters]", 'm = { value = 2.0, unit = "kg" }',
+              'k = { value = 800.0, unit = "N/m" }',
+              f'W = {{ value = {float(spin_rate)}, unit = "rad/s" }}',
+              "[[body]]", 'name = "table"', 'parent = "ground"', 'joint = "revolute"',
+              'axis = "z"', "mass = 5.0", "inertia = [1, 1, 2]", "[body.dof]",
+              f"table_rz = {{ prescribed = {law} }}",
+              "[[body]]", 'name = "slider"', 'parent = "table"', 'joint = "dofs"',
+              'dofs = ["tx", "ty"]', 'mass = "m"', "[body.dof]",
+              ] + [f'slider_{a} = {{ stiffness = "k"' + (f", damping = {damping}" if damping else "")
+                   + " }" for a in ("tx", "ty")]
+    return "\n".join(lines) + "\n"

@@ -27,10 +27,10 @@ ACCELEROMETERS = {"pelvis_acc_z": "lower_torso", "lumbar_acc_z": "center_torso",
                   "chest_acc_z": "upper_torso", "head_acc_z": "head"}
 
 
-def trunk_accelerometers() -> str:
-    """Model file text: the trunk chain with vertical accelerometers (absolute acceleration,
-    m/s^2) named in ACCELEROMETERS."""
-    return variant_text("trunk_chain") + "".join(
+def trunk_accelerometers(kind: str = "trunk_chain") -> str:
+    """Model file text: a variant (default the trunk chain) with vertical accelerometers
+    (absolute acceleration, m/s^2) on the trunk segments, named in ACCELEROMETERS."""
+    return variant_text(kind) + "".join(
         f'\n[[output]]\nname = "{ch}"\nbody = "{body}"\nquantity = "acceleration"\n'
         'axis = "z"\n' for ch, body in ACCELEROMETERS.items())
 

@@ -478,6 +478,19 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
     return y
 
 
+def _grid_step(t, n_inputs, w):
+    """The step of a uniform grid on which a solution of first-order-hold inputs is exact:
+    None when t is not uniform (or too short), or the model has inputs not given as samples."""
+    if len(t) < 2:
+        return None
+    dt = float(t[1] - t[0])
+    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
+        return None
+    if n_inputs and w is None:
+        return None
+    return dt
+
+
 def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=1e-10):
     """x(t_k) of the small-oscillation model with nonlinear joint laws, x' = A (x - q0) + B w
     + [0; M0^-1 g(q, u)], g the laws' remainder (see CompiledModel.joint_law_remainder), on a
@@ -490,12 +503,8 @@ def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=
     n2 = A.shape[0]
     n = n2 // 2
     m = len(model.inputs)
-    if len(t) < 2:
-        return None
-    dt = float(t[1] - t[0])
-    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
-        return None
-    if m and w is None:
+    dt = _grid_step(t, m, w)
+    if dt is None:
         return None
     h = dt / substeps
     active = np.ascontiguousarray(law.active, dtype=np.intc)
@@ -539,12 +548,8 @@ def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, w):
     from scipy.linalg import expm
     n2 = A.shape[0]
     m = len(model.inputs)
-    if len(t) < 2:
-        return None
-    dt = float(t[1] - t[0])
-    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
-        return None
-    if m and w is None:
+    dt = _grid_step(t, m, w)
+    if dt is None:
         return None
     out = np.empty((len(t), n2))
     y = np.asarray(x, dtype=float) - q0

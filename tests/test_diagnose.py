@@ -95,11 +95,6 @@ def test_wrong_parameter_is_a_refit(build_model, workdir):
 def test_diagnose_cli_json(build_model, workdir, capsys):
     from kanegen.cli import main
     data = measure(build_model, workdir, "friction2", ", friction = 3.0, friction_velocity = 0.05")
-    assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--json",
-                 "--candidates", "coulomb_friction,viscous_damping", "--no-pairs"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert set(out) >= {"baseline", "failures", "candidates", "adequate"}
-    assert out["candidates"][0]["effect"] == "coulomb_friction"
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--candidates", "frict"]) == 1
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--report",
                  str(workdir / "r")]) == 1
@@ -109,6 +104,8 @@ def test_diagnose_cli_json(build_model, workdir, capsys):
                  "coulomb_friction,viscous_damping", "--no-pairs", "--apply", "--out",
                  str(fixed), "--report", str(workdir / "cli_report")]) == 0
     out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"baseline", "failures", "candidates", "adequate"}
+    assert out["candidates"][0]["effect"] == "coulomb_friction"
     assert out["applied"] == str(fixed) and fixed.is_file()
     assert (workdir / "cli_report" / "report.md").read_text().count("coulomb_friction") >= 2
 
@@ -443,7 +440,8 @@ K3_LUMBAR = 2.0e9   # N/m^3: at the 3 mm peak deflection the cubic adds ~20 % to
 
 
 def seat_sweep(t):
-    """Seat acceleration (m/s^2): a sweep 2 -> 9 Hz whose amplitude grows from 1 to 6 m/s^2."""
+    """Seat acceleration (m/s^2): a sweep 2 -> 9 Hz whose amplitude grows from 1 to 6 m/s^2
+    over the record."""
     rate = 1 / (t[1] - t[0])
     return (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / rate)
 
@@ -456,7 +454,7 @@ def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
     truth = build_model(trunk.replace('name = "human13_trunk_chain"', 'name = "truth_spine"')
                         .replace('damping = "c_lumbar_z" }', 'damping = "c_lumbar_z", '
                                  f'cubic_stiffness = {K3_LUMBAR} }}'), "truth_spine")
-    t = np.arange(0, 6, 1 / 200)
+    t = np.arange(0, 4, 1 / 200)
     data = workdir / "spine.csv"
     synthetic_measurement(truth, t, list(ACCELEROMETERS), {"ground_acceleration": seat_sweep(t)},
                           noise=NOISE, seed=5, path=data)   # from sitting still

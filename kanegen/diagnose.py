@@ -810,8 +810,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         e = _mean_error(r, data)
         own = [n for e_ in effects for n in active.get(e_, [])]
         # a parametric effect fitted to ~0 explains nothing itself (what it gains comes from
-        # the refit, or -- for friction and cubic springs in a linear model -- from the
-        # nonlinear equations it is simulated with)
+        # the refit)
         negligible = any(active.get(e_) and all(abs(p[n]) < NEGLIGIBLE * scales[n]
                                                 for n in active[e_])
                          for e_ in effects)

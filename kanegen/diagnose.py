@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ModelError, did_you_mean
-from .validation import measured_inputs
+from .validation import _stack, measured_inputs
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
@@ -470,6 +470,9 @@ class _Fit:
         sim, _ = _channels_from(model, self.data, pv, inputs, linear, x)
         return _stack(sim, self.data), sim
 
+    def close(self):
+        self.pool.shutdown(wait=False)
+
     def start(self, model, params, linear):
         """The initial state from the data alone (a local quadratic through the first samples,
         model-independent: what the scans start from) and refined on the baseline
@@ -619,6 +622,9 @@ class _FitFRF:
     def start(self, model, params, linear):
         self.motion = None
         return None
+
+    def close(self):
+        pass
 
     def sq(self, model, params, linear, x0=None):
         with np.errstate(all="ignore"):
@@ -783,6 +789,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     p0 = {k: 0.0 for eff in new_params.values() for k in eff}
     base_p = {**{k: model.parameters[k] for k in uncertain}, **p0}
     fitter = _FitFRF(data, max_nfev) if frequency else _Fit(data, max_nfev)
+    opened.append(fitter)
     baseline = compare(model, data, params=base_p, linear=linear_base)
     fitter.start(model, base_p, linear_base)
     e0 = baseline.error
@@ -898,7 +905,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         # motion tells a nonlinear force from a wrong parameter
         features["forced"] = True
         features["residual_exponent"] = _amplitude_exponent(
-            r_r if refit else _stack_of(baseline, data), data)
+            r_r if refit else _stack(baseline.model, data), data)
     def without(cand, keep):
         """The channels of the model with only the effects ``keep`` of a candidate, at the
         model's own values of the uncertain parameters (what the missing one must explain)."""
@@ -1053,13 +1060,13 @@ def _mean_error(r, data):
     return float(np.mean(np.sqrt(np.sum(parts ** 2, axis=1) / n)))
 
 
-def _probe_scale(name, model, data, motion=None, lin=None):
+def _probe_scale(name, model, data, motion, lin):
     """Typical size of a candidate parameter from the model's own linear dynamics: critical
     damping 2 sqrt(k m), a Coulomb level of k q_rms, a cubic spring doubling k at q_rms. q_rms:
     the coordinate's measured rms, or for an unmeasured one the rms of its motion in the
     baseline simulation (``motion``, samples x n) -- about its rest value for the cubic spring
-    (which acts on the deflection from rest), about its mean for the friction level."""
-    lin = model.linearize() if lin is None else lin
+    (which acts on the deflection from rest), about its mean for the friction level; ``motion``
+    is None for frequency data. ``lin``: the model's linearisation."""
     coord = name.split("_", 1)[1] if "_" in name else ""
     i = model.coordinates.index(coord) if coord in model.coordinates else 0
     m_i = float(lin.M[i, i])
@@ -1087,11 +1094,6 @@ def _probe_scale(name, model, data, motion=None, lin=None):
 # ----------------------------------------------------------------------------------------
 # evidence from the residual
 # ----------------------------------------------------------------------------------------
-def _stack_of(comparison, data):
-    from .validation import _stack
-    return _stack(comparison.model, data)
-
-
 def _amplitude_exponent(r, data, windows=10):
     """Slope of log(residual rms) against log(response rms) over windows of the record, in
     the channel with the largest residual (stacked, data-rms scaled residual ``r``): 1 for an

@@ -292,25 +292,14 @@ class CompiledModel:
 
     def body_point(self, body, point, q, u=None, qdd=None, t=0.0, p=None, inputs=None) -> dict:
         """Position, velocity (relative to the base) and absolute acceleration of a point fixed
-        in a body (point in body axes, m), in ground axes."""
-        if body not in self.bodies:
-            raise InputError(f"model '{self.name}' has no body '{body}'"
-                             f"{did_you_mean(body, self.bodies)}")
-        k = self.bodies.index(body)
-        s = self.body_states(q, u, qdd, t, p, inputs)
-        R = s["rotation"][k]
-        w, al = s["angular_velocity"][k], s["angular_acceleration"][k]
-        if body in self.rods:   # a rod's material section at x = point[0], deformed
-            local, local_v, local_a = self._section(body, point, q, u, qdd, p)
-            c, cv, ca = R @ local, R @ local_v, R @ local_a
-            return {"position": s["position"][k] + c,
-                    "velocity": s["velocity"][k] + np.cross(w, c) + cv,
-                    "acceleration": s["acceleration"][k] + np.cross(al, c) +
-                    np.cross(w, np.cross(w, c)) + 2 * np.cross(w, cv) + ca}
-        c = R @ np.asarray(point, dtype=float)
-        return {"position": s["position"][k] + c,
-                "velocity": s["velocity"][k] + np.cross(w, c),
-                "acceleration": s["acceleration"][k] + np.cross(al, c) + np.cross(w, np.cross(w, c))}
+        in a body (point in body axes, m; on a rod the section (x, 0, 0), deformed), in ground
+        axes: one sample of :meth:`point_trajectory`."""
+        q = self._vec(q, self.n, "q")
+        u = np.zeros(self.n) if u is None else self._vec(u, self.n, "u")
+        qdd = np.zeros(self.n) if qdd is None else self._vec(qdd, self.n, "qdd")
+        s = self.point_trajectory(body, point, [float(t)], q[None], u[None], qdd[None], p,
+                                  inputs)
+        return {k: v[0] for k, v in s.items()}
 
     def input_samples(self, t, p=None, inputs=None) -> np.ndarray:
         """Input channels at every time of ``t``: (len(t), padded input count); measured
@@ -403,16 +392,6 @@ class CompiledModel:
             for a, c in enumerate(names):
                 rows[row, self.coordinates.index(c)] = phi[a]
         return rows
-
-    def _section(self, rod, point, q, u, qdd, p):
-        if abs(point[1]) > 0 or abs(point[2]) > 0:
-            raise InputError(f"a point on rod '{rod}' is a section (x, 0, 0), got {list(point)}")
-        rows = self.section_shapes(rod, float(point[0]), p)
-        _, offset = self.rod_length(rod, p)
-        zero = np.zeros(self.n)
-        vals = [rows @ (zero if v is None else np.asarray(v, dtype=float)) for v in (q, u, qdd)]
-        local = np.array([offset + point[0] + vals[0][0], vals[0][1], 0.0])
-        return local, np.array([vals[1][0], vals[1][1], 0.0]), np.array([vals[2][0], vals[2][1], 0.0])
 
     def energy(self, q, u, p=None, t=0.0) -> dict:
         """'kinetic' (relative to the base), 'gravity' and 'spring' potential energies (J)."""

@@ -355,7 +355,7 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
         q0 = np.concatenate([lin.q0, np.zeros(n)])
         # small-motion kinematics, but joint laws (friction, cubic springs) in full
         law = model.joint_law_remainder(pv, lin.q0)
-        lin_system = (A, Bm, q0, None if law is None else (law, Minv))
+        lin_system = (A, Bm, q0, law, Minv)
         if method == "auto":
             ww = w if all_sampled else None
             exact = (_exact_linear(model, t, x, pv, inputs, A, Bm, q0, ww) if law is None else
@@ -434,7 +434,7 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
     from scipy.integrate import odeint
     n = model.n
     if lin_system is not None:
-        A, Bm, q0, law = lin_system
+        A, Bm, q0, law, Minv = lin_system
         n_in = len(model.inputs)
 
         def fun(tk, y):
@@ -445,7 +445,7 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
             if n_in:
                 dy[n:] += Bm @ model.input_vector(tk, pv, inputs)[:n_in]
             if law is not None:   # the joint laws' nonlinear remainder
-                dy[n:] += law[1] @ law[0](y[:n], y[n:])
+                dy[n:] += Minv @ law(y[:n], y[n:])
             return dy
 
         def jac(tk, y):

@@ -109,20 +109,29 @@ def test_short_pulse_is_not_stepped_over():
 
 @pytest.mark.parametrize("name, body, point", [("human13", "head", [0.006, 0.01, 0.028]),
                                                ("rod_chain2", "rod2", [0.7, 0.0, 0.0])])
-def test_point_trajectory_equals_body_point(name, body, point):
-    """The C loop over samples (point_trajectory, accelerations) gives what body_point and rhs
-    give sample by sample: a 3-D tree at random states, and a deformed section of a rotating
-    rod (prescribed motion, time-dependent)."""
+def test_point_trajectory_kinematics(name, body, point):
+    """The C loop over samples (point_trajectory, accelerations; body_point is one sample of
+    it) against kinematics: the velocity is the time derivative of the position along
+    (q + u dt, t + dt), the acceleration that of the velocity along (u + qdd dt) -- central
+    differences -- on a 3-D tree at random states (seat at rest) and on a deformed section of
+    a rotating rod (prescribed motion, time-dependent); accelerations equals rhs."""
     model = kanegen.load(name)
+    still = {k: 0.0 for k in model.inputs}   # the base's acceleration is in 'acceleration'
     rng = np.random.default_rng(0)
     t = np.linspace(0.0, 0.3, 7)
     q = model.equilibrium() + 0.05 * rng.standard_normal((len(t), model.n))
     u = 0.3 * rng.standard_normal((len(t), model.n))
-    qdd = model.accelerations(t, q, u)
-    s = model.point_trajectory(body, point, t, q, u, qdd)
+    qdd = model.accelerations(t, q, u, inputs=still)
+    s = model.point_trajectory(body, point, t, q, u, qdd, inputs=still)
+    h = 1e-6
+    ahead = model.point_trajectory(body, point, t + h, q + h * u, u + h * qdd, qdd, inputs=still)
+    back = model.point_trajectory(body, point, t - h, q - h * u, u - h * qdd, qdd, inputs=still)
+    for key, rate in (("position", "velocity"), ("velocity", "acceleration")):
+        np.testing.assert_allclose((ahead[key] - back[key]) / (2 * h), s[rate], rtol=1e-6,
+                                   atol=1e-6 * np.max(np.abs(s[rate])))
     for k, tk in enumerate(t):
         x = np.concatenate([q[k], u[k]])
-        np.testing.assert_allclose(qdd[k], model.rhs(tk, x)[model.n:], rtol=1e-12, atol=1e-12)
-        ref = model.body_point(body, point, q[k], u[k], qdd[k], tk)
-        for key in ("position", "velocity", "acceleration"):
-            np.testing.assert_allclose(s[key][k], ref[key], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(qdd[k], model.rhs(tk, x, inputs=still)[model.n:], rtol=1e-12,
+                                   atol=1e-12)
+        one = model.body_point(body, point, q[k], u[k], qdd[k], tk, inputs=still)
+        np.testing.assert_allclose(one["acceleration"], s["acceleration"][k], rtol=1e-14)

@@ -593,6 +593,9 @@ def _channels_from(model, data, pv, inputs, linear, x0):
         rhs = -(res.q - lin.q0) @ lin.K.T - res.u @ lin.C.T
         if model.inputs:
             rhs += w @ lin.B.T
+        law = model.joint_law_remainder(pv, lin.q0)   # the laws in full, as integrated
+        if law is not None:
+            rhs += np.array([law(q, u) for q, u in zip(res.q, res.u)])
         qdd = np.linalg.solve(lin.M, rhs.T).T
     elif need_acc:
         qdd = model.accelerations(t, res.q, res.u, pv, inputs)

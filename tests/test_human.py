@@ -116,6 +116,15 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     motion = np.max(np.abs(full.q - q0))
     assert np.max(np.abs(small.q - full.q)) < 2e-3 * motion
     assert np.max(np.abs(plain.q - full.q)) < 1e-5 * motion      # LSODA, same equations
+    # an accelerometer sees the laws too: the small-motion model's acceleration output
+    # against the nonlinear kernels'
+    from kanegen.validation import Measurement, _channels_from
+    head = Measurement("time", t, {"head_acc": t}, {}, "")
+    m.outputs["head_acc"] = {"body": "head", "point": [0.0, 0.0, 0.0],
+                             "quantity": "acceleration", "axis": "z"}
+    a_small = _channels_from(m, head, pv, w, True, x0)[0]["head_acc"]
+    a_full = _channels_from(m, head, pv, w, False, x0)[0]["head_acc"]
+    assert np.max(np.abs(a_small - a_full)) < 1e-2 * np.max(np.abs(a_full))
     # and the laws matter here: the plain linearisation (laws dropped) is far off
     from kanegen.validation import _exact_linear
     lin = m.linearize(p=pv)

@@ -96,7 +96,8 @@ def spine_case(folder, kind="trunk_chain"):
     viscous_damping: its joint laws in full, linearised kinematics)."""
     import kanegen
     from kanegen.diagnose import diagnose
-    from kanegen.models.human import ACCELEROMETERS, trunk_accelerometers
+    from kanegen.models.human import (ACCELEROMETERS, seat_sweep, stiff_lumbar,
+                                      trunk_accelerometers)
     from kanegen.validation import synthetic_measurement
     trunk = trunk_accelerometers(kind)
     name = "human13_trunk_chain" if kind == "trunk_chain" else "human13"
@@ -106,12 +107,10 @@ def spine_case(folder, kind="trunk_chain"):
     model = folder / "trunk.toml"
     model.write_text(trunk)
     truth = folder / "trunk_truth.toml"
-    truth.write_text(trunk.replace(f'name = "{name}"', 'name = "trunk_truth"')
-                     .replace('damping = "c_lumbar_z" }',
-                              'damping = "c_lumbar_z", cubic_stiffness = 2.0e9 }')
+    truth.write_text(stiff_lumbar(trunk.replace(f'name = "{name}"', 'name = "trunk_truth"'), 2.0e9)
                      .replace('"viscous_damping"]', '"viscous_damping", "cubic_stiffness"]'))
     t = np.arange(0, 6, 1 / 200)
-    seat = (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / 200)
+    seat = seat_sweep(t)
     data = folder / "spine.csv"
     synthetic_measurement(kanegen.load(truth), t, list(ACCELEROMETERS),
                           {"ground_acceleration": seat}, noise=NOISE, seed=5, path=data)

@@ -42,7 +42,7 @@ def cases():
     import kanegen
     from kanegen.model import to_toml
     from kanegen.models import chain
-    from kanegen.models.human import variant_text
+    from kanegen.models.human import seat_sweep, variant_text
     from kanegen.validation import SampledInputs
     folder = Path(tempfile.mkdtemp(prefix="bench-integrate-"))
     pend = kanegen.load("pendulum")
@@ -61,7 +61,7 @@ def cases():
     trunk = kanegen.load(path)
     t = np.arange(0, 6, 1 / 200)
     rng = np.random.default_rng(1)
-    seat = (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / 200) + \
+    seat = seat_sweep(t) + \
         0.3 * rng.standard_normal(len(t))
     pv = trunk.param_vector()
     x = np.concatenate([trunk.equilibrium(pv), np.zeros(trunk.n)])

@@ -17,7 +17,7 @@ import numpy as np
 
 import kanegen
 from kanegen.diagnose import apply_candidate, write_report
-from kanegen.models.human import ACCELEROMETERS, trunk_accelerometers
+from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
 from kanegen.validation import synthetic_measurement
 
 K3_LUMBAR = 2.0e9   # N/m^3
@@ -29,13 +29,11 @@ def main():
     trunk = trunk_accelerometers()
     model_file = out / "trunk.toml"
     model_file.write_text(trunk)
-    stiffer = f'damping = "c_lumbar_z", cubic_stiffness = {K3_LUMBAR} }}'
-    (out / "truth.toml").write_text(trunk.replace('name = "human13_trunk_chain"',
-                                                  'name = "trunk_truth"')
-                                    .replace('damping = "c_lumbar_z" }', stiffer))
+    (out / "truth.toml").write_text(stiff_lumbar(trunk.replace('name = "human13_trunk_chain"',
+                                                               'name = "trunk_truth"'), K3_LUMBAR))
     truth = kanegen.load(out / "truth.toml")
     t = np.arange(0, 6, 1 / 200)
-    seat = (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / 200)
+    seat = seat_sweep(t)
     data = out / "spine.csv"
     synthetic_measurement(truth, t, list(ACCELEROMETERS), {"ground_acceleration": seat},
                           noise=0.005, seed=5, path=data)

@@ -439,21 +439,13 @@ def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
 K3_LUMBAR = 2.0e9   # N/m^3: at the 3 mm peak deflection the cubic adds ~20 % to k_lumbar_z
 
 
-def seat_sweep(t):
-    """Seat acceleration (m/s^2): a sweep 2 -> 9 Hz whose amplitude grows from 1 to 6 m/s^2
-    over the record."""
-    rate = 1 / (t[1] - t[0])
-    return (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / rate)
-
-
 def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
-    from kanegen.models.human import ACCELEROMETERS, trunk_accelerometers
+    from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
     from kanegen.validation import compare, synthetic_measurement
     trunk = trunk_accelerometers()
     (workdir / "trunk.toml").write_text(trunk)
-    truth = build_model(trunk.replace('name = "human13_trunk_chain"', 'name = "truth_spine"')
-                        .replace('damping = "c_lumbar_z" }', 'damping = "c_lumbar_z", '
-                                 f'cubic_stiffness = {K3_LUMBAR} }}'), "truth_spine")
+    truth_text = trunk.replace('name = "human13_trunk_chain"', 'name = "truth_spine"')
+    truth = build_model(stiff_lumbar(truth_text, K3_LUMBAR), "truth_spine")
     t = np.arange(0, 4, 1 / 200)
     data = workdir / "spine.csv"
     synthetic_measurement(truth, t, list(ACCELEROMETERS), {"ground_acceleration": seat_sweep(t)},

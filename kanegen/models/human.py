@@ -19,12 +19,29 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 from . import model_path
 
 TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
 VARIANTS = ("human13", "legs_on_seat", "limbs_supported", "trunk_chain")
 ACCELEROMETERS = {"pelvis_acc_z": "lower_torso", "lumbar_acc_z": "center_torso",
                   "chest_acc_z": "upper_torso", "head_acc_z": "head"}
+
+
+def seat_sweep(t):
+    """A seat-vibration test signal (m/s^2) on the uniform grid t (s): a sine sweeping 2 -> 9 Hz
+    whose amplitude grows from 1 to 6 m/s^2 over the record."""
+    t = np.asarray(t, dtype=float)
+    rate = 1.0 / (t[1] - t[0])
+    return (1 + 5 * t / t[-1]) * np.sin(2 * np.pi * np.cumsum(2 + 7 * t / t[-1]) / rate)
+
+
+def stiff_lumbar(text: str, k3: float) -> str:
+    """Model text with a cubic spring k3 (N/m^3) added to the lumbar joint's vertical spring
+    (the 'nonlinear spine spring' of the hidden-effect studies)."""
+    return text.replace('damping = "c_lumbar_z" }',
+                        f'damping = "c_lumbar_z", cubic_stiffness = {k3} }}')
 
 
 def trunk_accelerometers(kind: str = "trunk_chain") -> str:

@@ -392,12 +392,10 @@ def plot_mode_shapes(model, lin: LinearModel, mode_data: Modes, path=None, count
     pos0 = s0["position"]
     parents = model.metadata["parents"]
     # each segment drawn from its origin through its mass centre to twice that distance
-    import sympy as sp
-    syms = {k: sp.Symbol(k, real=True) for k in model.parameters}
-    pv = model.param_vector(p)
-    centres = np.array([[float(sp.sympify(c, locals=syms).subs(
-        {syms[k]: v for k, v in zip(model.parameters, pv)})) for c in mc]
-        for mc in model.metadata["mass_centres"]])
+    from .expressions import evaluate
+    values = dict(zip(model.parameters, model.param_vector(p)))
+    centres = np.array([[evaluate(c, values) for c in mc]
+                        for mc in model.metadata["mass_centres"]])
     span = max(np.ptp(pos0[:, ia]), np.ptp(pos0[:, ib]), 1e-3)
     cols = min(count, 4)
     rows = int(np.ceil(count / cols))

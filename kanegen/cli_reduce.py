@@ -9,10 +9,9 @@ Wired into :mod:`kanegen.cli` by ``add_reduce_parser(subparsers)``; a user error
 """
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
+from .cli_common import frequencies, to_json
 from .errors import KanegenError
 
 
@@ -78,34 +77,16 @@ def _vary(text):
     return name, sorted(set([1.0] + factors))
 
 
-def _jsonable(x):
-    import numpy as np
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, complex):
-        return [x.real, x.imag]
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
 def cmd_reduce(args):
     import warnings
 
     from .analysis import FrequencyResponse, plot_frf
-    from .cli import _frequencies, _load, _parse_params
+    from .cli import _load, _parse_params
     from .reduction import (balanced_truncation, frequency_error, modal_truncation,
                             reduce_cf, reduce_cf_search, robustness, transfer_function)
+    f = frequencies(args.f)
     model = _load(args.model)
-    params = _parse_params(args.param)
-    f = _frequencies(args.f)
+    params = _parse_params(args.param, model)
     if f[0] <= 0:
         f = f[1:]
     match = _match_list(args.match)
@@ -160,7 +141,7 @@ def cmd_reduce(args):
     if rob is not None:
         out["robustness"] = rob
     if args.json:
-        print(json.dumps(_jsonable(out)))
+        print(to_json(out))
         return
     print(f"{model.name}: {args.output} / {args.input}, {tf.n_states} states -> order "
           f"{args.order}; error over {f[0]:g}-{f[-1]:g} Hz")

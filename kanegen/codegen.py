@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from pathlib import Path
 from string import Template
 
@@ -29,8 +30,10 @@ from sympy.printing.c import C99CodePrinter
 
 from . import __version__
 from .elastic import RodEquations, rod_metadata
+from .expressions import c_comment, docstring_text, safe_file_label
 from .kane import FORCE_KINDS, KaneEquations, derive
 from .kinematics import coordinate_symbols
+from .errors import ModelError
 from .model import ModelDescription
 
 TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h",
@@ -46,12 +49,13 @@ def template_dir() -> Path:
     raise FileNotFoundError("kanegen templates not found (expected templates/kg_tree.h)")
 
 
-def _load(name: str) -> str:
+def load_template(name: str) -> str:
+    """The text of a file in templates/."""
     return (template_dir() / name).read_text()
 
 
 def _snippets() -> dict:
-    text = _load("snippets.c.tmpl")
+    text = load_template("snippets.c.tmpl")
     out, current = {}, None
     for line in text.splitlines(keepends=True):
         if line.startswith("@@ "):
@@ -117,7 +121,7 @@ class KanegenCPrinter(C99CodePrinter):
 
 def _header_lines(model: ModelDescription, eqs: KaneEquations) -> list:
     import Cython
-    return [f"source: {Path(model.source).name}  sha256 {model.source_hash}",
+    return [f"source: {safe_file_label(model.source)}  sha256 {model.source_hash}",
             f"kanegen {__version__}, SymPy {sp.__version__}, Cython {Cython.__version__}",
             f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, {len(model.parameters)} "
             f"parameters, effects: {', '.join(model.effects) or 'none'}"]
@@ -163,7 +167,7 @@ def _used(exprs) -> set:
 def _param_locals(sn, model, names) -> str:
     """C declarations of the parameters a function uses, in parameter order."""
     return "".join(sn["parameter_local"].substitute(
-        name=p, index=i, unit=model.units.get(p, "") or "parameter")
+        name=p, index=i, unit=c_comment(model.units.get(p, "")) or "parameter")
         for i, p in enumerate(model.parameters) if p in names)
 
 
@@ -213,9 +217,16 @@ def _includes(name: str, public: str) -> str:
 
 
 def render(eqs) -> dict:
-    """All generated files of one model as {file name: text}."""
-    if isinstance(eqs, RodEquations):
-        return render_rods(eqs)
+    """All generated files of one model as {file name: text}; the wrapper records the hash
+    of them all (:func:`sources_hash`)."""
+    files = render_rods(eqs) if isinstance(eqs, RodEquations) else _render_rigid(eqs)
+    files["_kernels.pyx"] = _SOURCES_LINE.sub(f'SOURCES_SHA256 = "{_hash_files(files)}"',
+                                              files["_kernels.pyx"])
+    return files
+
+
+def _render_rigid(eqs) -> dict:
+    """The generated files of a rigid-body model."""
     model, topo = eqs.model, eqs.topology
     name = model.name
     sn = _snippets()
@@ -363,9 +374,9 @@ def render(eqs) -> dict:
     tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real)
 
     hdr_c = "\n".join(f" * {h}" for h in header)
-    subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
+    subs = dict(name=name, header=hdr_c, source_name=safe_file_label(model.source))
     files = {}
-    files[f"{name}_model.h"] = Template(_load("model_part.h.tmpl")).substitute(
+    files[f"{name}_model.h"] = Template(load_template("model_part.h.tmpl")).substitute(
         subs, parameter_locals_joint=param_locals_j, prescribed_locals=presc_lines,
         coordinate_locals=coord_lines, body_blocks=blocks, parameter_locals_inertia=param_locals_i,
         inertia_lines=inertia_lines, parameter_locals_forces=param_locals_f,
@@ -390,7 +401,7 @@ def _driver_and_package(eqs, subs, header, inputs, single_pass, includes, templa
     model, topo = eqs.model, eqs.topology
     tables, input_laws, bp_lines, n_break = inputs
     kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
-    files = {f"{model.name}.c": Template(_load("model.c.tmpl")).substitute(
+    files = {f"{model.name}.c": Template(load_template("model.c.tmpl")).substitute(
         subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n,
         n_parameters=max(len(model.parameters), 1), n_inputs_alloc=max(len(model.inputs), 1),
         n_kinds=len(eqs.kinds), single_pass=single_pass,
@@ -402,14 +413,16 @@ def _driver_and_package(eqs, subs, header, inputs, single_pass, includes, templa
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
         n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, kernel_includes=includes)}
     for fname in template_files:
-        files[fname] = _load(fname)
+        files[fname] = load_template(fname)
     hdr_py = "\n".join(f"# {h}" for h in header)
-    files["_kernels.pyx"] = Template(_load("kernels.pyx.tmpl")).substitute(
-        subs, header_py=hdr_py, metadata=_py_literal(metadata))
-    files["__init__.py"] = Template(_load("package_init.py.tmpl")).substitute(
-        subs, header_py=hdr_py, description=model.description or f"Model {model.name}.")
-    files["equations.txt"] = Template(_load("equations.txt.tmpl")).substitute(
+    pyx = Template(load_template("kernels.pyx.tmpl")).substitute(
+        subs, header_py=hdr_py, metadata=_py_literal(metadata), sources_hash="")
+    files["__init__.py"] = Template(load_template("package_init.py.tmpl")).substitute(
+        subs, header_py=hdr_py,
+        description=docstring_text(model.description) or f"Model {model.name}.")
+    files["equations.txt"] = Template(load_template("equations.txt.tmpl")).substitute(
         subs, header_txt="\n".join(f"# {h}" for h in header), body=listing_text)
+    files["_kernels.pyx"] = pyx
     return files
 
 
@@ -418,7 +431,7 @@ def _metadata(eqs: KaneEquations) -> dict:
     return {
         "name": model.name,
         "description": model.description,
-        "source": Path(model.source).name,
+        "source": safe_file_label(model.source),
         "source_hash": model.source_hash,
         "kanegen_version": __version__,
         "coordinates": list(eqs.coordinates),
@@ -498,28 +511,107 @@ def listing(eqs: KaneEquations) -> str:
 
 def generate(model: ModelDescription, out_dir, eqs: KaneEquations | None = None) -> Path:
     """Derive and write ``out_dir/<model>/``; returns that folder. Files are replaced only
-    when their content changes (keeps build caches and timestamps stable)."""
+    when their content changes (keeps build caches and timestamps stable).
+
+    Refuses (:class:`~kanegen.errors.ModelError`) to write into a folder kanegen did not
+    write, and into an installed bundled model's folder from any file but that model's own.
+    """
+    out_dir = Path(out_dir)
+    if str(out_dir) == "":
+        raise ModelError("the output folder is empty; give a folder name", model.source)
+    folder = out_dir / model.name
+    check_output_folder(folder, model)
     eqs = eqs or derive(model)
     files = render(eqs)
-    folder = Path(out_dir) / model.name
-    folder.mkdir(parents=True, exist_ok=True)
-    for fname in sorted(files):
-        path = folder / fname
-        data = files[fname]
-        if not path.exists() or path.read_text() != data:
-            path.write_text(data)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for fname in sorted(files):
+            path = folder / fname
+            data = files[fname]
+            if not path.exists() or path.read_text() != data:
+                path.write_text(data)
+    except OSError as exc:
+        raise ModelError(f"cannot write the generated sources into {folder}: "
+                         f"{exc.strerror or exc}", model.source) from None
     return folder
+
+
+GENERATED_MARK = "generated by kanegen"
+
+
+def written_by_kanegen(folder) -> bool:
+    """True if ``folder`` holds a model kanegen generated (its wrapper carries the mark)."""
+    pyx = Path(folder) / "_kernels.pyx"
+    try:
+        with open(pyx, encoding="utf-8", errors="replace") as fh:
+            head = fh.read(400)
+    except OSError:
+        return False
+    return GENERATED_MARK in head
+
+
+def check_output_folder(folder: Path, model: ModelDescription):
+    """The checks :func:`generate` makes before writing ``folder``."""
+    if folder.exists() and not folder.is_dir():
+        raise ModelError(f"{folder} exists and is not a folder; choose another output folder",
+                         model.source)
+    if folder.is_dir() and any(folder.iterdir()) and not written_by_kanegen(folder):
+        raise ModelError(f"{folder} exists and was not written by kanegen; refusing to write "
+                         "into it (choose another output folder)", model.source)
+    from .models import model_path
+    for installed in installed_generated_dirs():
+        if folder.resolve().parent == installed:
+            own = model_path(model.name).resolve()
+            if Path(model.source).resolve() != own:
+                raise ModelError(f"{folder} is the installed bundled model '{model.name}'; only "
+                                 f"its own model file ({own.name}) is generated there. Generate "
+                                 "into another folder (--out) or rename the model",
+                                 model.source)
+
+
+def installed_generated_dirs() -> list:
+    """The folders bundled models are imported from (the package's ``generated``)."""
+    try:
+        import kanegen.generated as gen
+    except ImportError:
+        return []
+    return [Path(p).resolve() for p in gen.__path__]
+
+
+def _source_files(folder: Path) -> list:
+    return [path for path in sorted(Path(folder).iterdir())
+            if path.suffix in (".c", ".h", ".pyx", ".py", ".txt") and path.is_file()
+            and path.name != "_kernels.c"]  # _kernels.c is Cython's output, not ours
 
 
 def code_hash(folder) -> str:
     """sha256 over the generated sources of a model folder (the build cache key)."""
     h = hashlib.sha256()
-    folder = Path(folder)
-    for path in sorted(folder.iterdir()):
-        if (path.suffix in (".c", ".h", ".pyx", ".py", ".txt") and path.is_file()
-                and path.name != "_kernels.c"):  # _kernels.c is Cython's output, not ours
-            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for path in _source_files(folder):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
+
+
+_SOURCES_LINE = re.compile(r'^SOURCES_SHA256 = "[0-9a-f]*"$', re.M)
+
+
+def _hash_files(files: dict) -> str:
+    """sha256 of a model's generated files (name -> text) with the wrapper's own
+    ``SOURCES_SHA256`` line blanked: the value that line records."""
+    h = hashlib.sha256()
+    for fname in sorted(files):
+        text = files[fname]
+        if fname == "_kernels.pyx":
+            text = _SOURCES_LINE.sub('SOURCES_SHA256 = ""', text)
+        h.update(fname.encode() + b"\0" + text.encode() + b"\0")
+    return h.hexdigest()
+
+
+def sources_hash(folder) -> str:
+    """The sources hash of a generated model folder as it is on disk now: equal to the
+    compiled extension's ``SOURCES_SHA256`` when the extension was built from these sources."""
+    return _hash_files({p.name: p.read_text(errors="replace") for p in _source_files(folder)
+                        if p.suffix != ".txt" or p.name == "equations.txt"})
 
 
 # ----------------------------------------------------------------------------------------
@@ -611,14 +703,14 @@ def render_rods(eqs: RodEquations) -> dict:
 
     tables, input_laws, bp_lines, n_break = _input_blocks(model, sn, pr_real)
     hdr_c = "\n".join(f" * {h}" for h in header)
-    subs = dict(name=name, header=hdr_c, source_name=Path(model.source).name)
+    subs = dict(name=name, header=hdr_c, source_name=safe_file_label(model.source))
     files = {}
     bodies = dict(mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
                   energy_body=energy_body)
     size = sum(len(v) for v in bodies.values())
     optimize = (sn["optimize_o1"].substitute(kb=size // 1000)
                 if size > LARGE_EXPLICIT_HEADER else "")
-    files[f"{name}_model.h"] = Template(_load("rod_model.h.tmpl")).substitute(
+    files[f"{name}_model.h"] = Template(load_template("rod_model.h.tmpl")).substitute(
         subs, optimize=optimize, **bodies)
     metadata = _metadata(eqs)
     metadata["rods"] = rod_metadata(eqs)

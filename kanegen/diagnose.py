@@ -791,6 +791,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     fitter = _FitFRF(data, max_nfev) if frequency else _Fit(data, max_nfev)
     opened.append(fitter)
     baseline = compare(model, data, params=base_p, linear=linear_base)
+    notes += baseline.warnings    # a unit mistake explains more than any missing effect
     fitter.start(model, base_p, linear_base)
     e0 = baseline.error
     nl = frf_noise_level(data) if frequency else noise_level(data)
@@ -1475,8 +1476,8 @@ def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrit
                              f"{list(desc.effects)})")
     original = read_model_data(model_file)
     data, new = with_effects(original, effects, values)
-    out = Path(out_path) if out_path else model_file.with_name(
-        f"{model_file.stem}_{'_'.join(effects)}.toml")
+    # by default beside the user (the current folder), never into the installed package
+    out = Path(out_path) if out_path else Path.cwd() / f"{model_file.stem}_{'_'.join(effects)}.toml"
     header = f"{model_file.name} + {'+'.join(effects)} (kanegen add-effect)"
     write_model(data, out, header, overwrite, protect=[model_file])
     model = None

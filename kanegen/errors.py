@@ -28,7 +28,7 @@ class ModelError(KanegenError):
         self.source, self.body, self.key, self.reason = source, body, key, message
         where = []
         if source:
-            where.append(str(source))
+            where.append(printable(str(source)))
         if body:
             where.append(f"body '{body}'")
         if key:
@@ -49,6 +49,12 @@ class BuildError(KanegenError):
 
 class InputError(KanegenError):
     """A runtime argument (state, parameter, input) has the wrong name, shape or value."""
+
+
+def printable(text: str) -> str:
+    """``text`` as is when it is plain printable text, else its repr (a file name with a
+    newline or a terminal escape in it stays on one line and shows what it is)."""
+    return text if text.isprintable() else repr(text)
 
 
 def did_you_mean(word: str, choices) -> str:

@@ -21,9 +21,11 @@ from pathlib import Path
 import sympy as sp
 
 from .errors import ModelError, did_you_mean
+from .expressions import (IDENTIFIER, MAX_MAGNITUDE, ExpressionError, UnknownName, _show,
+                          name_problem, numeric_value, parse_expression, text_problem,
+                          unit_problem)
 
 GROUND = "ground"
-IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
 EFFECTS = ("large_motion", "gravity", "centrifugal", "coriolis", "viscous_damping",
            "coulomb_friction", "cubic_stiffness")
@@ -41,6 +43,8 @@ class Law:
     table_v: tuple = ()
 
 
+MAX_TABLE_SAMPLES = 100_000
+
 # Each law kind with its arguments (name -> default or None if required).
 LAW_KINDS = {
     "constant": {"value": None},
@@ -51,6 +55,17 @@ LAW_KINDS = {
     # prescribed motions (position laws): q = initial + rate t; smooth spin-up to rate.
     "constant_rate": {"rate": None, "initial": 0},
     "spin_up": {"rate": None, "duration": None, "initial": 0},
+}
+
+
+_POSITIVE = (lambda v: v > 0, "> 0")
+_NONNEGATIVE = (lambda v: v >= 0, ">= 0")
+# value ranges of law arguments, checked with the parameter defaults when a law is read
+LAW_RANGES = {
+    "harmonic": {"frequency": _NONNEGATIVE},
+    "pulse": {"duration": _POSITIVE},
+    "sweep": {"f_start": _NONNEGATIVE, "f_end": _NONNEGATIVE, "duration": _POSITIVE},
+    "spin_up": {"duration": _POSITIVE},
 }
 
 
@@ -214,34 +229,61 @@ class _Ctx:
         self.source = source
         self.symbols = {n: sp.Symbol(n, real=True) for n in parameters}
         self.defaults = [float(v) for v in parameters.values()]
+        self.values = {self.symbols[n]: sp.Float(float(v)) for n, v in parameters.items()}
         self.body = None
 
     def error(self, message, key=None):
         return ModelError(message, self.source, self.body, key)
 
     def expr(self, value, key) -> sp.Expr:
-        """A number or a parameter expression, checked for unknown names."""
+        """A number or a parameter expression (read by :mod:`kanegen.expressions`, which
+        executes nothing), checked for unknown names and for a finite, real value with the
+        parameter defaults."""
         if isinstance(value, bool):
             raise self.error(f"expected a number or a parameter expression, got {value!r}", key)
         if isinstance(value, (int, float)):
-            if not math.isfinite(value):
-                raise self.error(f"expected a finite number, got {value!r}", key)
+            if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
+                raise self.error(f"expected a finite number (|value| <= {MAX_MAGNITUDE:g}), "
+                                 f"got {value!r}", key)
             return sp.Integer(value) if isinstance(value, int) else sp.Float(value)
         if isinstance(value, sp.Basic):
             expr = value
+            unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in self.symbols)
+            if unknown:
+                raise self.error(f"unknown parameter '{unknown[0]}'"
+                                 f"{did_you_mean(unknown[0], self.symbols)}; declare it under "
+                                 "[parameters]", key)
+            expr = expr.subs({s: self.symbols[str(s)] for s in expr.free_symbols})
         elif isinstance(value, str):
             try:
-                expr = sp.parse_expr(value, local_dict=dict(self.symbols), evaluate=True)
-            except Exception as exc:  # SymPy raises many kinds; report as one clear line
-                raise self.error(f"cannot read expression {value!r}: {exc}", key) from None
+                expr = parse_expression(value, self.symbols)
+            except UnknownName as exc:
+                raise self.error(f"{exc.args[0]}{did_you_mean(exc.name, self.symbols)}; "
+                                 "declare it under [parameters]", key) from None
+            except ExpressionError as exc:
+                raise self.error(f"cannot read expression {_show(value)}: {exc.args[0]}",
+                                 key) from None
         else:
-            raise self.error(f"expected a number or a parameter expression, got {value!r}", key)
-        unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in self.symbols)
-        if unknown:
-            raise self.error(f"unknown parameter '{unknown[0]}'"
-                             f"{did_you_mean(unknown[0], self.symbols)}; declare it under "
-                             "[parameters]", key)
-        return expr.subs({sp.Symbol(str(s)): self.symbols[str(s)] for s in expr.free_symbols})
+            raise self.error(f"expected a number or a parameter expression, got "
+                             f"{type(value).__name__} {_show(str(value))}", key)
+        if not isinstance(expr, sp.Expr):
+            raise self.error(f"expected a number or a parameter expression, got {_show(str(value))}",
+                             key)
+        try:
+            v = numeric_value(expr, self.values)
+        except ExpressionError as exc:
+            raise self.error(f"{_show(str(value))} {exc.args[0]}", key) from None
+        if abs(v.imag) > 1e-12 * max(1.0, abs(v.real)):
+            raise self.error(f"{_show(str(value))} is complex ({v:g}) with the parameter "
+                             "defaults; expected a real number", key)
+        if abs(v.real) > MAX_MAGNITUDE:
+            raise self.error(f"{_show(str(value))} = {v.real:g} is out of range "
+                             f"(|value| <= {MAX_MAGNITUDE:g})", key)
+        return expr
+
+    def number(self, value, key) -> float:
+        """The value of a number or expression with the parameter defaults (float)."""
+        return numeric_value(self.expr(value, key), self.values).real
 
     def vector(self, value, key, n=3) -> tuple:
         if not isinstance(value, (list, tuple)) or len(value) != n:
@@ -270,7 +312,7 @@ class _Ctx:
             raise self.error("expected a time law table such as {type = \"harmonic\", "
                              "amplitude = 1.0, frequency = 2.0}", key)
         kind = value.get("type")
-        if kind not in LAW_KINDS:
+        if not isinstance(kind, str) or kind not in LAW_KINDS:
             raise self.error(f"unknown law type {kind!r}{did_you_mean(str(kind), LAW_KINDS)}; "
                              f"expected one of {', '.join(LAW_KINDS)}", f"{key}.type")
         spec = LAW_KINDS[kind]
@@ -279,11 +321,17 @@ class _Ctx:
             t, v = value.get("t"), value.get("value")
             if not isinstance(t, list) or not isinstance(v, list) or len(t) != len(v) or len(t) < 2:
                 raise self.error("a table law needs lists 't' and 'value' of equal length >= 2", key)
-            try:
-                tt = tuple(float(x) for x in t)
-                vv = tuple(float(x) for x in v)
-            except (TypeError, ValueError):
-                raise self.error("table 't' and 'value' must be numbers", key) from None
+            if len(t) > MAX_TABLE_SAMPLES:
+                raise self.error(f"a table law holds at most {MAX_TABLE_SAMPLES} samples, got "
+                                 f"{len(t)}; give long records as a measurement file", key)
+            for part, seq in (("t", t), ("value", v)):
+                for i, x in enumerate(seq):
+                    if isinstance(x, bool) or not isinstance(x, (int, float)) \
+                            or not math.isfinite(x) or abs(x) > MAX_MAGNITUDE:
+                        raise self.error(f"table samples must be finite numbers, got {x!r}",
+                                         f"{key}.{part}[{i}]")
+            tt = tuple(float(x) for x in t)
+            vv = tuple(float(x) for x in v)
             if any(b <= a for a, b in zip(tt, tt[1:])):
                 raise self.error("table 't' must be strictly increasing", f"{key}.t")
             return Law("table", {}, tt, vv)
@@ -295,8 +343,21 @@ class _Ctx:
             elif default is None:
                 raise self.error(f"law '{kind}' needs '{name}'", key)
             else:
-                args[name] = sp.sympify(default)
+                args[name] = sp.Integer(default)
+        for name, rule in LAW_RANGES.get(kind, {}).items():
+            v = numeric_value(args[name], self.values).real
+            if not rule[0](v):
+                raise self.error(f"law '{kind}': '{name}' must be {rule[1]}, got {v:g} with the "
+                                 "parameter defaults", f"{key}.{name}")
         return Law(kind, args)
+
+
+def _tables(ctx: _Ctx, data: dict, key: str) -> list:
+    """``data[key]`` as a list of tables ([[key]] in the file)."""
+    items = data.get(key, [])
+    if not isinstance(items, list) or not all(isinstance(t, dict) for t in items):
+        raise ctx.error(f"'{key}' must be a list of tables ([[{key}]] sections)", key)
+    return items
 
 
 def _check_keys(ctx: _Ctx, table: dict, allowed, key=None):
@@ -308,9 +369,25 @@ def _check_keys(ctx: _Ctx, table: dict, allowed, key=None):
 
 
 def _primitives(ctx: _Ctx, spec: dict) -> list:
-    """Joint spec -> list of (kind, axis vector, default suffix)."""
+    """Joint spec -> list of (kind, axis vector, default suffix), with no primitive that
+    repeats an earlier one (a singular mass matrix)."""
+    prims = _primitive_list(ctx, spec)
+    for j, (kind, axis, _) in enumerate(prims):
+        for i in range(j - 1, -1, -1):
+            k_i, a_i, _ = prims[i]
+            if k_i == kind and (a_i == axis or a_i == tuple(-c for c in axis)):
+                what = "translation along" if kind == "t" else "rotation about"
+                raise ctx.error(f"the joint repeats the {what} the same axis (primitives "
+                                f"{i + 1} and {j + 1}): the two coordinates would move the body "
+                                "the same way (singular mass matrix)", "dofs")
+            if k_i == "r" and a_i != axis:
+                break   # a rotation about another axis turns the axis: no repeat beyond it
+    return prims
+
+
+def _primitive_list(ctx: _Ctx, spec: dict) -> list:
     jtype = spec.get("joint", "fixed")
-    if jtype not in JOINT_TYPES:
+    if not isinstance(jtype, str) or jtype not in JOINT_TYPES:
         raise ctx.error(f"unknown joint type {jtype!r}{did_you_mean(str(jtype), JOINT_TYPES)}; "
                         f"expected one of {', '.join(JOINT_TYPES)}", "joint")
 
@@ -361,11 +438,23 @@ def _read_name(ctx: _Ctx, spec, index: int, what: str, keys) -> str:
     if not isinstance(spec, dict):
         raise ctx.error(f"{what} #{index + 1} must be a table", what)
     name = spec.get("name")
-    ctx.body = name if isinstance(name, str) else f"{what} #{index + 1}"
-    if not isinstance(name, str) or not IDENTIFIER.match(name) or name == GROUND:
-        raise ctx.error(f"every {what} needs a name made of letters, digits and '_' "
-                        f"(not starting with a digit, not '{GROUND}'), got {name!r}", "name")
+    ctx.body = name if name_problem(name) is None else f"{what} #{index + 1}"
+    if name is None:
+        raise ctx.error(f"every {what} needs a name (letters, digits and '_')", "name")
+    _check_name(ctx, name, what, "name")
     _check_keys(ctx, spec, keys)
+    if "description" in spec:
+        problem = text_problem(spec["description"], "description")
+        if problem:
+            raise ctx.error(problem, "description")
+    return name
+
+
+def _check_name(ctx: _Ctx, name, what: str, key: str) -> str:
+    """``name`` checked by :func:`kanegen.expressions.name_problem` (one ModelError)."""
+    problem = name_problem(name)
+    if problem:
+        raise ctx.error(f"{what} name: {problem}", key)
     return name
 
 
@@ -384,8 +473,7 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
         raise ctx.error(f"'coordinates' must list {len(prims)} names for a "
                         f"{spec.get('joint', 'fixed')} joint", "coordinates")
     for c in coords:
-        if not isinstance(c, str) or not IDENTIFIER.match(c):
-            raise ctx.error(f"coordinate names must be identifiers, got {c!r}", "coordinates")
+        _check_name(ctx, c, "coordinate", "coordinates")
     dof_specs = spec.get("dof", {})
     if not isinstance(dof_specs, dict):
         raise ctx.error("'dof' must be a table of coordinate name -> settings", "dof")
@@ -551,27 +639,36 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
     pctx = _Ctx(source, {})
     _check_keys(pctx, data, TOP_KEYS)
     name = data.get("name")
-    if not isinstance(name, str) or not IDENTIFIER.match(name):
-        raise pctx.error(f"the model needs a name made of letters, digits and '_', got {name!r}",
-                         "name")
+    if name is None:
+        raise pctx.error("the model needs a name (letters, digits and '_')", "name")
+    _check_name(pctx, name, "model", "name")
+    description = data.get("description", "")
+    problem = text_problem(description, "description")
+    if problem:
+        raise pctx.error(problem, "description")
     params, units = {}, {}
     raw = data.get("parameters", {})
     if not isinstance(raw, dict):
         raise pctx.error("[parameters] must be a table of name = value", "parameters")
     for pname, pval in raw.items():
-        if not IDENTIFIER.match(pname) or pname in ("t", "pi", "E", "I"):
-            raise pctx.error(f"parameter name {pname!r} must be an identifier and not t, pi, E or I",
-                             f"parameters.{pname}")
+        problem = name_problem(pname, parameter=True)
+        if problem:
+            raise pctx.error(f"parameter name: {problem}", f"parameters.{_show(pname)[1:-1]}")
         if isinstance(pval, dict):
             _check_keys(pctx, pval, {"value", "unit", "doc"}, f"parameters.{pname}")
-            units[pname] = str(pval.get("unit", ""))
+            unit = pval.get("unit", "")
+            problem = unit_problem(unit) or text_problem(pval.get("doc", ""), "doc")
+            if problem:
+                raise pctx.error(problem, f"parameters.{pname}.{'unit' if unit_problem(unit) else 'doc'}")
+            units[pname] = unit
             pval = pval.get("value")
-        if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval):
-            raise pctx.error(f"parameter default must be a finite number, got {pval!r}",
-                             f"parameters.{pname}")
+        if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval) \
+                or abs(pval) > MAX_MAGNITUDE:
+            raise pctx.error(f"parameter default must be a finite number (|value| <= "
+                             f"{MAX_MAGNITUDE:g}), got {_show(str(pval))}", f"parameters.{pname}")
         params[pname] = float(pval)
     ctx = _Ctx(source, params)
-    model = ModelDescription(name=name, description=str(data.get("description", "")),
+    model = ModelDescription(name=name, description=description,
                              parameters=params, units=units, source=source,
                              source_hash=source_hash)
     model.gravity = ctx.vector(data.get("gravity", [0, 0, 0]), "gravity")
@@ -584,13 +681,11 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
     model.bodies = ([_read_body(ctx, b, i) for i, b in enumerate(bodies)] +
                     [_read_rod(ctx, r, i) for i, r in enumerate(rods)])
     ctx.body = None
-    for i, ld in enumerate(data.get("load", [])):
+    for i, ld in enumerate(_tables(ctx, data, "load")):
         ctx.body = None
         _check_keys(ctx, ld, {"name", "body", "kind", "point", "direction", "frame", "law"},
                     f"load[{i}]")
-        lname = ld.get("name", f"load{i + 1}")
-        if not isinstance(lname, str) or not IDENTIFIER.match(lname):
-            raise ctx.error(f"load name must be an identifier, got {lname!r}", f"load[{i}].name")
+        lname = _check_name(ctx, ld.get("name", f"load{i + 1}"), "load", f"load[{i}].name")
         kind = ld.get("kind", "force")
         if kind not in ("force", "torque"):
             raise ctx.error(f"load kind must be 'force' or 'torque', got {kind!r}", f"load[{i}].kind")
@@ -605,30 +700,30 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
                                 ctx.vector(ld.get("point", [0, 0, 0]), f"load[{i}].point"),
                                 ctx.axis(ld.get("direction", "z"), f"load[{i}].direction"),
                                 frame, ctx.law(ld["law"], f"load[{i}].law")))
-    for i, od in enumerate(data.get("output", [])):
+    for i, od in enumerate(_tables(ctx, data, "output")):
         ctx.body = None
         key = f"output[{i}]"
-        if not isinstance(od, dict):
-            raise ctx.error("each [[output]] must be a table", key)
         _check_keys(ctx, od, {"name", "body", "point", "quantity", "axis"}, key)
-        oname = od.get("name")
-        if not isinstance(oname, str) or not IDENTIFIER.match(oname):
-            raise ctx.error(f"output name must be an identifier, got {oname!r}", f"{key}.name")
+        oname = _check_name(ctx, od.get("name"), "output", f"{key}.name")
         quantity = od.get("quantity", "acceleration")
         if quantity not in ("displacement", "velocity", "acceleration"):
             raise ctx.error(f"quantity must be displacement, velocity or acceleration, got "
                             f"{quantity!r}", f"{key}.quantity")
         axis = od.get("axis", "z")
-        if axis not in AXES:
+        if not isinstance(axis, str) or axis not in AXES:
             raise ctx.error(f"axis must be x, y or z, got {axis!r}", f"{key}.axis")
         point = od.get("point", [0, 0, 0])
         if not (isinstance(point, list) and len(point) == 3 and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)):
-            raise ctx.error("point must be 3 numbers (m, body axes)", f"{key}.point")
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and abs(v) <= MAX_MAGNITUDE for v in point)):
+            raise ctx.error("point must be 3 finite numbers (m, body axes)", f"{key}.point")
         model.outputs.append(Output(oname, str(od.get("body")), tuple(float(v) for v in point),
                                     quantity, axis))
     gm = data.get("ground_motion")
     if gm is not None:
+        if not isinstance(gm, dict):
+            raise ctx.error("[ground_motion] must be a table with 'direction' and an "
+                            "'acceleration' or 'displacement' law", "ground_motion")
         _check_keys(ctx, gm, {"direction", "acceleration", "displacement"}, "ground_motion")
         if ("acceleration" in gm) == ("displacement" in gm):
             raise ctx.error("give exactly one of 'acceleration' or 'displacement' (a law)",
@@ -652,7 +747,7 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
     if not isinstance(effects, list):
         raise ctx.error(f"'effects' must be a list drawn from {', '.join(EFFECTS)}", "effects")
     for e in effects:
-        if e not in EFFECTS:
+        if not isinstance(e, str) or e not in EFFECTS:
             raise ctx.error(f"unknown effect {e!r}{did_you_mean(str(e), EFFECTS)}; "
                             f"known effects: {', '.join(EFFECTS)}", "effects")
     model.effects = tuple(e for e in EFFECTS if e in effects)
@@ -704,23 +799,12 @@ def validate(model: ModelDescription):
                                  src, b.name, "parent")
             path.append(node)
             node = parent[node]
-    coords = {}
-    for b in model.bodies:
-        for d in b.dofs:
-            if d.name in coords or d.name in model.parameters:
-                raise ModelError(f"coordinate name '{d.name}' is used twice (also by "
-                                 f"{coords.get(d.name, 'a parameter')})", src, b.name, "coordinates")
-            coords[d.name] = b.name
+    _check_namespace(model)
     bodies = set(names)
-    taken = set(model.coordinates) | set(model.inputs)
     for od in model.outputs:
         if od.body not in bodies:
             raise ModelError(f"output '{od.name}' is on unknown body '{od.body}'"
                              f"{did_you_mean(od.body, names)}", src, None, "output.body")
-        if od.name in taken:
-            raise ModelError(f"output name '{od.name}' is already a coordinate, input or output",
-                             src, None, "output.name")
-        taken.add(od.name)
     for ld in model.loads:
         if ld.body not in bodies:
             raise ModelError(f"load '{ld.name}' is on unknown body '{ld.body}'"
@@ -744,6 +828,34 @@ def validate(model: ModelDescription):
             raise ModelError("this body and all bodies it carries have zero mass, so its "
                              "coordinates have no inertia (singular mass matrix)", src, b.name,
                              "mass")
+
+
+def _check_namespace(model: ModelDescription):
+    """One namespace for every name in a model: parameters, bodies (and rods), coordinates
+    (prescribed ones included), loads and outputs never share a name, so no name can stand
+    for two things in the equations or in the generated code."""
+    seen = {}
+
+    def claim(name, what, body, key):
+        if name in seen:
+            other, other_body = seen[name]
+            where = f" of body '{other_body}'" if other_body else ""
+            raise ModelError(f"{what} name '{name}' is already used by a {other}{where}; every "
+                             "name in a model (parameter, body, coordinate, load, output) must "
+                             "be unique", model.source, body, key)
+        seen[name] = (what, body)
+
+    for p in model.parameters:
+        claim(p, "parameter", None, f"parameters.{p}")
+    for b in model.bodies:
+        claim(b.name, "rod" if b.elastic is not None else "body", b.name, "name")
+    for b in model.bodies:
+        for d in b.dofs:
+            claim(d.name, "coordinate", b.name, "coordinates")
+    for i, ld in enumerate(model.loads):
+        claim(ld.name, "load", None, f"load[{i}].name")
+    for i, od in enumerate(model.outputs):
+        claim(od.name, "output", None, f"output[{i}].name")
 
 
 def _validate_rods(model: ModelDescription):
@@ -875,6 +987,23 @@ class Model:
         return desc
 
 
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = []
+    for c in text:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif c == "\n":
+            out.append("\\n")
+        elif c == "\t":
+            out.append("\\t")
+        elif ord(c) < 32 or ord(c) == 0x7f:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
+
+
 def to_toml(data: dict) -> str:
     """Serialise a model dictionary (as read from TOML, or :meth:`Model.to_dict`) to TOML text.
 
@@ -887,7 +1016,7 @@ def to_toml(data: dict) -> str:
         if isinstance(v, (int, float)):
             return repr(v)
         if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            return _toml_string(v)
         if isinstance(v, (list, tuple)):
             return "[" + ", ".join(scalar(x) for x in v) + "]"
         if isinstance(v, dict):

@@ -70,6 +70,41 @@ class CompiledModel:
                              f"({', '.join(self.parameters)}), got shape {p.shape}")
         return p if p.size else self._p_default.copy()
 
+    def check_parameters(self, params=None) -> np.ndarray:
+        """The parameter vector, after checking that its values make a physical model: no
+        negative mass, inertias a rigid body can have, and a mass matrix that is positive
+        definite at the rest position (zero masses everywhere below a joint make it singular
+        and every result NaN). Raises :class:`InputError` naming the body or the cause."""
+        from .expressions import ExpressionError, evaluate
+        pv = self.param_vector(params)
+        values = dict(zip(self.parameters, pv))
+        meta = self.metadata
+        try:
+            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"]):
+                m = evaluate(mass, values)
+                if m < 0:
+                    raise InputError(f"model '{self.name}': body '{body}' has mass {m:g} kg with "
+                                     "these parameters; a mass must be >= 0")
+                ev = np.linalg.eigvalsh(np.array([evaluate(e, values) for e in inertia]
+                                                 ).reshape(3, 3))
+                if ev.min() < -1e-12 * max(1.0, abs(ev).max()):
+                    raise InputError(f"model '{self.name}': body '{body}' has a negative "
+                                     f"principal moment of inertia ({ev.min():g} kg m^2) with "
+                                     "these parameters")
+        except ExpressionError as exc:
+            raise InputError(f"model '{self.name}': a mass property has no finite value with "
+                             f"these parameters ({exc.args[0]})") from None
+        M = self.mass_matrix(self.rest_position(pv), p=pv)
+        try:
+            if not np.all(np.isfinite(M)):
+                raise np.linalg.LinAlgError
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            raise InputError(f"model '{self.name}': with these parameters the mass matrix is not "
+                             "positive definite at the rest position (a coordinate moves no "
+                             "mass or inertia, or values are negative)") from None
+        return pv
+
     def _vec(self, x, n, what) -> np.ndarray:
         if isinstance(x, dict):
             names = self.coordinates
@@ -366,16 +401,14 @@ class CompiledModel:
 
     def rod_length(self, rod, p=None) -> tuple:
         """(length, offset) of a rod in m for the parameters p."""
-        import sympy as sp
+        from .expressions import evaluate
         pv = self.param_vector(p)
         key = (rod, pv.tobytes())
         cache = self._rod_lengths
         if key not in cache:
             meta = self.rods[rod]
-            syms = {n: sp.Symbol(n, real=True) for n in self.parameters}
-            values = {syms[n]: v for n, v in zip(self.parameters, pv)}
-            cache[key] = tuple(float(sp.sympify(meta[k], locals=syms).subs(values))
-                               for k in ("length", "offset"))
+            values = dict(zip(self.parameters, pv))
+            cache[key] = tuple(evaluate(meta[k], values) for k in ("length", "offset"))
         return cache[key]
 
     def section_shapes(self, rod, x, p=None) -> tuple:
@@ -461,8 +494,14 @@ class JointLawRemainder:
         return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
 
 
+# beyond this an integration takes minutes (LSODA through solve_ivp: about 100 us a step,
+# 31 steps a cycle measured on a 16 kHz joint mode): say so instead of hanging
+MAX_STEPS = 1_000_000
+
+
 def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, inputs=None,
-             method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf):
+             method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf,
+             max_steps=MAX_STEPS):
     """Integrate a compiled model with ``scipy.integrate.solve_ivp``.
 
     t_span (s); x0 = (q, u) array, or a dict {coordinate: q} (rates zero), or None for rest at
@@ -471,6 +510,8 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
     ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) + g about the
     equilibrium, g the nonlinear part of the joint laws (friction, cubic springs: small-motion
     kinematics, the laws in full).
+    ``max_steps``: an integration whose fastest lightly damped mode needs more steps than this
+    is refused up front with the numbers (:func:`check_integrable`); None runs it anyway.
     The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
     explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
     """
@@ -481,17 +522,76 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
     from threadpoolctl import threadpool_limits
     with threadpool_limits(limits=1, user_api="blas"):
         return _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear,
-                         max_step)
+                         max_step, max_steps)
 
 
-def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear, max_step):
+def check_integrable(model, jac, t_span, steps_per_cycle=31, max_steps=MAX_STEPS, atol=1e-10):
+    """Refuse, with the numbers, an integration that would take millions of steps: a mode
+    so fast and so lightly damped that any integrator accurate to rtol must follow each of
+    its cycles over the span (a light arm on a very stiff joint spring). A fast mode that
+    decays quickly is no obstacle: the stiff methods (LSODA, BDF, Radau) step over it."""
+    lam = np.linalg.eigvals(np.asarray(jac, dtype=float))
+    lam = lam[np.isfinite(lam)]
+    if not lam.size:
+        return
+    span = float(t_span[1] - t_span[0])
+    steps = 0.0
+    worst = None
+    for z in lam:
+        if abs(z.imag) < 1e-12:
+            continue
+        decay = -z.real
+        # followed until it has decayed from O(0.1) to the absolute tolerance
+        alive = span if decay <= 0 else min(span, np.log(0.1 / atol) / decay)
+        cycles = abs(z.imag) / (2 * np.pi) * alive
+        if cycles * steps_per_cycle > steps:
+            steps, worst = cycles * steps_per_cycle, z
+    if steps > max_steps:
+        f = abs(worst.imag) / (2 * np.pi)
+        zeta = -worst.real / abs(worst)
+        slow = [abs(z) for z in lam if 1e-9 < abs(z) < 0.5 * abs(worst)]
+        ratio = f", {abs(worst) / min(slow):.3g} times the slowest" if slow else ""
+        raise InputError(
+            f"model '{model.name}': its fastest mode ({f:.4g} Hz, damping ratio {zeta:.2g}"
+            f"{ratio}) would need about {steps:.2g} integration steps over {span:g} s; "
+            "shorten the span, add joint damping to that mode, or "
+            "stiffen/lighten the model less (simulate(..., max_steps=None) runs it anyway)")
+
+
+def _lsoda_piece(fun, jac, a, b, x, t_eval, rtol, atol, max_step, samples=1001):
+    """LSODA from a to b through ``scipy.integrate.odeint`` (solve_ivp's LSODA keeps memory
+    from every call: 0.14 MB per 156-state integration in SciPy 1.17, measured; odeint's
+    stays flat). Output at ``t_eval`` or, without it, on ``samples`` uniform times."""
+    from scipy.integrate import odeint
+    te = np.linspace(a, b, samples) if t_eval is None else np.asarray(t_eval, dtype=float)
+    # a first output a rounding error after a (a breakpoint beside a sample) is a itself:
+    # LSODA refuses an output time that close to its start
+    starts_at_a = te.size and 0 <= te[0] - a <= 1e-9 * max(1.0, abs(b))
+    times = te if starts_at_a else np.concatenate([[a], te])
+    y, info = odeint(fun, x, times, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
+                     hmax=0.0 if not np.isfinite(max_step) else max_step, full_output=True,
+                     mxstep=50_000)
+    if info["message"] != "Integration successful.":
+        reached = times[max(int(np.count_nonzero(info["tcur"] > 0)), 1) - 1] if len(times) else a
+        raise InputError(f"integration failed near t = {reached:g} s: {info['message']}")
+    if times is not te:
+        y = y[1:]
+    return te, y.T, int(info["nfe"][-1]) if len(info["nfe"]) else 0
+
+
+def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear, max_step,
+              max_steps):
     from scipy.integrate import solve_ivp
     pv = model.param_vector(params)
     n = model.n
     if x0 is None:
         x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
     elif isinstance(x0, dict):
-        x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
+        # the equilibrium only fills coordinates x0 does not give (a model in free fall has
+        # none, and needs none when every coordinate is given)
+        given = all(c in x0 for c in model.coordinates)
+        x = np.concatenate([model.rest_position(pv) if given else model.equilibrium(pv),
+                            np.zeros(n)])
         for k, v in x0.items():
             if k in model.coordinates:
                 x[model.coordinates.index(k)] = v
@@ -530,6 +630,9 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
     else:
         fun = model.rhs_function(pv, inputs)
         kw = {"jac": model.jacobian_function(pv, inputs)} if stiff else {}
+    if max_steps:
+        jac0 = jac_lin if linear else model.jacobian(t_span[0], x, p=pv, inputs=inputs)
+        check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
     ts, ys, nfev = [], [], 0
     t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
     for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
@@ -539,13 +642,16 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
             te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
             if not last:  # also integrate to b to carry the state across the edge
                 te = np.append(te, b)
-        sol = solve_ivp(fun, (a, b), x, method=method, t_eval=te, rtol=rtol, atol=atol,
-                        max_step=max_step, **kw)
-        if not sol.success:
-            raise InputError(f"integration failed at t = {sol.t[-1]:g} s: {sol.message}")
-        nfev += sol.nfev
-        x = sol.y[:, -1].copy()
-        tt, yy = sol.t, sol.y
+        if method == "LSODA":
+            tt, yy, n_f = _lsoda_piece(fun, kw["jac"], a, b, x, te, rtol, atol, max_step)
+        else:
+            sol = solve_ivp(fun, (a, b), x, method=method, t_eval=te, rtol=rtol, atol=atol,
+                            max_step=max_step, **kw)
+            if not sol.success:
+                raise InputError(f"integration failed at t = {sol.t[-1]:g} s: {sol.message}")
+            tt, yy, n_f = sol.t, sol.y, sol.nfev
+        nfev += n_f
+        x = yy[:, -1].copy()
         if not last:
             tt, yy = tt[:-1], yy[:, :-1]
         ts.append(tt)

@@ -51,38 +51,154 @@ def _fail(source, message, column=None, line=None):
     return InputError(f"{where}: {message}")
 
 
-def read_measurement(path, model) -> Measurement:
-    """Read and check a measurement CSV against a compiled model's channels."""
-    path = Path(path)
-    src = str(path)
+def _open_text(path: Path, src: str):
+    """The measurement file as a text stream: a UTF-8 or UTF-16 byte-order mark is honoured,
+    UTF-16 without one is recognised by its NUL bytes, other text is read as UTF-8 and, if it
+    is not, as Latin-1 (the numbers are ASCII either way; only header names could differ)."""
+    import io
     try:
-        text = path.read_text()
+        fh = open(path, "rb")
     except OSError as exc:
         raise InputError(f"{src}: cannot read measurement file: {exc.strerror}") from None
-    rows = list(csv.reader(text.splitlines()))
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
-    if not rows:
-        raise _fail(src, "empty file; expected a header 't,<channel>,...' or 'f,<ch>.re,<ch>.im'")
-    header = [h.strip() for h in rows[0]]
+    head = fh.read(4096)
+    fh.seek(0)
+    if head.startswith(b"\xef\xbb\xbf"):
+        encoding = "utf-8-sig"
+    elif head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        encoding = "utf-16"
+    elif head.count(b"\0") > len(head) // 4:
+        encoding = "utf-16-le" if head[1:2] == b"\0" else "utf-16-be"
+    elif b"\0" in head:
+        fh.close()
+        raise InputError(f"{src}: not a text file (NUL bytes); expected a CSV in UTF-8")
+    else:
+        try:
+            head.decode("utf-8")
+            encoding = "utf-8"
+        except UnicodeDecodeError as exc:
+            # a multi-byte character cut by the 4096-byte window is still UTF-8
+            encoding = "utf-8" if exc.start >= len(head) - 3 else "latin-1"
+    return io.TextIOWrapper(fh, encoding=encoding, newline=""), encoding
+
+
+def _last_digit(cell: str) -> float:
+    """The value of one unit in the last printed digit of a number's text (0.0013 -> 1e-4)."""
+    text = cell.strip().lower()
+    mantissa, _, exponent = text.partition("e")
+    decimals = len(mantissa.partition(".")[2])
+    try:
+        return 10.0 ** (int(exponent or 0) - decimals)
+    except (ValueError, OverflowError):
+        return 0.0
+
+
+PROGRESS_BYTES = 16 << 20   # report progress every 16 MB of a large file
+
+
+def _read_table(path: Path, src: str, progress=None):
+    """(header, values array, unit of the first column's last printed digit).
+
+    Large files stream through NumPy's C parser in blocks (a 200 MB file in seconds, in about
+    the memory of its values); a file it cannot parse is read again line by line for an
+    error that names the line and the column."""
+    fh, encoding = _open_text(path, src)
+    size = path.stat().st_size
+    with fh:
+        try:
+            first = fh.readline()
+            while first and not first.strip():
+                first = fh.readline()
+        except UnicodeDecodeError:
+            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
+                             ) from None
+        if not first.strip():
+            raise _fail(src, "empty file; expected a header 't,<channel>,...' or "
+                             "'f,<ch>.re,<ch>.im'")
+        try:
+            header = [h.strip() for h in next(csv.reader([first]))]
+        except csv.Error as exc:
+            raise InputError(f"{src}: line 1: not a CSV header ({exc})") from None
+        sample, blocks, done = [], [], 0
+
+        def lines():
+            nonlocal done
+            count = 0
+            for line in fh:
+                if len(sample) < 2000:
+                    sample.append(line)
+                count += len(line)
+                if progress is not None and count - done >= PROGRESS_BYTES:
+                    done = count
+                    progress(min(count / max(size, 1), 1.0))
+                if line.strip():
+                    yield line
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")     # an empty body is reported below
+                arr = np.loadtxt(lines(), delimiter=",", dtype=float, ndmin=2, comments=None,
+                                 encoding=None)
+            if arr.size and arr.shape[1] != len(header):
+                raise ValueError("column count")
+            blocks = arr.reshape(-1, len(header))
+        except UnicodeDecodeError:
+            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
+                             ) from None
+        except ValueError:
+            blocks = None
+    if blocks is None:          # locate the problem exactly
+        fh, _ = _open_text(path, src)
+        try:
+            with fh:
+                rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+        except UnicodeDecodeError:
+            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
+                             ) from None
+        except csv.Error as exc:
+            raise InputError(f"{src}: not a CSV file ({exc})") from None
+        _check_rows(src, header, rows[1:])
+        raise _fail(src, "cannot read the numbers (unexpected format)")
+    if progress is not None:
+        progress(1.0)
+    try:
+        rows = [r for r in csv.reader(sample[:2000]) if r and any(c.strip() for c in r)]
+    except csv.Error:
+        rows = []
+    digit = max((_last_digit(r[0]) for r in rows if r), default=0.0)
+    return header, blocks, digit
+
+
+def _check_rows(src, header, rows):
+    """Raise the first problem of a table read line by line, with its line and column."""
+    for ln, row in enumerate(rows, start=2):
+        if len(row) != len(header):
+            raise _fail(src, f"expected {len(header)} values, got {len(row)}", line=ln)
+        for col, cell in zip(header, row):
+            cell = cell.strip()
+            if not cell:
+                raise _fail(src, "NaN or empty value", col, ln)
+            try:
+                float(cell)
+            except ValueError:
+                raise _fail(src, f"'{cell[:40]}' is not a number", col, ln) from None
+
+
+def read_measurement(path, model, progress=None) -> Measurement:
+    """Read and check a measurement CSV against a compiled model's channels.
+
+    ``progress``: optional callable taking the fraction read (0..1), called every 16 MB.
+    A time column printed with few decimals (a 3 kHz record at 7 decimals) is uniform when
+    its steps agree within that printed precision; it is then replaced by the exact grid."""
+    path = Path(path)
+    src = str(path)
+    if path.is_dir():
+        raise InputError(f"{src}: is a folder; expected a measurement CSV file")
+    header, arr, t_digit = _read_table(path, src, progress)
     if header[0] not in ("t", "f"):
-        raise _fail(src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0]}'",
+        raise _fail(src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0][:40]}'",
                     line=1)
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise _fail(src, "column appears twice", dup, 1)
-    data = []
-    for ln, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise _fail(src, f"expected {len(header)} values, got {len(row)}", line=ln)
-        vals = []
-        for col, cell in zip(header, row):
-            cell = cell.strip()
-            try:
-                vals.append(float(cell) if cell else np.nan)
-            except ValueError:
-                raise _fail(src, f"'{cell}' is not a number", col, ln) from None
-        data.append(vals)
-    arr = np.array(data, dtype=float).reshape(-1, len(header))
     if arr.shape[0] < MIN_SAMPLES:
         raise _fail(src, f"only {arr.shape[0]} samples; at least {MIN_SAMPLES} are needed")
     for j, col in enumerate(header):
@@ -98,10 +214,16 @@ def read_measurement(path, model) -> Measurement:
         raise _fail(src, f"'{header[0]}' must increase strictly (value {x[k + 1]:g} after "
                     f"{x[k]:g})", header[0], k + 3)
     kind = "time" if header[0] == "t" else "frequency"
-    if kind == "time" and np.max(np.abs(d - d.mean())) > 1e-6 * max(d.mean(), 1e-300) + 1e-12:
-        k = int(np.argmax(np.abs(d - d.mean())))
-        raise _fail(src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
-                    f"mean step {d.mean():g} s); resample to a uniform grid", "t", k + 3)
+    if kind == "time":
+        step = (x[-1] - x[0]) / (len(x) - 1)
+        # each printed time is rounded by up to half its last digit: steps differ by up to one
+        tol = 1e-6 * step + 1e-12 + min(1.01 * t_digit, 0.25 * step)
+        dev = np.abs(d - step)
+        if dev.max() > tol:
+            k = int(np.argmax(dev))
+            raise _fail(src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
+                        f"mean step {step:g} s); resample to a uniform grid", "t", k + 3)
+        x = x[0] + step * np.arange(len(x))
     known = channel_names(model)
     channels, inputs = {}, {}
     cols = header[1:]
@@ -687,6 +809,7 @@ class Comparison:
     dependence: dict
     model_name: str = ""
     source: str = ""
+    warnings: list = field(default_factory=list)   # e.g. a channel that looks like degrees
 
     @property
     def error(self) -> float:
@@ -695,13 +818,15 @@ class Comparison:
     def to_dict(self) -> dict:
         return {"model": self.model_name, "data": self.source, "kind": self.kind,
                 "error": self.error, "per_channel": self.per_channel,
-                "failures": self.failures, "bands": self.bands, "dependence": self.dependence}
+                "failures": self.failures, "bands": self.bands, "dependence": self.dependence,
+                "warnings": list(self.warnings)}
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1)
 
     def summary(self) -> str:
         lines = [f"{self.model_name} vs {Path(self.source).name}: mean NRMSE {self.error:.4f}"]
+        lines += [f"  warning: {w}" for w in self.warnings]
         for name, c in self.per_channel.items():
             lines.append(f"  {name}: NRMSE {c['error']:.4f} (rms data {c['rms_data']:.4g}, "
                          f"rms residual {c['rms_residual']:.4g})")
@@ -782,8 +907,37 @@ def compare(model, data, params=None, linear=None, windows=10) -> Comparison:
             bands += _band_errors(name, x, d, m)
             dep[name] = _dependence(win, x)
     failures.sort(key=lambda w: -w["error"])
+    hints = unit_hints(model, data, per, params, linear) if data.kind == "time" else []
+    for h in hints:
+        warnings.warn(h, stacklevel=2)
     return Comparison(data.kind, x, dict(data.channels), sim, per, failures, bands, dep,
-                      model.name, data.source)
+                      model.name, data.source, hints)
+
+
+DEGREE = 180.0 / np.pi
+
+
+def unit_hints(model, data, per_channel, params=None, linear=None) -> list:
+    """Sentences for angle channels that fit far better read as degrees: each angle channel
+    the model misses (NRMSE > 0.3) is compared once more with its samples times pi/180; when
+    that error is under a third of the first, the record was most likely written in degrees."""
+    out = []
+    for name, d in data.channels.items():
+        first = per_channel.get(name, {}).get("error", 0.0)
+        if name not in model.coordinates or not _is_angle(model, name) or not first > 0.3:
+            continue
+        scaled = Measurement(data.kind, data.x, {**data.channels, name: d / DEGREE},
+                             data.inputs, data.source)
+        try:
+            sim, _ = simulate_channels(model, scaled, params, linear)
+        except InputError:
+            continue
+        second = nrmse(sim[name], scaled.channels[name])
+        if second < first / 3:
+            out.append(f"channel '{name}' looks recorded in degrees: its error is {first:.3g} "
+                       f"read as rad and {second:.3g} read as degrees (angles are rad: multiply "
+                       "by pi/180)")
+    return out
 
 
 def _band_errors(name, t, d, m):

@@ -135,3 +135,23 @@ def test_point_trajectory_kinematics(name, body, point):
                                    atol=1e-12)
         one = model.body_point(body, point, q[k], u[k], qdd[k], tk, inputs=still)
         np.testing.assert_allclose(one["acceleration"], s["acceleration"][k], rtol=1e-14)
+
+
+def test_memory_stays_flat_over_many_simulations():
+    """SciPy's solve_ivp LSODA keeps about 0.2 MB per call of the 78-DOF human (measured):
+    simulate's LSODA goes through odeint instead."""
+    import gc
+    model = kanegen.load("human13")
+    t = np.linspace(0, 0.02, 5)
+
+    def rss_mb():
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * 4096 / 1e6
+    for _ in range(10):
+        kanegen.simulate(model, (0, 0.02), t_eval=t)
+    gc.collect()
+    before = rss_mb()
+    for _ in range(60):
+        kanegen.simulate(model, (0, 0.02), t_eval=t)
+    gc.collect()
+    assert rss_mb() - before < 2.0      # solve_ivp's LSODA: about 12 MB

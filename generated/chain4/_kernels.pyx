@@ -257,6 +257,10 @@ METADATA = {
     ]
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "9199ae4056b795027b4cc375898cceffe3830bd919eafd079e81b0855ad99c15"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

@@ -163,6 +163,10 @@ METADATA = {
     ]
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "d83947cd8e23062d3cd2fa6418306c565ea4e3b8c4e3731ed7926d439b3fc8e2"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

@@ -1021,6 +1021,10 @@ METADATA = {
     ]
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "6c36713d4ddb3ed3771cc02e066d70262f39714bd63655c65164cce50ede566b"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

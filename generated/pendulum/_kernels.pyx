@@ -131,6 +131,10 @@ METADATA = {
     ]
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "b83315d148d860cd513c279415ac73f9bb4fda047e08d6253c6d8b6ec2f7e166"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

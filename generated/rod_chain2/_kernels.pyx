@@ -382,6 +382,10 @@ METADATA = {
     }
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "6a1e09a2be698ad16e158757acdeb1431900273e421f63f6926ea22adbceb2d3"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

@@ -511,6 +511,10 @@ METADATA = {
     }
 }
 
+# sha256 of this model's generated sources as they were compiled (this line blanked): lets
+# kanegen tell a stale extension from its sources (kanegen.codegen.sources_hash)
+SOURCES_SHA256 = "0d660e6176f4b33cddafdd51336dfd24081e25103709ca71f5e4e22a8fbdc50f"
+
 N_COORDINATES = KG_NQ
 N_INPUTS = KG_NIN
 

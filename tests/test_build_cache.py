@@ -1,0 +1,175 @@
+"""The build cache under concurrency, interruption and damage, and the bundled models'
+extensions checked against their sources."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import warnings
+from pathlib import Path
+
+import pytest
+
+import kanegen
+from kanegen.build import build_folder, import_extension
+from kanegen.codegen import generate, sources_hash
+from kanegen.errors import BuildError, ModelError
+from kanegen.model import read_model
+
+ONE_DOF = """name = "spring_mass"
+[parameters]
+m = 1.0
+k = {stiffness}
+[[body]]
+name = "cart"
+parent = "ground"
+joint = "prismatic"
+axis = "x"
+mass = "m"
+dof = {{ cart_tx = {{ stiffness = "k" }} }}
+"""
+
+# counts compilations into a file, then builds: run in separate processes
+BUILDER = textwrap.dedent("""
+    import sys, kanegen.build as b
+    original = b._compile
+    def counted(*a):
+        with open(sys.argv[2], "a") as fh:
+            fh.write("compile\\n")
+        return original(*a)
+    b._compile = counted
+    print(b.build_folder(sys.argv[1]))
+""")
+
+
+def _folder(tmp_path, stiffness):
+    path = tmp_path / f"m{stiffness}.toml"
+    path.write_text(ONE_DOF.format(stiffness=stiffness))
+    return generate(read_model(path), tmp_path / f"gen{stiffness}")
+
+
+def _spawn(folder, counter, cache):
+    env = dict(os.environ, KANEGEN_CACHE=str(cache))
+    return subprocess.Popen([sys.executable, "-c", BUILDER, str(folder), str(counter)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_two_processes_building_one_model_compile_it_once(tmp_path):
+    folder, counter, cache = _folder(tmp_path, 101.0), tmp_path / "count", tmp_path / "cache"
+    procs = [_spawn(folder, counter, cache) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    assert outs[0][0] == outs[1][0]                       # the same extension
+    assert counter.read_text().count("compile") == 1
+    assert not list(cache.glob(".*.tmp*"))                # nothing half-written left
+
+
+def test_killed_build_leaves_no_entry_and_rebuilds(tmp_path, monkeypatch):
+    folder, counter, cache = _folder(tmp_path, 102.0), tmp_path / "count", tmp_path / "cache"
+    proc = _spawn(folder, counter, cache)
+    deadline = time.time() + 120
+    while not list(cache.glob(".*.tmp*/kg_build_setup.py")) and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)                                       # inside the compiler now
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    entries = [p for p in cache.iterdir() if p.is_dir() and not p.name.startswith(".")]
+    assert entries == []                                  # never published
+    monkeypatch.setenv("KANEGEN_CACHE", str(cache))
+    so = build_folder(folder)
+    assert so.is_file() and not list(cache.glob(".*.tmp*"))
+    from kanegen.runtime import CompiledModel
+    model = CompiledModel(import_extension(so, "spring_mass"))
+    assert model.param_vector()[1] == 102.0
+
+
+def test_corrupted_extension_is_detected_and_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
+    folder = _folder(tmp_path, 103.0)
+    so = build_folder(folder)
+    size = so.stat().st_size
+    with open(so, "r+b") as fh:                            # truncated: would crash on import
+        fh.truncate(size // 3)
+    assert build_folder(folder) == so and so.stat().st_size == size
+    manifest = json.loads((so.parent / "kg_build.json").read_text())
+    assert manifest["model"] == "spring_mass"
+    with pytest.raises(BuildError, match="is model 'spring_mass', not 'other'"):
+        import_extension(so, "other")
+
+
+def test_unwritable_cache_is_one_clear_error(tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    monkeypatch.setenv("KANEGEN_CACHE", str(blocker / "cache"))
+    with pytest.raises(BuildError) as info:
+        build_folder(_folder(tmp_path, 104.0))
+    assert "KANEGEN_CACHE" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_empty_cache_variable_means_the_default(monkeypatch):
+    monkeypatch.setenv("KANEGEN_CACHE", "")
+    assert kanegen.build.cache_root() == Path.home() / ".cache" / "kanegen"
+
+
+@pytest.mark.parametrize("name", kanegen.build.bundled_names())
+def test_installed_bundled_extensions_match_their_sources(name):
+    import importlib
+    mod = importlib.import_module(f"kanegen.generated.{name}")
+    assert mod._kernels.SOURCES_SHA256 == sources_hash(Path(mod.__file__).parent)
+
+
+def test_stale_bundled_extension_is_never_used(monkeypatch):
+    """Sources regenerated after the install: load() builds the current sources instead."""
+    import kanegen.codegen
+    monkeypatch.setattr(kanegen.codegen, "sources_hash", lambda folder: "regenerated")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = kanegen.load("pendulum")
+    assert any("changed since" in str(w.message) for w in caught)
+    import kanegen.generated.pendulum as installed
+    assert model.kernels is not installed._kernels and model.coordinates == ["bob_ry"]
+
+
+def test_generate_refuses_folders_it_did_not_write(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(ONE_DOF.format(stiffness=1.0))
+    mine = tmp_path / "out" / "spring_mass"
+    mine.mkdir(parents=True)
+    (mine / "notes.txt").write_text("my notes")
+    with pytest.raises(ModelError, match="not written by kanegen"):
+        generate(read_model(path), tmp_path / "out")
+    assert (mine / "notes.txt").read_text() == "my notes"
+
+
+def test_a_user_file_named_like_a_bundled_model_cannot_overwrite_it(tmp_path):
+    import kanegen.generated as gen
+    text = (Path(kanegen.__file__).parent / "models" / "pendulum.toml").read_text()
+    user = tmp_path / "pendulum.toml"
+    user.write_text(text.replace("value = 9.81", "value = 1.62"))
+    installed = Path(gen.__path__[0])
+    before = (installed / "pendulum" / "_kernels.pyx").read_text()
+    with pytest.raises(ModelError, match="installed bundled model 'pendulum'"):
+        generate(read_model(user), installed)
+    assert (installed / "pendulum" / "_kernels.pyx").read_text() == before
+
+
+def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(ONE_DOF.format(stiffness=105.0))
+    cache = tmp_path / "cache"
+    env = dict(os.environ, KANEGEN_CACHE=str(cache))
+    proc = subprocess.Popen([sys.executable, "-m", "kanegen", "build", str(path)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not list(cache.glob(".*.tmp*/kg_build_setup.py")) and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted" in err and "Traceback" not in err
+    assert not list(cache.glob(".*.tmp*"))
+    assert [p for p in cache.iterdir() if p.is_dir() and not p.name.startswith(".")] in (
+        [], [cache / "generated"])

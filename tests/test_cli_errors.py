@@ -1,0 +1,130 @@
+"""Every subcommand, given bad arguments, says so in one line and exits non-zero: no
+traceback, no hang, no NaN printed as a result."""
+import json
+
+import pytest
+
+from kanegen.cli import main
+
+HOSTILE_MODEL = """name = "hostile"
+[parameters]
+m = 1.0
+[[body]]
+name = "arm"
+parent = "ground"
+joint = "revolute"
+mass = "m + 0*__import__('os').system('touch PWNED')"
+"""
+
+
+def run(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:         # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "hostile.toml").write_text(HOSTILE_MODEL)
+    (tmp_path / "model.toml").write_text("name = 'x'\n")
+    (tmp_path / "data.csv").write_text("t,bob_ry\n0,0\n")
+    (tmp_path / "plain.txt").write_text("mine")
+    (tmp_path / "plain.png").write_text("mine")
+    return tmp_path
+
+
+BAD = [
+    "simulate pendulum --t 0 nan", "simulate pendulum --t 5 0", "simulate pendulum --t 0 inf",
+    "simulate pendulum --samples 0", "simulate pendulum --samples -3",
+    "simulate pendulum --x0 theta1", "simulate pendulum --x0 bob_ry=abc",
+    "simulate pendulum --x0 theta1=0.1", "simulate pendulum --method FOO",
+    "simulate pendulum --param m=-1", "simulate pendulum --param m=0",
+    "simulate pendulum --param mass=1", "simulate pendulum --param m=nan",
+    "simulate pendulum --param =1", "simulate pendulum --csv {d}/model.toml",
+    "simulate pendulum --plot {d}/data.csv", "simulate pendulum --plot {d}/plain.png",
+    "simulate pendulum --csv {d}/data.csv/x.csv", "simulate pendulum --csv ''",
+    "frf pendulum --input force:bob:x --output bob_ry --f 1:nan:5",
+    "frf pendulum --input force:bob:x --output bob_ry --f 5:1:10",
+    "frf pendulum --input force:bob:x --output bob_ry --f 1:2:x",
+    "frf pendulum --input force:bob:x --output bob_ry --f 0:1:1",
+    "frf pendulum --input force:bob:x --output bob_ry --param m=0",
+    "frf pendulum --input nothing --output bob_ry",
+    "modes pendulum --count 0", "modes pendulum --param l=nan", "modes pendulum --param m=0",
+    "generate pendulum --out ''", "generate pendulum --out {d}/plain.txt",
+    "generate no_such_model", "generate {d}/hostile.toml --out {d}/gen",
+    "build no_such_model", "build {d}/model.toml",
+    "info {d}/hostile.toml", "info {d}/no_such.toml", "info",
+    "compare pendulum {d}/no_such.csv", "compare pendulum {d}/data.csv",
+    "compare pendulum {d}/plain.txt", "compare pendulum {d}/data.csv --param m=-1",
+    "diagnose pendulum {d}/data.csv --candidates nonsense",
+    "diagnose pendulum {d}/data.csv --report {d}/r",
+    "add-effect pendulum not_an_effect --no-build", "add-effect pendulum gravity --param g=nan",
+    "check no_such_model",
+    "reduce pendulum --input force:bob:x --output bob_ry --order 2 --f 1:0:3",
+    "reduce pendulum --input force:bob:x --output bob_ry --order 2 --match a,b",
+    "reduce pendulum --input force:bob:x --output bob_ry --order 2 --vary m=-1",
+    "no_such_command", "simulate",
+]
+
+
+@pytest.mark.parametrize("command", BAD)
+def test_bad_arguments_give_one_line(command, files, capsys, monkeypatch):
+    import shlex
+    monkeypatch.chdir(files)
+    code, out, err = run(shlex.split(command.replace("{d}", str(files))), capsys)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code not in (0, None), (command, out, err)
+    assert len(lines) == 1 and "Traceback" not in err, (command, err)
+    assert "error:" in lines[0] and "internal error" not in lines[0], (command, err)
+    assert not (files / "PWNED").exists()
+    assert (files / "plain.txt").read_text() == (files / "plain.png").read_text() == "mine"
+
+
+def test_json_never_holds_nan():
+    from kanegen.cli_common import to_json
+    text = to_json({"a": float("nan"), "b": [1.0, float("inf")], "c": 1j})
+    data = json.loads(text)
+    assert data["a"] is None and data["b"] == [1.0, None] and data["c"] == [0.0, 1.0]
+    assert any("a: nan" in n for n in data["nulls"])
+
+
+def test_full_initial_state_needs_no_equilibrium(tmp_path, capsys, build_model):
+    """A body in free fall has no static equilibrium; with every coordinate given it still
+    simulates."""
+    from kanegen.runtime import simulate
+    model = build_model("""name = "falling"
+effects = ["large_motion", "gravity"]
+gravity = [0, 0, -9.81]
+[parameters]
+m = 1.0
+[[body]]
+name = "stone"
+parent = "ground"
+joint = "prismatic"
+axis = "z"
+mass = "m"
+""", "falling")
+    res = simulate(model, (0, 1), x0={"stone_tz": 0.0}, t_eval=[0, 1])
+    assert abs(res.q[-1, 0] + 9.81 / 2) < 1e-6     # closed form: z = -g t^2 / 2
+
+
+def test_a_stiff_undamped_mode_is_refused_with_its_numbers():
+    """A light arm on a very stiff spring (158 kHz, damping ratio 5e-5): millions of steps
+    over 5 s, refused up front; the same mode with damping that kills it quickly runs."""
+    import numpy as np
+
+    from kanegen.errors import InputError
+    from kanegen.runtime import check_integrable
+
+    class Named:
+        name = "stiff_arm"
+
+    w, zeta = 2 * np.pi * 158e3, 5e-5
+    jac = np.array([[0, 1], [-w ** 2, -2 * zeta * w]])
+    with pytest.raises(InputError, match=r"1\.58e\+05 Hz, damping ratio 5e-05.*steps over 5 s"):
+        check_integrable(Named(), jac, (0, 5))
+    check_integrable(Named(), np.array([[0, 1], [-w ** 2, -2 * 0.2 * w]]), (0, 5))
+    check_integrable(Named(), jac, (0, 1e-3))

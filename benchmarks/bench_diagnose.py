@@ -96,8 +96,7 @@ def spine_case(folder, kind="trunk_chain"):
     viscous_damping: its joint laws in full, linearised kinematics)."""
     import kanegen
     from kanegen.diagnose import diagnose
-    from kanegen.models.human import (ACCELEROMETERS, seat_sweep, stiff_lumbar,
-                                      trunk_accelerometers)
+    from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
     from kanegen.validation import synthetic_measurement
     trunk = trunk_accelerometers(kind)
     name = "human13_trunk_chain" if kind == "trunk_chain" else "human13"

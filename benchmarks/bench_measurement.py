@@ -44,6 +44,7 @@ print(json.dumps({"wall": time.perf_counter() - w0, "cpu": time.process_time() -
 
 def write_record(path: Path, megabytes: float):
     import numpy as np
+
     import kanegen
     model = kanegen.load("chain4")
     cols = model.coordinates

@@ -203,6 +203,7 @@ def time_kanegen(model, q, u, cfg):
 # ---------------------------------------------------------------------------------------------
 def lambdify_reference(desc):
     import sympy as sp
+
     from kanegen.reference import kanes_method
     M, F, qs, us, params, ts, inputs = kanes_method(desc)
     fM = sp.lambdify([qs, params, ts], M, "numpy")

@@ -25,9 +25,18 @@ import warnings
 import numpy as np
 
 import kanegen
-from kanegen.reduction import (balanced_truncation, closed_loop_poles, frequency_error,
-                               gain_margin, modal_truncation, reduce_cf, reduce_cf_search,
-                               robustness, transfer_function, _crossover_grid)
+from kanegen.reduction import (
+    _crossover_grid,
+    balanced_truncation,
+    closed_loop_poles,
+    frequency_error,
+    gain_margin,
+    modal_truncation,
+    reduce_cf,
+    reduce_cf_search,
+    robustness,
+    transfer_function,
+)
 
 BAND = np.linspace(0.5, 20.0, 400)
 

@@ -13,15 +13,14 @@ the -O1 pragma that headers above 200 kB carry.
 import argparse
 import tempfile
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from kanegen import flexibility as fx
-import timeit
-
 from kanegen import codegen
+from kanegen import flexibility as fx
 from kanegen.build import build_folder, import_extension
 from kanegen.codegen import generate
 from kanegen.kane import derive

@@ -19,7 +19,6 @@ from kanegen.diagnose import apply_candidate, write_report
 from kanegen.models import turntable
 
 
-
 def main():
     out = Path("out/diagnose_turntable")
     out.mkdir(parents=True, exist_ok=True)

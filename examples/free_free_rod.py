@@ -25,9 +25,14 @@ from scipy.optimize import brentq  # noqa: E402
 
 import kanegen  # noqa: E402
 from kanegen.model import to_toml  # noqa: E402
-from kanegen.models.beams import (beam_frequencies, circular_section,  # noqa: E402
-                                  finite_segment_beam, scale_beam_stiffness,
-                                  similar_beam_parameters, similarity_frequency_factor)
+from kanegen.models.beams import (  # noqa: E402
+    beam_frequencies,
+    circular_section,
+    finite_segment_beam,
+    scale_beam_stiffness,
+    similar_beam_parameters,
+    similarity_frequency_factor,
+)
 from kanegen.updating import update_parameters  # noqa: E402
 
 SEGMENTS = (5, 10, 20, 40)

@@ -13,13 +13,29 @@ from .model import Model, read_model  # noqa: E402
 
 def load(name_or_path, **kwargs):
     """A compiled model: bundled name ('double_pendulum'), a model TOML file, or a generated
-    folder. Builds (with a cache keyed on the generated code) when needed."""
+    folder. Builds (with a cache keyed on the generated code) when needed.
+
+    >>> model = load("pendulum")
+    >>> model.coordinates, model.parameters           # parameter defaults in SI units
+    (['bob_ry'], {'m': 1.0, 'l': 1.0, 'g': 9.81})
+    >>> model.mass_matrix([0.0])          # m l^2 (kg m^2)
+    array([[1.]])
+    """
     from .build import load as _load
     return _load(name_or_path, **kwargs)
 
 
 def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kwargs):
-    """Integrate a compiled model; see :func:`kanegen.runtime.simulate`."""
+    """Integrate a compiled model; see :func:`kanegen.runtime.simulate`.
+
+    A pendulum (l = 1 m) released from 0.1 rad swings as 0.1 cos(sqrt(g/l) t) to within its
+    small amplitude correction:
+
+    >>> import numpy as np
+    >>> res = simulate(load("pendulum"), (0, 1), x0={"bob_ry": 0.1}, t_eval=np.linspace(0, 1, 11))
+    >>> bool(abs(res["bob_ry"][-1] - 0.1 * np.cos(np.sqrt(9.81))) < 1e-4)
+    True
+    """
     from .runtime import simulate as _simulate
     return _simulate(model, t_span, x0=x0, params=params, t_eval=t_eval, inputs=inputs, **kwargs)
 

@@ -252,7 +252,16 @@ class FrequencyResponse:
 
 def frf(model, freqs_hz, input, output, lin: LinearModel | None = None, p=None, q0=None):
     """Frequency response between an input and an output of a compiled model (see module
-    docstring for the specs). Uses one complex solve of (K - w^2 M + i w C) per frequency."""
+    docstring for the specs). Uses one complex solve of (K - w^2 M + i w C) per frequency.
+
+    A horizontal force on the pendulum's bob (1 m below the pivot) turns it by -1/(m g)
+    rad/N statically:
+
+    >>> import kanegen
+    >>> h = frf(kanegen.load("pendulum"), [0.0, 0.3], "force:bob@0,0,-1:x", "bob_ry")
+    >>> print(f"{h.response[0].real:.5f} rad/N")
+    -0.10194 rad/N
+    """
     lin = lin or model.linearize(q0=q0, p=p)
     ground_dir = _ground_direction(model, lin)
     inp = resolve_input(model, lin, input, p)

@@ -29,8 +29,20 @@ from . import __version__
 from .errors import BuildError, ModelError
 
 # No -ffast-math: it changes results (a trap Pinocchio users hit).
-EXTRA_COMPILE_ARGS = ["-O2", "-Wno-unused-variable", "-Wno-unused-function",
-                      "-Wno-unused-but-set-variable"]
+WARNING_ARGS = ["-Wno-unused-variable", "-Wno-unused-function", "-Wno-unused-but-set-variable"]
+EXTRA_COMPILE_ARGS = ["-O2"] + WARNING_ARGS
+OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
+
+
+def compile_args() -> list:
+    """The C compiler flags of on-demand builds: -O2, or the level in ``$KANEGEN_OPT``
+    (-O0 .. -O3, -Os). The test suite builds at -O0 (gcc several times faster; without
+    -ffast-math and FMA contraction the numbers are the same); the level is part of the
+    cache key."""
+    level = os.environ.get("KANEGEN_OPT", "").strip() or "-O2"
+    if level not in OPT_LEVELS:
+        raise BuildError(f"KANEGEN_OPT must be one of {', '.join(OPT_LEVELS)}, got {level!r}")
+    return [level] + WARNING_ARGS
 
 
 def cache_root() -> Path:
@@ -59,7 +71,7 @@ def extension_suffix() -> str:
 def _setup_script(name: str) -> str:
     from .codegen import load_template
     return load_template("build_setup.py.tmpl").replace("${name}", name).replace(
-        "${compile_args}", repr(EXTRA_COMPILE_ARGS))
+        "${compile_args}", repr(compile_args()))
 
 
 MANIFEST = "kg_build.json"
@@ -99,6 +111,9 @@ def build_folder(folder, quiet=True) -> Path:
         raise ModelError("not a generated model folder (no _kernels.pyx)", str(folder))
     name = folder.name
     code = code_hash(folder)
+    args = compile_args()
+    if args != EXTRA_COMPILE_ARGS:    # another optimisation level is another build
+        code = hashlib.sha256((code + " ".join(args)).encode()).hexdigest()
     target = cache_root() / f"{name}-{code[:20]}"
     so = target / f"_kernels{extension_suffix()}"
     if _entry_ok(target, so, code):

@@ -8,9 +8,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .cli_common import (ArgumentParser, assignments, frequencies, initial_state,
-                         measurement_with_progress, output_file, sample_count, time_span,
-                         to_json)
+from .cli_common import (
+    ArgumentParser,
+    assignments,
+    frequencies,
+    initial_state,
+    measurement_with_progress,
+    output_file,
+    sample_count,
+    time_span,
+    to_json,
+)
 from .errors import KanegenError
 
 
@@ -41,6 +49,7 @@ def _out_folder(value, default):
 
 def cmd_generate(args):
     import time
+
     from .codegen import generate
     from .model import read_model
     path = _model_arg(args.model)
@@ -100,6 +109,7 @@ def _parse_params(items, model=None):
 
 def cmd_simulate(args):
     import numpy as np
+
     from .runtime import simulate
     t0, t1 = time_span(args.t)
     samples = sample_count(args.samples)

@@ -82,8 +82,15 @@ def cmd_reduce(args):
 
     from .analysis import FrequencyResponse, plot_frf
     from .cli import _load, _parse_params
-    from .reduction import (balanced_truncation, frequency_error, modal_truncation,
-                            reduce_cf, reduce_cf_search, robustness, transfer_function)
+    from .reduction import (
+        balanced_truncation,
+        frequency_error,
+        modal_truncation,
+        reduce_cf,
+        reduce_cf_search,
+        robustness,
+        transfer_function,
+    )
     f = frequencies(args.f)
     model = _load(args.model)
     params = _parse_params(args.param, model)

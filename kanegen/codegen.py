@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 from pathlib import Path
 from string import Template
@@ -30,10 +29,10 @@ from sympy.printing.c import C99CodePrinter
 
 from . import __version__
 from .elastic import RodEquations, rod_metadata
+from .errors import ModelError
 from .expressions import c_comment, docstring_text, safe_file_label
 from .kane import FORCE_KINDS, KaneEquations, derive
 from .kinematics import coordinate_symbols
-from .errors import ModelError
 from .model import ModelDescription
 
 TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h",

@@ -338,6 +338,7 @@ def noise_level(data) -> float:
 def _uncertain_default(model, data_dict):
     """Parameters of joint springs and dampers of the original model (the usual suspects)."""
     import sympy as sp
+
     from .model import model_from_dict
     desc = model_from_dict(copy.deepcopy(data_dict))
     names = set()

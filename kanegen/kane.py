@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .kinematics import JointKinematics, coordinate_symbols, model_kinematics
+from .kinematics import coordinate_symbols, model_kinematics
 from .model import ModelDescription
 from .topology import Topology, build_topology
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,9 +20,17 @@ from pathlib import Path
 import sympy as sp
 
 from .errors import ModelError, did_you_mean
-from .expressions import (IDENTIFIER, MAX_MAGNITUDE, ExpressionError, UnknownName, _show,
-                          name_problem, numeric_value, parse_expression, text_problem,
-                          unit_problem)
+from .expressions import (
+    MAX_MAGNITUDE,
+    ExpressionError,
+    UnknownName,
+    _show,
+    name_problem,
+    numeric_value,
+    parse_expression,
+    text_problem,
+    unit_problem,
+)
 
 GROUND = "ground"
 AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
@@ -932,8 +939,8 @@ class Model:
     """Python API equivalent to a model file.
 
     >>> m = Model("pendulum", parameters={"m": 1.0, "l": 1.0, "g": 9.81}, gravity=[0, 0, "-g"])
-    >>> m.add_body("bob", parent="ground", joint="revolute", axis="y", mass="m",
-    ...            mass_centre=[0, 0, "-l"])
+    >>> _ = m.add_body("bob", parent="ground", joint="revolute", axis="y", mass="m",
+    ...                mass_centre=[0, 0, "-l"])
     >>> desc = m.describe()
     >>> desc.coordinates
     ['bob_ry']

@@ -14,7 +14,6 @@ import numpy as np
 from .errors import InputError, did_you_mean
 
 
-
 class CompiledModel:
     """A compiled kanegen model.
 
@@ -248,6 +247,13 @@ class CompiledModel:
 
         K = -dF/dq, C = -dF/du, B = dF/dw (w the input channels), all exact (complex step).
         q0 defaults to the static equilibrium (:meth:`equilibrium`).
+
+        >>> import kanegen
+        >>> lin = kanegen.load("pendulum").linearize()
+        >>> lin.K, lin.M                      # m g l (N m/rad), m l^2 (kg m^2)
+        (array([[9.81]]), array([[1.]]))
+        >>> print(f"{lin.undamped_modes()[0][0]:.4f} Hz")   # sqrt(g/l) / (2 pi)
+        0.4985 Hz
         """
         from .linear import LinearModel
         pv = self.param_vector(p)

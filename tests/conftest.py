@@ -6,6 +6,10 @@ import pytest
 
 # Keep user-model builds of the test run out of the user's cache, shared across the session.
 os.environ.setdefault("KANEGEN_CACHE", tempfile.mkdtemp(prefix="kanegen-test-cache-"))
+# Test builds at -O0: gcc takes half the time, and without -ffast-math or FMA contraction the
+# kernels compute the same bits (checked on chain4: M, rhs and Jacobian). CI reruns the
+# numerical-agreement tests at -O2 (KANEGEN_OPT=-O2).
+os.environ.setdefault("KANEGEN_OPT", "-O0")
 
 REPO = Path(__file__).resolve().parent.parent
 MODELS = REPO / "kanegen" / "models"

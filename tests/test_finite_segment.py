@@ -14,9 +14,16 @@ from scipy.optimize import brentq
 
 from kanegen.linear import LinearModel
 from kanegen.model import to_toml
-from kanegen.models.beams import (beam_frequencies, beam_linearize, circular_section,
-                                  finite_segment_beam, point_jacobians, scale_beam_stiffness,
-                                  similar_beam_parameters, similarity_frequency_factor)
+from kanegen.models.beams import (
+    beam_frequencies,
+    beam_linearize,
+    circular_section,
+    finite_segment_beam,
+    point_jacobians,
+    scale_beam_stiffness,
+    similar_beam_parameters,
+    similarity_frequency_factor,
+)
 from kanegen.updating import update_parameters
 
 # the seed's rod, read so that it reproduces Table 3's analytical column (reference README)

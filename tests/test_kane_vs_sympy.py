@@ -130,6 +130,7 @@ def test_bundled_models_match_kanes_method(name, repo):
 def _write(desc, builder):
     import tempfile
     from pathlib import Path
+
     from kanegen.model import to_toml
     path = Path(tempfile.mkdtemp()) / f"{desc.name}.toml"
     path.write_text(to_toml(builder.to_dict()))

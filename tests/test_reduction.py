@@ -16,10 +16,22 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from kanegen.reduction import (ReductionError, TransferFunction, _back_substitute, _series_div,
-                               balanced_truncation, cauer_routh, cauer_series, frequency_error,
-                               gain_margin, modal_truncation, reduce_cf, reduce_cf_search, robustness,
-                               transfer_function)
+from kanegen.reduction import (
+    ReductionError,
+    TransferFunction,
+    _back_substitute,
+    _series_div,
+    balanced_truncation,
+    cauer_routh,
+    cauer_series,
+    frequency_error,
+    gain_margin,
+    modal_truncation,
+    reduce_cf,
+    reduce_cf_search,
+    robustness,
+    transfer_function,
+)
 
 N_MASS, M_VAL, K_VAL = 5, 1.5, 900.0
 CHAIN = """

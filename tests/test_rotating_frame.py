@@ -9,7 +9,6 @@ small-oscillation frequencies split to sqrt(k/m) +- W (rotating frame).
 import numpy as np
 import pytest
 
-import kanegen
 from kanegen.models import turntable as turntable_text
 
 TURNTABLE = turntable_text(spin_rate=3.0)

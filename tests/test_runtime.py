@@ -64,10 +64,11 @@ def test_stiff_integrator_with_exact_jacobian():
 
 
 def test_build_cache_is_keyed_on_generated_code(tmp_path):
+    from test_closed_form import SPRING_MASS
+
     from kanegen.build import build_folder
     from kanegen.codegen import generate
     from kanegen.model import read_model
-    from test_closed_form import SPRING_MASS
     path = tmp_path / "two_mass.toml"
     path.write_text(SPRING_MASS)
     so1 = build_folder(generate(read_model(path), tmp_path / "gen"))
@@ -80,10 +81,11 @@ def test_build_cache_is_keyed_on_generated_code(tmp_path):
 
 
 def test_compiler_error_is_shown(tmp_path):
+    from test_closed_form import SPRING_MASS
+
     from kanegen.build import build_folder
     from kanegen.codegen import generate
     from kanegen.model import read_model
-    from test_closed_form import SPRING_MASS
     path = tmp_path / "broken.toml"
     path.write_text(SPRING_MASS.replace('"two_mass"', '"broken"'))
     folder = generate(read_model(path), tmp_path / "gen")

@@ -531,23 +531,41 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
                             info)
 
 
-MAX_STEPS = 20000   # explicit steps in one sample interval before the system counts as stiff
+MAX_STEPS = 3000    # explicit steps in one sample interval before the system counts as stiff
+DOPRI_CHUNK = 32    # samples handed to the C integrator a call
+# rhs evaluations a sample (7 a step) beyond which a trial counts as stiff: the implicit method
+# (LSODA) is then the faster one (the double pendulum of tests/test_diagnose.py: 17 a sample
+# on average over the fits of one diagnosis)
+STIFF_EVALUATIONS_PER_SAMPLE = 2000
 
 
 def _dopri(model, grid, x, pv, w, flags, rtol, atol, bound2, info):
-    """States on ``grid`` by the generated C integrator; None when it meets a stiff system."""
+    """States on ``grid`` by the generated C integrator; None when it meets a stiff system.
+
+    The grid goes to C a chunk of samples at a time, so that a stiff trial (a fit trying a
+    huge damper: 73 million evaluations, 32 s for one 800-sample record of a double pendulum)
+    is recognised within one chunk, by its evaluations a sample, and handed to the implicit
+    method instead of being stepped through explicitly."""
     y = np.empty((len(grid), 2 * model.n))
-    status, t_reached, evals = model.kernels.integrate(
-        np.ascontiguousarray(grid), np.ascontiguousarray(x, dtype=float), pv, w, flags, rtol,
-        atol, 0.0, MAX_STEPS, bound2, y)
-    info["rhs_evaluations"] += int(evals)
-    if status == 0:
-        return y
-    if status == 3:
-        raise _Diverged(f"integration of model '{model.name}' diverged near t = "
-                        f"{t_reached:g} s")
-    info["t_stiff"] = t_reached
-    return None
+    y[0] = x
+    start = 0
+    while start < len(grid) - 1:
+        end = min(start + DOPRI_CHUNK, len(grid) - 1)
+        wc = None if w is None else np.ascontiguousarray(w[start:end + 1])
+        part = np.empty((end - start + 1, 2 * model.n))
+        status, t_reached, evals = model.kernels.integrate(
+            np.ascontiguousarray(grid[start:end + 1]), np.ascontiguousarray(y[start]), pv, wc,
+            flags, rtol, atol, 0.0, MAX_STEPS, bound2, part)
+        info["rhs_evaluations"] += int(evals)
+        if status == 3:
+            raise _Diverged(f"integration of model '{model.name}' diverged near t = "
+                            f"{t_reached:g} s")
+        if status != 0 or evals > STIFF_EVALUATIONS_PER_SAMPLE * (end - start):
+            info["t_stiff"] = t_reached if status != 0 else float(grid[start])
+            return None
+        y[start + 1:end + 1] = part[1:]
+        start = end
+    return y
 
 
 def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):

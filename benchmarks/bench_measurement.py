@@ -89,7 +89,7 @@ def main():
               f"{'cpu/MB vs baseline':>19}")
         print(f"{'line-by-line':<14} {base_mb:>7.1f} {base['rows']:>9d} {base['wall']:>8.2f} "
               f"{base['cpu']:>8.2f} {base['peak_mb']:>8.0f} {1.0:>19.2f}")
-        for mb, path in files.items():
+        for path in files.values():
             size = path.stat().st_size / 1e6
             r = run(path, "streaming")
             ratio = (r["cpu"] / size) / (base["cpu"] / base_mb)

@@ -217,8 +217,8 @@ def lambdify_kane(kane, q_dyn, u_dyn, consts):
     import sympy as sp
     qs = sp.symbols(f"q0:{len(q_dyn)}", real=True)
     us = sp.symbols(f"u0:{len(u_dyn)}", real=True)
-    rep = dict(zip(q_dyn, qs))
-    rep.update(zip(u_dyn, us))
+    rep = dict(zip(q_dyn, qs, strict=False))
+    rep.update(zip(u_dyn, us, strict=False))
     fM = sp.lambdify([qs, consts], kane.mass_matrix.xreplace(rep), "numpy")
     fF = sp.lambdify([qs, us, consts], kane.forcing.xreplace(rep), "numpy")
     return (lambda q, u, p: np.array(fM(q, p), dtype=float),
@@ -268,7 +268,7 @@ def chain_kanes_method(n):
         bodies.append(me.RigidBody(f"B{i + 1}", G, A, m, (inertia, G)))
         loads.append((G, -m * g * N.z))
         parent = A
-    kane = me.KanesMethod(N, q_ind=q, u_ind=u, kd_eqs=[a.diff() - b for a, b in zip(q, u)])
+    kane = me.KanesMethod(N, q_ind=q, u_ind=u, kd_eqs=[a.diff() - b for a, b in zip(q, u, strict=False)])
     kane.kanes_equations(bodies, loads)
     return kane, q, u, [m, l, g]
 

@@ -156,7 +156,7 @@ def main():
         rates.append(p_tail)
         print(f"| {i + 1} | " + " | ".join(f"{v:+.3e}" if np.isfinite(v) else "—" for v in e)
               + f" | {p_tail:.2f} | {p_all:.2f} |")
-    monotone = all(abs(err[a][i]) > abs(err[b][i]) for a, b in zip(SEGMENTS, SEGMENTS[1:])
+    monotone = all(abs(err[a][i]) > abs(err[b][i]) for a, b in zip(SEGMENTS, SEGMENTS[1:], strict=False)
                    for i in range(5) if np.isfinite(err[a][i]))
     below = all(np.all(err[n][np.isfinite(err[n])] < 0) for n in SEGMENTS)
     print(f"\nObserved rate: error ~ N^-p with p = {np.mean(rates):.2f} (modes 1-5, "

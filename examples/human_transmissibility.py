@@ -99,7 +99,7 @@ def main():
     res = kanegen.simulate(base, (0, t[-1]), params=params, t_eval=t, linear=True)
     p = base.param_vector(params)
     acc = {name: np.empty_like(t) for name in ("head", "upper_torso", "lower_torso")}
-    for k, (tk, q, u) in enumerate(zip(t, res.q, res.u)):
+    for k, (tk, q, u) in enumerate(zip(t, res.q, res.u, strict=False)):
         x = np.concatenate([q, u])
         qdd = base.rhs(tk, x, p)[base.n:]
         for name in acc:

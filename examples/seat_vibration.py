@@ -37,7 +37,7 @@ def main():
     seat = np.array([model.input_vector(tk, p)[1] for tk in t])
     head = np.empty_like(t)
     head_cg = [0.006, 0.0, 0.028]
-    for k, (tk, q, u) in enumerate(zip(t, res.q, res.u)):
+    for k, (tk, q, u) in enumerate(zip(t, res.q, res.u, strict=False)):
         qdd = model.rhs(tk, np.concatenate([q, u]), p)[model.n:]
         head[k] = model.body_point("head", head_cg, q, u, qdd, tk, p)["acceleration"][2]
     steady = t >= args.duration / 2

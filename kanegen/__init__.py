@@ -60,19 +60,12 @@ def diagnose(model, data, **kwargs):
     """Which effect the model lacks: a :class:`kanegen.diagnose.Diagnosis` (candidates best
     first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file is
     what gets transformed); keyword arguments as :func:`kanegen.diagnose.diagnose`."""
-    from pathlib import Path
-
     _diagnose = _diagnose_module.diagnose
     if not (isinstance(model, str) or hasattr(model, "__fspath__")):
         raise InputError("diagnose needs the model file (a .toml path or a bundled name), not "
                          "a compiled model: effects are added to the file and rebuilt")
-    path = Path(model)
-    if path.suffix != ".toml" and not path.exists():
-        from .models import model_path
-        path = model_path(str(model))
-        if not path.is_file():
-            raise ModelError(f"no model file '{model}' and no bundled model of that name")
-    return _diagnose(path, data, **kwargs)
+    from .models import model_file
+    return _diagnose(model_file(model), data, **kwargs)
 
 
 __all__ = ["Model", "read_model", "load", "simulate", "compare", "diagnose", "KanegenError",

@@ -402,7 +402,7 @@ def plot_mode_shapes(model, lin: LinearModel, mode_data: Modes, path=None, count
     parents = model.metadata["parents"]
     # each segment drawn from its origin through its mass centre to twice that distance
     from .expressions import evaluate
-    values = dict(zip(model.parameters, model.param_vector(p)))
+    values = dict(zip(model.parameters, model.param_vector(p), strict=False))
     centres = np.array([[evaluate(c, values) for c in mc]
                         for mc in model.metadata["mass_centres"]])
     span = max(np.ptp(pos0[:, ia]), np.ptp(pos0[:, ib]), 1e-3)

@@ -112,7 +112,7 @@ def _energy_rung(model, rng, f_low):
     y0 = np.concatenate([q, u, [0.0]])
     t = np.linspace(0, t_end, 101)
     sol = solve_ivp(augmented, (0, t_end), y0, method="LSODA", t_eval=t, rtol=1e-10, atol=1e-12)
-    parts = [model.energy(y[:n], y[n:2 * n], t=tk) for tk, y in zip(sol.t, sol.y.T)]
+    parts = [model.energy(y[:n], y[n:2 * n], t=tk) for tk, y in zip(sol.t, sol.y.T, strict=False)]
     E = np.array([e["total"] for e in parts])
     T = np.array([e["kinetic"] for e in parts])
     work = sol.y[-1]

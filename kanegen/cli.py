@@ -23,19 +23,9 @@ from .errors import KanegenError
 
 
 def _model_arg(value: str):
-    """A model file path or a bundled model name -> (description or None, loader target)."""
-    from .models import model_path
-    p = Path(value)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    bundled = model_path(value)
-    if bundled.is_file():
-        return bundled
-    from .errors import ModelError, did_you_mean
-    from .models import bundled_model_files
-    names = [f.stem for f in bundled_model_files()]
-    raise ModelError(f"no model file '{value}' and no bundled model of that name"
-                     f"{did_you_mean(value, names)}; bundled: {', '.join(names)}")
+    """A model file path or a bundled model name -> the model file."""
+    from .models import model_file
+    return model_file(value)
 
 
 def _out_folder(value, default):

@@ -194,7 +194,7 @@ def _input_blocks(model, sn, pr_real):
 
     # breakpoints of the input laws (pulse edges, sweep ends, table samples)
     bp_lines, n_break, bp_exprs = "", 0, []
-    for lname, law in laws:
+    for _lname, law in laws:
         times = []
         if law.kind in ("pulse", "sweep"):
             times = [law.args["start"], law.args["start"] + law.args["duration"]]
@@ -226,7 +226,7 @@ def render(eqs) -> dict:
 
 def _render_rigid(eqs) -> dict:
     """The generated files of a rigid-body model."""
-    model, topo = eqs.model, eqs.topology
+    model = eqs.model
     name = model.name
     sn = _snippets()
     params = list(model.parameters)
@@ -268,7 +268,7 @@ def _render_rigid(eqs) -> dict:
         if u.name in used_j:
             coord_lines += sn["speed_local_masked"].substitute(name=c, index=free_index[c])
     blocks = ""
-    for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints)):
+    for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints, strict=False)):
         fields = [("E", list(jk.E)), ("r", list(jk.r)), ("vp", list(jk.v_prescribed)),
                   ("c", list(jk.c))]
         # S stored column by column: S[6*c + row]
@@ -473,7 +473,7 @@ def listing(eqs: KaneEquations) -> str:
     out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
     out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
     out += ["", f"[force kinds] {', '.join(eqs.kinds)}", f"gravity = {list(model.gravity)}"]
-    for b, jk, bi in zip(model.bodies, eqs.joints, eqs.inertia):
+    for b, jk, bi in zip(model.bodies, eqs.joints, eqs.inertia, strict=False):
         out += ["", f"[body {b.name}] parent {b.parent}, joint {b.joint}: "
                     + (" ".join(f"{d.name}({d.kind}{'*' if d.prescribed else ''})" for d in b.dofs)
                        or "fixed")]
@@ -625,7 +625,7 @@ ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h",
 def render_rods(eqs: RodEquations) -> dict:
     """Generated files of a rod model: the same driver, wrapper and package as a rigid model,
     with the explicit model header ``rod_model.h.tmpl`` and ``kg_explicit.h``."""
-    model, topo = eqs.model, eqs.topology
+    model = eqs.model
     name = model.name
     sn = _snippets()
     params = list(model.parameters)
@@ -668,10 +668,10 @@ def render_rods(eqs: RodEquations) -> dict:
 
     def body(exprs, targets, accelerations=False):
         """Locals, CSE lines and assignments ``target = expr`` for one C function."""
-        keep = [(t, e) for t, e in zip(targets, exprs) if e != 0]
+        keep = [(t, e) for t, e in zip(targets, exprs, strict=False) if e != 0]
         lines, reduced, _ = _cse_block([e for _, e in keep], pr, sn)
         text = locals_for([e for _, e in keep], accelerations) + "".join(lines)
-        for (t, _), e in zip(keep, reduced):
+        for (t, _), e in zip(keep, reduced, strict=False):
             text += sn["assign"].substitute(lhs=t, expr=pr.doprint(e))
         return text
 
@@ -694,7 +694,7 @@ def render_rods(eqs: RodEquations) -> dict:
                 s_exprs.append(e)
                 s_targets.append(f"{arr}[{i}][{a}]")
     states_zero = "".join(sn["assign"].substitute(lhs=t, expr="0")
-                          for t, e in zip(s_targets, s_exprs) if e == 0)
+                          for t, e in zip(s_targets, s_exprs, strict=False) if e == 0)
     states_body = states_zero + body(s_exprs, s_targets, accelerations=True)
     energy_body = "".join(sn["assign"].substitute(lhs=f"out[{i}]", expr="0")
                           for i, e in enumerate(eqs.energy) if e == 0)

@@ -554,7 +554,7 @@ class _Fit:
 
         def unpack(z):
             p = dict(fixed)
-            for n, v in zip(names, z):
+            for n, v in zip(names, z, strict=False):
                 p[n] = float(np.exp(min(v, 700.0))) if n in logs else float(v) * scales[n]
             x0 = x_start.copy()
             x0[idx] = x_start[idx] + z[n_p:] * ic_scale
@@ -658,7 +658,7 @@ class _FitFRF:
 
         def unpack(z):
             p = dict(fixed)
-            for n, v in zip(names, z):
+            for n, v in zip(names, z, strict=False):
                 p[n] = float(np.exp(min(v, 700.0))) if n in logs else float(v) * scales[n]
             return p
 
@@ -986,10 +986,10 @@ def _screen(fitter, model, names, ref_p, ref_x, linear, scales, uncertain, pool)
     steps = [(u, 0.01 * ref_p[u]) for u in uncertain if ref_p[u]] + \
         [(n, 0.01 * scales[n]) for n in names]
     cols = list(pool.map(column, steps))
-    JU = [c for c, (n, _) in zip(cols, steps) if n not in names and c is not None]
+    JU = [c for c, (n, _) in zip(cols, steps, strict=False) if n not in names and c is not None]
     Q = np.linalg.qr(np.column_stack(JU))[0] if JU else np.zeros((len(r0), 0))
     gains = {}
-    for (n, _), J in zip(steps, cols):
+    for (n, _), J in zip(steps, cols, strict=False):
         if n not in names:
             continue
         if J is None:
@@ -1107,8 +1107,8 @@ def _amplitude_exponent(r, data, windows=10):
     d = d - np.mean(d)
     res = parts[k]
     edges = np.linspace(0, len(d), windows + 1).astype(int)
-    amp = np.array([np.sqrt(np.mean(d[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:])])
-    err = np.array([np.sqrt(np.mean(res[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:])])
+    amp = np.array([np.sqrt(np.mean(d[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:], strict=False)])
+    err = np.array([np.sqrt(np.mean(res[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:], strict=False)])
     ok = (amp > 0) & (err > 0)
     if ok.sum() < 3 or np.ptp(np.log(amp[ok])) < 0.3:   # no range of amplitudes to judge by
         return None

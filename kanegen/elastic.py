@@ -183,7 +183,7 @@ def mode_family(body) -> ModeFamily:
 # ----------------------------------------------------------------------------------------
 W, WD, XS, SOFF = sp.symbols("kg_W kg_Wd kg_x kg_s", real=True)
 FIELD = dict(zip(("U", "Ud", "Udd", "V", "Vd", "Vdd"),
-                 sp.symbols("kg_U kg_Ud kg_Udd kg_V kg_Vd kg_Vdd", real=True)))
+                 sp.symbols("kg_U kg_Ud kg_Udd kg_V kg_Vd kg_Vdd", real=True), strict=False))
 # test functions: the shape of own mode i at x, for axial (Phi) and transverse (Psi) partials
 PHI, PSI = sp.Symbol("kg_Phi", real=True), sp.Symbol("kg_Psi", real=True)
 _FIELD_SET = frozenset(FIELD.values()) | {PHI, PSI}
@@ -390,8 +390,8 @@ def derive_rods(model: ModelDescription) -> RodEquations:
         anc = [] if b.parent == GROUND else rods[index[b.parent]].ancestors + [index[b.parent]]
         names = [d.name for d in b.dofs]
         rods.append(RodInfo(b, k, mode_family(b),
-                            [n for n, d in zip(names, b.dofs) if d.kind == "u"],
-                            [n for n, d in zip(names, b.dofs) if d.kind == "v"], names[0], anc))
+                            [n for n, d in zip(names, b.dofs, strict=False) if d.kind == "u"],
+                            [n for n, d in zip(names, b.dofs, strict=False) if d.kind == "v"], names[0], anc))
     # the rods from the ground to each rod, whose prescribed angles, rates and accelerations
     # add up to its frame's absolute angle, rate W_<rod> and acceleration Wd_<rod>
     paths = [[rods[j] for j in r.ancestors + [r.index]] for r in rods]
@@ -404,7 +404,7 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     W_of = [sp.Symbol(f"W_{r.body.name}", real=True) for r in rods]
     WD_of = [sp.Symbol(f"Wd_{r.body.name}", real=True) for r in rods]
     intermediates = {}
-    for r, path in zip(rods, paths):
+    for r, path in zip(rods, paths, strict=False):
         intermediates[W_of[r.index]] = sum((coordinate_symbols(j.angle)[1] for j in path), sp.S(0))
         intermediates[WD_of[r.index]] = sum((coordinate_symbols(j.angle)[2] for j in path),
                                             sp.S(0))
@@ -479,16 +479,17 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                 FIELD["Vdd"]: [(a, sym[c][2]) for a, c in enumerate(r.v)]}
         # partial velocity of each participating coordinate at a generic section
         partials = {c: vec for c, vec in base_partial[r.index].items()}
-        for c, ax, a in own:
+        for c, ax, _a in own:
             partials[c] = PlanarVector({(r.index, ax): PHI if ax == "x" else PSI})
 
-        def integrate(expr, tested=None):
+        # this rod's helpers, bound to this iteration's rod (used only within it)
+        def integrate(expr, tested=None, q_of=q_of, r=r, length=length):
             qo = dict(q_of)
             if tested is not None:
                 qo[PHI if tested[1] == "x" else PSI] = [(tested[2], sp.S(1))]
             return _integrate(expr, r, length, qo)
 
-        def own_mode(c):
+        def own_mode(c, own=own):
             for item in own:
                 if item[0] == c:
                     return item
@@ -545,7 +546,7 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                     forcing[kd][cidx[cr]] += integrate(angles.dot(field_vec, partials[cr]),
                                                        m_own)
         # --- elastic strain: U = 1/2 EA int u'^2 dx (+ transverse), exact mode integrals
-        for fld, names, stiff in (("x", r.u, rod.young * rod.area), ("y", r.v,
+        for _fld, names, stiff in (("x", r.u, rod.young * rod.area), ("y", r.v,
                                                                      rod.transverse_stiffness)):
             for a, ca in enumerate(names):
                 for b, cb in enumerate(names):
@@ -558,7 +559,7 @@ def derive_rods(model: ModelDescription) -> RodEquations:
         if use_gravity:
             pos = base_pos[r.index] + PlanarVector({(r.index, "x"): SOFF + XS + FIELD["U"],
                                                     (r.index, "y"): FIELD["V"]}).map(
-                lambda e: e.xreplace({SOFF: rod.offset}))
+                lambda e, rod=rod: e.xreplace({SOFF: rod.offset}))
             gravity_pot += integrate(-mu * angles.dot(g_vec, pos))
 
     # --- loads: force w(t) * direction at a section, generalized force F . v^r(section)

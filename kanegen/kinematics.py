@@ -57,7 +57,7 @@ def build_joint_chain(body: Body, coords, parent_frame, parent_point, location, 
         new = me.ReferenceFrame(f"{frame_name}_o")
         new.orient_body_fixed(frame, angles, "xyz")
         frame = new
-    for i, (dof, q) in enumerate(zip(body.dofs, coords)):
+    for i, (dof, q) in enumerate(zip(body.dofs, coords, strict=False)):
         axis = _vec(frame, dof.axis)
         if dof.kind == "r":
             new = me.ReferenceFrame(f"{frame_name}_{i}")
@@ -73,7 +73,7 @@ def build_joint_chain(body: Body, coords, parent_frame, parent_point, location, 
 
 
 def _vec(frame, components):
-    return sum((sp.sympify(c) * e for c, e in zip(components, (frame.x, frame.y, frame.z))),
+    return sum((sp.sympify(c) * e for c, e in zip(components, (frame.x, frame.y, frame.z), strict=False)),
                me.Vector(0))
 
 
@@ -89,7 +89,7 @@ def joint_kinematics(body: Body) -> JointKinematics:
     E, r, wv_free, vp, c = _generic_joint(signature)
     rename = {}
     for i, d in enumerate(body.dofs):
-        for generic, actual in zip(_placeholders(i), coordinate_symbols(d.name)):
+        for generic, actual in zip(_placeholders(i), coordinate_symbols(d.name), strict=False):
             rename[generic] = actual
     sub = lambda m: m.xreplace(rename)  # noqa: E731 -- plain symbol renaming
     r = sub(r) + sp.Matrix(body.location)

@@ -339,7 +339,7 @@ class _Ctx:
                                          f"{key}.{part}[{i}]")
             tt = tuple(float(x) for x in t)
             vv = tuple(float(x) for x in v)
-            if any(b <= a for a, b in zip(tt, tt[1:])):
+            if any(b <= a for a, b in zip(tt, tt[1:], strict=False)):
                 raise self.error("table 't' must be strictly increasing", f"{key}.t")
             return Law("table", {}, tt, vv)
         _check_keys(self, value, set(spec) | {"type"}, key)
@@ -489,7 +489,7 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
             raise ctx.error(f"no coordinate '{k}' on this body{did_you_mean(k, coords)}; "
                             f"its coordinates are {', '.join(coords) or 'none'}", f"dof.{k}")
     dofs = []
-    for (kind, axis, _), cname in zip(prims, coords):
+    for (kind, axis, _), cname in zip(prims, coords, strict=False):
         d = Dof(cname, kind, axis)
         ds = dof_specs.get(cname, {})
         if not isinstance(ds, dict):
@@ -539,7 +539,7 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     vals["transverse_stiffness"] = ctx.expr(spec.get("transverse_stiffness",
                                                      vals["young"] * vals["area"]),
                                             "transverse_stiffness")
-    num = {s: v for s, v in zip(ctx.symbols.values(), ctx.defaults)}
+    num = {s: v for s, v in zip(ctx.symbols.values(), ctx.defaults, strict=False)}
     for key in ("length", "density", "area", "young"):
         v = vals[key].subs(num)
         if not v.is_number or float(v) <= 0:

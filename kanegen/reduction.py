@@ -512,7 +512,7 @@ class TransferFunction:
                 continue
             pts.append(Fraction(s))
             dets.append(det)
-            nums.append(det * sum(ci * xi for ci, xi in zip(cf, x)))
+            nums.append(det * sum(ci * xi for ci, xi in zip(cf, x, strict=False)))
         den = _newton_interp(pts, dets)
         numz = _newton_interp(pts, nums)
         num = _padd(_pshift(numz, self.order) if self.order else numz,
@@ -857,7 +857,7 @@ def _fit_remainder(pk, Fk, m):
     if m == 0:
         return [Fraction(0)], [Fraction(1)]
     rows, rhs = [], []
-    for p, F in zip(pk, Fk):
+    for p, F in zip(pk, Fk, strict=False):
         # unknowns: y_0..y_{m-2}, x_0..x_m
         row = [p ** l for l in range(m - 1)] + [-F * p ** l for l in range(m + 1)]
         rows.append(row)
@@ -1175,7 +1175,7 @@ def _cf_assemble(tf, order, i, j, match_hz, scale, route, G_at=None):
     w = 2 * np.pi * np.asarray(match_hz, float)
     pk = 1j * w / scale
     Gk = tf(1j * w) if G_at is None else np.array([G_at(x) for x in match_hz])
-    Fk = [remainder(p, g) for p, g in zip(pk, Gk)]
+    Fk = [remainder(p, g) for p, g in zip(pk, Gk, strict=False)]
     TN, TD = _fit_remainder(pk, Fk, m)
     N, Dn = _back_substitute(h, E, TN, TD)   # exact: keeps R's structural zeros exact
     if not direct:                         # R = a0 + p^nu R'
@@ -1214,7 +1214,7 @@ def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", m
     f = _default_grid(tf) if freqs_hz is None else np.asarray(freqs_hz, float)
     _, nu, direct = _cf_form(tf)
     j_need = 0 if direct else nu + (nu % 2)
-    peaks = [x for x, k in zip(*_points(tf, f)) if k == "peak"]
+    peaks = [x for x, k in zip(*_points(tf, f), strict=False) if k == "peak"]
     cross = phase_crossovers(tf, _crossover_grid(f))
     fills = [float(x) for x in np.geomspace(f[f > 0][0], f[-1], max_fill + 2)[1:-1]]
     forced = cross[:1]

@@ -112,8 +112,8 @@ def kanes_method(model: ModelDescription, simplify=False):
             i += 1
     qs = [sp.Symbol(f"q_{c}", real=True) for c in model.coordinates]
     us = [sp.Symbol(f"u_{c}", real=True) for c in model.coordinates]
-    rep = dict(zip(u_all, us))
-    rep.update(dict(zip(q_all, qs)))
+    rep = dict(zip(u_all, us, strict=False))
+    rep.update(dict(zip(q_all, qs, strict=False)))
     ts = sp.Symbol("t", real=True)
     M = M.subs(rep).subs(t, ts)
     F = F.subs(rep).subs(t, ts)

@@ -29,8 +29,8 @@ class CompiledModel:
         self.name = meta["name"]
         self.description = meta["description"]
         self.coordinates = list(meta["coordinates"])
-        self.parameters = dict(zip(meta["parameters"], meta["defaults"]))
-        self.units = dict(zip(meta["parameters"], meta["units"]))
+        self.parameters = dict(zip(meta["parameters"], meta["defaults"], strict=False))
+        self.units = dict(zip(meta["parameters"], meta["units"], strict=False))
         self.inputs = list(meta["inputs"])
         self.outputs = {o["name"]: o for o in meta.get("outputs", [])}
         self.bodies = list(meta["bodies"])
@@ -76,10 +76,10 @@ class CompiledModel:
         and every result NaN). Raises :class:`InputError` naming the body or the cause."""
         from .expressions import ExpressionError, evaluate
         pv = self.param_vector(params)
-        values = dict(zip(self.parameters, pv))
+        values = dict(zip(self.parameters, pv, strict=False))
         meta = self.metadata
         try:
-            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"]):
+            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"], strict=False):
                 m = evaluate(mass, values)
                 if m < 0:
                     raise InputError(f"model '{self.name}': body '{body}' has mass {m:g} kg with "
@@ -413,7 +413,7 @@ class CompiledModel:
         cache = self._rod_lengths
         if key not in cache:
             meta = self.rods[rod]
-            values = dict(zip(self.parameters, pv))
+            values = dict(zip(self.parameters, pv, strict=False))
             cache[key] = tuple(evaluate(meta[k], values) for k in ("length", "offset"))
         return cache[key]
 
@@ -641,7 +641,7 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
         check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
     ts, ys, nfev = [], [], 0
     t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
-    for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
+    for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:], strict=False)):
         last = k == len(pieces) - 2
         te = None
         if t_eval is not None:

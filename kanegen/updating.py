@@ -94,7 +94,7 @@ def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=No
     p_start = model.param_vector(p)
     theta0 = p_start[idx].copy()
     if np.any(theta0 <= 0):
-        bad = [k for k, v in zip(parameters, theta0) if v <= 0]
+        bad = [k for k, v in zip(parameters, theta0, strict=False) if v <= 0]
         raise InputError(f"parameters are fitted on a log scale and must start positive: "
                          f"{', '.join(bad)}")
 
@@ -187,8 +187,8 @@ def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=No
         except np.linalg.LinAlgError:
             pass
     f_fit = model_frequencies(linearize(model, pv)) if f_meas is not None else None
-    return UpdateResult(parameters={n: float(v) for n, v in zip(parameters, pv[idx])},
-                        initial={n: float(v) for n, v in zip(parameters, theta0)},
+    return UpdateResult(parameters={n: float(v) for n, v in zip(parameters, pv[idx], strict=False)},
+                        initial={n: float(v) for n, v in zip(parameters, theta0, strict=False)},
                         relative_std=rel_std, p=pv, frequencies_hz=f_fit, residuals=sol.fun,
                         cost=float(sol.cost), success=bool(sol.success), message=sol.message,
                         nfev=int(sol.nfev))

@@ -172,7 +172,7 @@ def _check_rows(src, header, rows):
     for ln, row in enumerate(rows, start=2):
         if len(row) != len(header):
             raise _fail(src, f"expected {len(header)} values, got {len(row)}", line=ln)
-        for col, cell in zip(header, row):
+        for col, cell in zip(header, row, strict=False):
             cell = cell.strip()
             if not cell:
                 raise _fail(src, "NaN or empty value", col, ln)
@@ -330,7 +330,7 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
                           * (1.0 if j < model.n else 2 * np.pi / max(t[-1] - t[0], 1e-9) * 10)
                           for j in measured])
         J = np.empty((len(r0), len(measured)))
-        for col, (j, h) in enumerate(zip(measured, 1e-3 * scale)):
+        for col, (j, h) in enumerate(zip(measured, 1e-3 * scale, strict=False)):
             xp = x0.copy()
             xp[j] += h
             J[:, col] = (_stack(_channels_from(model, data, pv, inputs, linear, xp)[0], data)
@@ -503,7 +503,7 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
     out = np.empty((len(t), 2 * n))
     info = {"linear": bool(linear), "restarts": len(pieces) - 2, "rhs_evaluations": 0}
     with single_blas_thread():
-        for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:])):
+        for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:], strict=False)):
             last = k == len(pieces) - 2
             sel = np.where((t >= a) & ((t <= b) if last else (t < b)))[0]
             starts_on_sample = len(sel) > 0 and t[sel[0]] == a
@@ -735,7 +735,7 @@ def _channels_from(model, data, pv, inputs, linear, x0):
             rhs += w @ lin.B.T
         law = model.joint_law_remainder(pv, lin.q0)   # the laws in full, as integrated
         if law is not None:
-            rhs += np.array([law(q, u) for q, u in zip(res.q, res.u)])
+            rhs += np.array([law(q, u) for q, u in zip(res.q, res.u, strict=False)])
         qdd = np.linalg.solve(lin.M, rhs.T).T
     elif need_acc:
         qdd = model.accelerations(t, res.q, res.u, pv, inputs)
@@ -802,7 +802,7 @@ def nrmse(model, data) -> float:
 
 def _windows(n, count):
     edges = np.linspace(0, n, count + 1).astype(int)
-    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a >= 2]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=False) if b - a >= 2]
 
 
 def _octave_bands(f_lo, f_hi):

@@ -11,7 +11,7 @@ def test_chain_conserves_energy():
     x0[model.n:] = np.linspace(-1.0, 2.0, model.n)
     res = kanegen.simulate(model, (0, 2.0), x0=x0, t_eval=np.linspace(0, 2, 41),
                            method="DOP853", rtol=1e-11, atol=1e-12)
-    E = np.array([model.energy(q, u)["total"] for q, u in zip(res.q, res.u)])
+    E = np.array([model.energy(q, u)["total"] for q, u in zip(res.q, res.u, strict=False)])
     assert np.ptp(E) < 1e-7 * max(1.0, abs(E[0]))
     assert np.ptp(res.q[:, 0]) > 0.5  # it really moved
 
@@ -23,7 +23,7 @@ def test_energy_balance_with_springs_and_dampers(build_model):
     res = kanegen.simulate(model, (0, 1.0), x0=[0.05, -0.02, 0.0, 0.3],
                            t_eval=np.linspace(0, 1, 2001), method="DOP853", rtol=1e-11,
                            atol=1e-13)
-    E = np.array([model.energy(q, u)["total"] for q, u in zip(res.q, res.u)])
+    E = np.array([model.energy(q, u)["total"] for q, u in zip(res.q, res.u, strict=False)])
     dissipated = np.concatenate([[0], np.cumsum(np.diff(res.t) * 0.5 *
                                                 (1.5 * res.u[1:, 0] ** 2 + 1.5 * res.u[:-1, 0] ** 2))])
     np.testing.assert_allclose(E + dissipated, E[0], atol=2e-6 * E[0])
@@ -32,7 +32,7 @@ def test_energy_balance_with_springs_and_dampers(build_model):
 def test_linear_and_nonlinear_agree_at_small_amplitude():
     model = kanegen.load("double_pendulum")
     t_eval = np.linspace(0, 3, 301)
-    for amp, tol in ((1e-3, 1e-6), (1e-2, 1e-4)):
+    for amp in (1e-3, 1e-2):
         x0 = [amp, -amp, 0, 0]
         nl = kanegen.simulate(model, (0, 3), x0=x0, t_eval=t_eval, rtol=1e-11, atol=1e-14)
         li = kanegen.simulate(model, (0, 3), x0=x0, t_eval=t_eval, rtol=1e-11, atol=1e-14,

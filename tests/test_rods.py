@@ -87,7 +87,7 @@ def models(tmp_path_factory):
         path.write_text(to_toml(spec().to_dict()))
         folders[key] = generate(read_model(path), out / "generated")
     with ThreadPoolExecutor(2) as pool:
-        libs = dict(zip(folders, pool.map(build_folder, folders.values())))
+        libs = dict(zip(folders, pool.map(build_folder, folders.values()), strict=False))
     return {key: CompiledModel(import_extension(libs[key], key)) for key in SPECS}
 
 

@@ -17,6 +17,21 @@ def bundled_model_files() -> list:
     return sorted(MODEL_DIR.glob("*.toml"))
 
 
+def model_file(value) -> Path:
+    """The model file a user means: a path (a ``.toml`` or any existing file) or a bundled
+    model's name ('double_pendulum'). The one resolver of model arguments (CLI, API)."""
+    from ..errors import ModelError, did_you_mean
+    path = Path(value)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    bundled = model_path(str(value))
+    if bundled.is_file():
+        return bundled
+    names = [f.stem for f in bundled_model_files()]
+    raise ModelError(f"no model file '{value}' and no bundled model of that name"
+                     f"{did_you_mean(str(value), names)}; bundled: {', '.join(names)}")
+
+
 def chain(n: int, name: str | None = None, spherical: bool = True) -> Model:
     """An n-link 3D pendulum chain: uniform rods of length l (m) and mass m (kg) hanging along
     -z, each on a spherical joint (three body-fixed rotations x, y, z; 3n DOF) or, with

@@ -706,7 +706,7 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
     in CANDIDATES the model lacks and that applies to it); uncertain: parameters refitted with
     every candidate (default: those of the joint springs and dampers; [] for none); pairs: try
     pairs when no single candidate closes the gap."""
-    from .validation import single_blas_thread
+    from .runtime import single_blas_thread
     opened = []
     try:
         with single_blas_thread():

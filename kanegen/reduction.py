@@ -71,6 +71,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import InputError
+from .runtime import single_blas_thread
 
 ZERO_TOL = 1e-10        # relative rounding level below which a computed coefficient is zero
 MAX_EXACT_DOF = 12      # exact rational num/den up to this many degrees of freedom
@@ -81,20 +82,6 @@ RATIONAL_RTOL = 1e-6    # refuse a float num/den less accurate than this on a fr
 class ReductionError(InputError):
     """A reduction cannot be carried out as asked (breakdown, unsupported system, bad
     options); one line naming what to change."""
-
-
-def _one_blas_thread(func):
-    """Run with one BLAS thread: the matrices here are small (hundreds), and on a shared
-    2-core machine two BLAS threads made a 156-state Schur decomposition 50x slower (the
-    same effect the runtime guards against while integrating)."""
-    import functools
-
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        from threadpoolctl import threadpool_limits
-        with threadpool_limits(limits=1, user_api="blas"):
-            return func(*args, **kwargs)
-    return wrapper
 
 
 # ----------------------------------------------------------------------------------------
@@ -313,7 +300,7 @@ class TransferFunction:
         self._cache["ss"] = (A, B, Cr, np.array([[self.D]]))
         return self._cache["ss"]
 
-    @_one_blas_thread
+    @single_blas_thread()
     def poles(self) -> np.ndarray:
         if "poles" not in self._cache:
             A = self.state_space()[0]
@@ -456,7 +443,7 @@ class TransferFunction:
         return k
 
     # -- rational form ------------------------------------------------------------------
-    @_one_blas_thread
+    @single_blas_thread()
     def rational(self, exact=None, max_exact_dof=MAX_EXACT_DOF, max_states=MAX_FLOAT_STATES):
         """num/den of G (see module docstring for when this is exact, float or refused)."""
         key = ("rational", exact, max_exact_dof, max_states)
@@ -590,7 +577,7 @@ def _newton_interp(xs, ys):
     return _trim(poly)
 
 
-@_one_blas_thread
+@single_blas_thread()
 def transfer_function(model, input, output, lin=None, p=None, q0=None) -> TransferFunction:
     """G(s) of a compiled model between an input and an output spec (as for
     :func:`kanegen.analysis.frf`: a model input, ``force:BODY[@X,Y,Z]:AXIS``,
@@ -977,7 +964,7 @@ def _cf_form(tf):
     return _F(float(t0)), nu, False
 
 
-@_one_blas_thread
+@single_blas_thread()
 def reduce_cf(tf: TransferFunction, order=None, i=None, j=None, match_hz=None, m=None,
               freqs_hz=None, route="auto", scale=None) -> ReducedModel:
     """Continued-fraction reduction with frequency matching (the seed's second note).
@@ -1197,7 +1184,7 @@ def _cf_assemble(tf, order, i, j, match_hz, scale, route, G_at=None):
     return R
 
 
-@_one_blas_thread
+@single_blas_thread()
 def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", max_fill=4,
                      max_m=None):
     """The seed leaves i, j, m and the matching points free; this picks them. Candidates: the
@@ -1305,7 +1292,7 @@ def _sqrt_factor(P):
     return V * np.sqrt(w)[None, :]
 
 
-@_one_blas_thread
+@single_blas_thread()
 def hankel_singular_values(tf):
     return _gramian_svd(tf)[2]
 
@@ -1325,7 +1312,7 @@ def _gramian_svd(tf):
     return (As, Bs, Cs, D, w0), (Lp, Lq, U, Vt), s
 
 
-@_one_blas_thread
+@single_blas_thread()
 def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
     """Square-root balanced truncation. Gramians P, Q from A P + P A^T + B B^T = 0 and
     A^T Q + Q A + C^T C = 0; P = Lp Lp^T, Q = Lq Lq^T; Lq^T Lp = U S V^T (S: Hankel singular
@@ -1353,7 +1340,7 @@ def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
     return R
 
 
-@_one_blas_thread
+@single_blas_thread()
 def modal_truncation(tf: TransferFunction, order, select="dominance",
                      dc_correction=False) -> ReducedModel:
     """Keep ``order`` states of the modal decomposition G = D + sum_k res_k / (s - lam_k)
@@ -1492,7 +1479,7 @@ def closed_loop_poles(R, k):
     return np.linalg.eigvals(A - k * B @ C / (1 + k * d))
 
 
-@_one_blas_thread
+@single_blas_thread()
 def robustness(model, input, output, order, parameter, factors=(0.7, 1.0, 1.3),
                methods=METHODS, freqs_hz=None, match_hz=None, p=None, cf_options=None,
                gain_fraction=0.5) -> dict:

@@ -7,6 +7,7 @@ energies. :func:`simulate` integrates it. Units are SI; angles in rad.
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -500,6 +501,37 @@ class JointLawRemainder:
         return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
 
 
+_BLAS = {"limited": False}
+
+
+class single_blas_thread(contextlib.ContextDecorator):
+    """One BLAS thread, as a context or a decorator: the matrices of integration, fits and
+    reduction are small (up to a few hundred), and on a 2-core machine BLAS threads spinning
+    against the integrator made LSODA 9x slower (human13) and a 156-state Schur decomposition
+    50x slower. Nested uses are free -- threadpoolctl scans the loaded libraries on every
+    entry (about 1 ms), which a fit running thousands of short simulations enters once."""
+
+    def _recreate_cm(self):      # a fresh instance per decorated call: nesting stays right
+        return type(self)()
+
+    def __enter__(self):
+        self.outer = not _BLAS["limited"]
+        if self.outer:
+            import scipy.integrate  # noqa: F401 -- load SciPy's BLAS before limiting it
+            import scipy.linalg  # noqa: F401
+            from threadpoolctl import threadpool_limits
+            self.ctx = threadpool_limits(limits=1, user_api="blas")
+            self.ctx.__enter__()
+            _BLAS["limited"] = True
+        return self
+
+    def __exit__(self, *exc):
+        if self.outer:
+            _BLAS["limited"] = False
+            self.ctx.__exit__(*exc)
+        return False
+
+
 # beyond this an integration takes minutes (LSODA through solve_ivp: about 100 us a step,
 # 31 steps a cycle measured on a 16 kHz joint mode): say so instead of hanging
 MAX_STEPS = 1_000_000
@@ -521,12 +553,7 @@ def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, in
     The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
     explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
     """
-    # Small dense matrices: one BLAS thread is faster, and on a 2-core machine BLAS threads
-    # that spin against the integrator made LSODA 9x slower (measured, human13).
-    import scipy.integrate  # noqa: F401 -- load SciPy's BLAS before limiting its threads
-    import scipy.linalg  # noqa: F401
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1, user_api="blas"):
+    with single_blas_thread():
         return _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear,
                          max_step, max_steps)
 

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, did_you_mean
+from .runtime import single_blas_thread
 
 MIN_SAMPLES = 16
 MAX_ANGLE_RAD = 50.0   # larger angle samples almost always mean degrees were written
@@ -359,30 +360,6 @@ def _stack(sim, data):
     return np.concatenate(parts)
 
 
-_BLAS = {"limited": False}
-
-
-class single_blas_thread:
-    """One BLAS thread while integrating (as :func:`kanegen.runtime.simulate` does); nested
-    uses are free -- threadpoolctl scans the loaded libraries on every entry (about 1 ms),
-    which a fit running thousands of short simulations enters once."""
-
-    def __enter__(self):
-        self.outer = not _BLAS["limited"]
-        if self.outer:
-            import scipy.integrate  # noqa: F401 -- load SciPy's BLAS before limiting it
-            import scipy.linalg  # noqa: F401
-            from threadpoolctl import threadpool_limits
-            self.ctx = threadpool_limits(limits=1, user_api="blas")
-            self.ctx.__enter__()
-            _BLAS["limited"] = True
-        return self
-
-    def __exit__(self, *exc):
-        if self.outer:
-            _BLAS["limited"] = False
-            self.ctx.__exit__(*exc)
-        return False
 
 
 class SampledInputs(dict):

@@ -312,9 +312,8 @@ def time_response(model, t, input, output, kind="step", lin: LinearModel | None 
     inp = resolve_input(model, lin, input, p)
     out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
     n = lin.n
-    Minv = np.linalg.inv(lin.M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ lin.K, -Minv @ lin.C]])
-    B = np.concatenate([np.zeros(n), Minv @ inp.vector])[:, None]
+    A, _ = lin.state_matrices()
+    B = np.concatenate([np.zeros(n), lin.mass_inverse @ inp.vector])[:, None]
     if out.order == 0:
         C, D = np.concatenate([out.vector, np.zeros(n)]), 0.0
     elif out.order == 1:

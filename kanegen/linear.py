@@ -7,6 +7,7 @@ derivation. Frequencies in Hz unless a name says rad/s.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -37,10 +38,16 @@ class LinearModel:
         w = np.sqrt(np.clip(w2, 0.0, None))
         return w / (2 * np.pi), phi
 
+    @cached_property
+    def mass_inverse(self) -> np.ndarray:
+        """M^-1 (computed once)."""
+        return np.linalg.inv(self.M)
+
     def state_matrices(self):
-        """First-order A (2n x 2n) and B (2n x inputs) for x = (q - q0, u)."""
+        """First-order A (2n x 2n) and B (2n x inputs) for x = (q - q0, u): the one place the
+        state space is built (simulation, exact solutions, time responses)."""
         n = self.n
-        Minv = np.linalg.inv(self.M)
+        Minv = self.mass_inverse
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ self.K, -Minv @ self.C]])
         B = np.vstack([np.zeros((n, self.B.shape[1])), Minv @ self.B])
         return A, B

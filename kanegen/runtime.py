@@ -646,8 +646,9 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
     stiff = method in ("Radau", "BDF", "LSODA")
     if linear:
         lin = model.linearize(p=pv)
-        Minv = np.linalg.inv(lin.M)
-        A_q, A_u, Bm = -Minv @ lin.K, -Minv @ lin.C, Minv @ lin.B
+        Minv = lin.mass_inverse
+        jac_lin, B_state = lin.state_matrices()
+        A_q, A_u, Bm = jac_lin[n:, :n], jac_lin[n:, n:], B_state[n:]
         # small-motion kinematics; joint laws (friction, cubic springs) kept in full
         law = model.joint_law_remainder(pv, lin.q0)
 
@@ -658,7 +659,6 @@ def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, lin
             if law is not None:
                 du += Minv @ law(y[:n], y[n:])
             return np.concatenate([y[n:], du])
-        jac_lin = np.block([[np.zeros((n, n)), np.eye(n)], [A_q, A_u]])
         kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
     else:
         fun = model.rhs_function(pv, inputs)

@@ -448,9 +448,9 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
     lin_system = None
     if linear:
         lin = model.linearize(p=pv)
-        Minv = np.linalg.inv(lin.M)
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ lin.K, -Minv @ lin.C]])
-        Bm = Minv @ lin.B
+        Minv = lin.mass_inverse
+        A, B_state = lin.state_matrices()
+        Bm = B_state[n:]
         q0 = np.concatenate([lin.q0, np.zeros(n)])
         # small-motion kinematics, but joint laws (friction, cubic springs) in full
         law = model.joint_law_remainder(pv, lin.q0)

@@ -42,6 +42,7 @@ class CompiledModel:
         self._p_default = np.array(meta["defaults"] or [0.0], dtype=float)
         self.rods = dict(meta.get("rods", {}))   # elastic rods: mode families per rod
         self._rod_lengths = {}                    # (rod, parameters) -> (length, offset), m
+        self._per_parameters = {}                 # equilibria and linearisations (LRU)
 
     def __repr__(self):
         return (f"<kanegen model '{self.name}': {self.n} coordinates, {len(self.bodies)} bodies, "
@@ -258,13 +259,32 @@ class CompiledModel:
         """
         from .linear import LinearModel
         pv = self.param_vector(p)
+        key = None
+        if q0 is None:   # about the equilibrium: one linearisation per parameter vector
+            key = ("linearize", pv.tobytes(), float(t))
+            if key in self._per_parameters:
+                return self._remember(key)
         q0 = self.equilibrium(p=pv, t=t) if q0 is None else self._vec(q0, self.n, "q0")
         n = self.n
         K, C, B = np.empty((n, n)), np.empty((n, n)), np.empty((n, self._n_in))
         self.kernels.linear_matrices(np.ascontiguousarray(q0, dtype=float), float(t), pv, K, C, B)
         B = B[:, :len(self.inputs)].copy()
         M0 = self.mass_matrix(q0, pv, t)
-        return LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
+        lin = LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
+        return self._remember(key, lin) if key else lin
+
+    PER_PARAMETER_CACHE = 32   # parameter vectors whose equilibrium and linearisation are kept
+
+    def _remember(self, key, value=None):
+        """A small LRU of what depends on the parameter vector only: a fit simulates many
+        initial states (and Jacobian columns) with one parameter vector."""
+        cache = self._per_parameters
+        if value is None:
+            value = cache.pop(key)
+        cache[key] = value
+        while len(cache) > self.PER_PARAMETER_CACHE:
+            cache.pop(next(iter(cache)))
+        return value
 
     def rest_position(self, p=None) -> np.ndarray:
         """Coordinates at the springs' rest values (m or rad)."""
@@ -274,8 +294,16 @@ class CompiledModel:
 
     def equilibrium(self, p=None, t=0.0, q_guess=None) -> np.ndarray:
         """Static equilibrium F(q, 0, t) = 0 with zero inputs, from the rest position."""
-        from scipy.optimize import root
         pv = self.param_vector(p)
+        if q_guess is None:
+            key = ("equilibrium", pv.tobytes(), float(t))
+            if key not in self._per_parameters:
+                self._remember(key, self._equilibrium(pv, t, None))
+            return self._remember(key).copy()
+        return self._equilibrium(pv, t, q_guess)
+
+    def _equilibrium(self, pv, t, q_guess):
+        from scipy.optimize import root
         q_start = self.rest_position(pv) if q_guess is None else self._vec(q_guess, self.n, "q")
         zero_in = np.zeros(self._n_in)
         out = np.empty(self.n)

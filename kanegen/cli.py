@@ -333,7 +333,8 @@ def build_parser():
                    help="initial coordinates (others at equilibrium; COORD_rate for speeds)")
     s.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
     s.add_argument("--method", default="LSODA", choices=SOLVE_IVP_METHODS,
-                   help="solve_ivp method (LSODA: stiff/non-stiff switching with the exact Jacobian; RK45, DOP853, Radau, BDF)")
+                   help="integration method (LSODA: stiff/non-stiff switching with the exact "
+                        "Jacobian; RK45, RK23, DOP853, Radau, BDF)")
     s.add_argument("--linear", action="store_true", help="integrate the linearised model")
     s.add_argument("--csv", help="write t, q, u to this CSV file")
     s.add_argument("--plot", help="write a PNG plot of the coordinates")

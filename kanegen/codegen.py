@@ -452,7 +452,8 @@ def _metadata(eqs: KaneEquations) -> dict:
         "masses": [str(b.mass) for b in model.bodies],
         "inertias": [[str(e) for row in b.inertia for e in row] for b in model.bodies],
         "gravity": [str(g) for g in model.gravity],
-        "stiffness": [str(d.stiffness) for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "stiffness": [str(d.stiffness) for b in model.bodies for d in b.dofs
+                      if d.prescribed is None],
         "cubic_stiffness": [str(d.cubic_stiffness) for b in model.bodies for d in b.dofs
                             if d.prescribed is None],
     }
@@ -729,7 +730,8 @@ def rod_listing(eqs: RodEquations) -> str:
     for r in eqs.rods:
         rod = r.body.elastic
         out += [f"{r.body.name}: parent {r.body.parent}, length {rod.length}, offset {rod.offset}, "
-                f"rho A = {rod.mass_per_length}, EA = {rod.young * rod.area}, beta = {rod.damping}, "
+                f"rho A = {rod.mass_per_length}, EA = {rod.young * rod.area}, "
+                f"beta = {rod.damping}, "
                 f"fields {rod.fields}, rotation {_law_text(r.body.dofs[0].prescribed)}",
                 f"  modes: {r.family.name}, i = {list(r.family.indices)}: "
                 f"{FAMILY_DOC[r.family.name]}",

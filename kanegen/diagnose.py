@@ -1107,8 +1107,9 @@ def _amplitude_exponent(r, data, windows=10):
     d = d - np.mean(d)
     res = parts[k]
     edges = np.linspace(0, len(d), windows + 1).astype(int)
-    amp = np.array([np.sqrt(np.mean(d[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:], strict=False)])
-    err = np.array([np.sqrt(np.mean(res[a:b] ** 2)) for a, b in zip(edges[:-1], edges[1:], strict=False)])
+    spans = list(zip(edges[:-1], edges[1:], strict=True))
+    amp = np.array([np.sqrt(np.mean(d[a:b] ** 2)) for a, b in spans])
+    err = np.array([np.sqrt(np.mean(res[a:b] ** 2)) for a, b in spans])
     ok = (amp > 0) & (err > 0)
     if ok.sum() < 3 or np.ptp(np.log(amp[ok])) < 0.3:   # no range of amplitudes to judge by
         return None

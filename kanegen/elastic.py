@@ -289,7 +289,8 @@ class _Angles:
 
     def ground(self, v: PlanarVector):
         """Ground-axes components (x, y) of v."""
-        return (self.dot(v, PlanarVector({(-1, "x"): 1})), self.dot(v, PlanarVector({(-1, "y"): 1})))
+        return (self.dot(v, PlanarVector({(-1, "x"): 1})),
+                self.dot(v, PlanarVector({(-1, "y"): 1})))
 
 
 # ----------------------------------------------------------------------------------------
@@ -389,9 +390,11 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     for k, b in enumerate(model.bodies):
         anc = [] if b.parent == GROUND else rods[index[b.parent]].ancestors + [index[b.parent]]
         names = [d.name for d in b.dofs]
+        kinds = [d.kind for d in b.dofs]
         rods.append(RodInfo(b, k, mode_family(b),
-                            [n for n, d in zip(names, b.dofs, strict=False) if d.kind == "u"],
-                            [n for n, d in zip(names, b.dofs, strict=False) if d.kind == "v"], names[0], anc))
+                            [n for n, kd in zip(names, kinds, strict=False) if kd == "u"],
+                            [n for n, kd in zip(names, kinds, strict=False) if kd == "v"],
+                            names[0], anc))
     # the rods from the ground to each rod, whose prescribed angles, rates and accelerations
     # add up to its frame's absolute angle, rate W_<rod> and acceleration Wd_<rod>
     paths = [[rods[j] for j in r.ancestors + [r.index]] for r in rods]

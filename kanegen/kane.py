@@ -4,8 +4,8 @@ With generalized speeds u = dq/dt, Kane's equations read ``F_r + F_r* = 0`` for 
 coordinate r, i.e. ``M(q) du/dt = F(q, u, t)`` with
 
 * ``M_rs = sum_k m_k v_k^r . v_k^s + omega_k^r . I_k . omega_k^s`` (generalized inertia),
-* ``F_r = sum_k v_k^r . (R_k - m_k a_k^0) + omega_k^r . (T_k - I_k alpha_k^0 - omega_k x I_k omega_k)
-  + joint forces``,
+* ``F_r = sum_k v_k^r . (R_k - m_k a_k^0)
+  + omega_k^r . (T_k - I_k alpha_k^0 - omega_k x I_k omega_k) + joint forces``,
 
 v_k^r, omega_k^r being the partial velocities and partial angular velocities of body k.
 Because the model is a tree, v_k^r is the joint column S_r of the body that owns DOF r,

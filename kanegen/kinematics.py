@@ -73,7 +73,8 @@ def build_joint_chain(body: Body, coords, parent_frame, parent_point, location, 
 
 
 def _vec(frame, components):
-    return sum((sp.sympify(c) * e for c, e in zip(components, (frame.x, frame.y, frame.z), strict=False)),
+    axes = (frame.x, frame.y, frame.z)
+    return sum((sp.sympify(c) * e for c, e in zip(components, axes, strict=False)),
                me.Vector(0))
 
 
@@ -143,7 +144,8 @@ _PRESCRIBED = object()  # marks a prescribed primitive in a generic joint (law i
 
 def _tidy(m: sp.Matrix) -> sp.Matrix:
     # trigsimp is cheap on joint-sized expressions and makes the equations listing readable
-    return m.applyfunc(lambda e: sp.trigsimp(sp.expand(e)) if e.has(sp.sin, sp.cos) else sp.expand(e))
+    return m.applyfunc(
+        lambda e: sp.trigsimp(sp.expand(e)) if e.has(sp.sin, sp.cos) else sp.expand(e))
 
 
 def model_kinematics(model: ModelDescription) -> list:

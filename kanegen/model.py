@@ -219,8 +219,8 @@ class ModelDescription:
         for b in self.bodies:
             if b.name == name:
                 return b
-        raise ModelError(f"no body named '{name}'{did_you_mean(name, [b.name for b in self.bodies])}",
-                         self.source)
+        known = [b.name for b in self.bodies]
+        raise ModelError(f"no body named '{name}'{did_you_mean(name, known)}", self.source)
 
     def symbols(self) -> dict:
         return {n: sp.Symbol(n, real=True) for n in self.parameters}
@@ -274,8 +274,8 @@ class _Ctx:
             raise self.error(f"expected a number or a parameter expression, got "
                              f"{type(value).__name__} {_show(str(value))}", key)
         if not isinstance(expr, sp.Expr):
-            raise self.error(f"expected a number or a parameter expression, got {_show(str(value))}",
-                             key)
+            raise self.error("expected a number or a parameter expression, got "
+                             f"{_show(str(value))}", key)
         try:
             v = numeric_value(expr, self.values)
         except ExpressionError as exc:
@@ -303,11 +303,13 @@ class _Ctx:
             sign = -1 if name.startswith("-") else 1
             name = name.lstrip("-")
             if name not in AXES:
-                raise self.error(f"expected an axis 'x', 'y', 'z' or a 3-vector, got {value!r}", key)
+                raise self.error(f"expected an axis 'x', 'y', 'z' or a 3-vector, got {value!r}",
+                                 key)
             return tuple(sp.Integer(sign * c) for c in AXES[name])
         if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(
                 isinstance(c, (int, float)) and not isinstance(c, bool) for c in value):
-            raise self.error(f"expected an axis 'x', 'y', 'z' or a list of 3 numbers, got {value!r}", key)
+            raise self.error(f"expected an axis 'x', 'y', 'z' or a list of 3 numbers, got "
+                             f"{value!r}", key)
         vec = [sp.nsimplify(c) if isinstance(c, int) else sp.Float(c) for c in value]
         norm = sp.sqrt(sum(c ** 2 for c in vec))
         if norm == 0:
@@ -327,7 +329,8 @@ class _Ctx:
             _check_keys(self, value, {"type", "t", "value"}, key)
             t, v = value.get("t"), value.get("value")
             if not isinstance(t, list) or not isinstance(v, list) or len(t) != len(v) or len(t) < 2:
-                raise self.error("a table law needs lists 't' and 'value' of equal length >= 2", key)
+                raise self.error("a table law needs lists 't' and 'value' of equal length >= 2",
+                                 key)
             if len(t) > MAX_TABLE_SAMPLES:
                 raise self.error(f"a table law holds at most {MAX_TABLE_SAMPLES} samples, got "
                                  f"{len(t)}; give long records as a measurement file", key)
@@ -406,7 +409,7 @@ def _primitive_list(ctx: _Ctx, spec: dict) -> list:
     if jtype == "prismatic":
         return [named("t", spec.get("axis", "x"))]
     if jtype in ("rotations", "free"):
-        seq = str(spec.get("sequence", "xyz")).lower().replace("1", "x").replace("2", "y").replace("3", "z")
+        seq = str(spec.get("sequence", "xyz")).lower().translate(str.maketrans("123", "xyz"))
         if len(seq) != 3 or any(c not in AXES for c in seq) or seq[0] == seq[1] or seq[1] == seq[2]:
             raise ctx.error(f"rotation sequence must be three axes with no two consecutive equal "
                             f"(e.g. 'xyz', '123', 'zxz'), got {spec.get('sequence')!r}", "sequence")
@@ -426,8 +429,10 @@ def _primitive_list(ctx: _Ctx, spec: dict) -> list:
             raise ctx.error("joint 'dofs' needs a list such as dofs = [\"tz\", \"ry\"]", "dofs")
         out = []
         for item in lst:
-            if not (isinstance(item, str) and len(item) == 2 and item[0] in "tr" and item[1] in AXES):
-                raise ctx.error(f"each DOF is 't' or 'r' followed by x, y or z, got {item!r}", "dofs")
+            if not (isinstance(item, str) and len(item) == 2 and item[0] in "tr"
+                    and item[1] in AXES):
+                raise ctx.error(f"each DOF is 't' or 'r' followed by x, y or z, got {item!r}",
+                                "dofs")
             out.append(named(item[0], item[1]))
         return out
     return []  # fixed
@@ -513,8 +518,8 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
     mass_centre = ctx.vector(spec.get("mass_centre", [0, 0, 0]), "mass_centre")
     inertia = _read_inertia(ctx, spec.get("inertia", [0, 0, 0]))
     orientation = ctx.vector(spec.get("orientation", [0, 0, 0]), "orientation")
-    return Body(name, parent, spec.get("joint", "fixed"), dofs, location, mass, mass_centre, inertia,
-                orientation)
+    return Body(name, parent, spec.get("joint", "fixed"), dofs, location, mass, mass_centre,
+                inertia, orientation)
 
 
 ROD_KEYS = {"name", "parent", "length", "density", "area", "young", "damping", "modes", "fields",
@@ -641,7 +646,8 @@ TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "rod", "load
             "ground_motion", "effects"}
 
 
-def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "") -> ModelDescription:
+def model_from_dict(data: dict, source: str = "<python>",
+                    source_hash: str = "") -> ModelDescription:
     """Build and validate a :class:`ModelDescription` from the TOML structure."""
     pctx = _Ctx(source, {})
     _check_keys(pctx, data, TOP_KEYS)
@@ -666,7 +672,8 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
             unit = pval.get("unit", "")
             problem = unit_problem(unit) or text_problem(pval.get("doc", ""), "doc")
             if problem:
-                raise pctx.error(problem, f"parameters.{pname}.{'unit' if unit_problem(unit) else 'doc'}")
+                field_name = "unit" if unit_problem(unit) else "doc"
+                raise pctx.error(problem, f"parameters.{pname}.{field_name}")
             units[pname] = unit
             pval = pval.get("value")
         if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval) \
@@ -695,7 +702,8 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
         lname = _check_name(ctx, ld.get("name", f"load{i + 1}"), "load", f"load[{i}].name")
         kind = ld.get("kind", "force")
         if kind not in ("force", "torque"):
-            raise ctx.error(f"load kind must be 'force' or 'torque', got {kind!r}", f"load[{i}].kind")
+            raise ctx.error(f"load kind must be 'force' or 'torque', got {kind!r}",
+                            f"load[{i}].kind")
         frame = ld.get("frame", "ground")
         if frame not in ("ground", "body"):
             raise ctx.error(f"load frame must be 'ground' or 'body', got {frame!r}",
@@ -741,7 +749,8 @@ def model_from_dict(data: dict, source: str = "<python>", source_hash: str = "")
             law = ctx.law(gm["displacement"], "ground_motion.displacement")
             if law.kind != "harmonic":
                 raise ctx.error("a displacement law must be harmonic (it is differentiated twice); "
-                                "give other motions as 'acceleration'", "ground_motion.displacement")
+                                "give other motions as 'acceleration'",
+                                "ground_motion.displacement")
             w = 2 * sp.pi * law.args["frequency"]
             law = Law("harmonic", {"amplitude": -law.args["amplitude"] * w ** 2,
                                    "frequency": law.args["frequency"],
@@ -792,7 +801,8 @@ def validate(model: ModelDescription):
         seen.add(b.name)
     for b in model.bodies:
         if b.parent != GROUND and b.parent not in seen:
-            raise ModelError(f"unknown parent '{b.parent}'{did_you_mean(b.parent, names + [GROUND])}; "
+            hint = did_you_mean(b.parent, names + [GROUND])
+            raise ModelError(f"unknown parent '{b.parent}'{hint}; "
                              f"expected a body name or '{GROUND}'", src, b.name, "parent")
         if b.parent == b.name:
             raise ModelError("a body cannot be its own parent", src, b.name, "parent")
@@ -989,7 +999,8 @@ class Model:
     def describe(self) -> ModelDescription:
         import json
         text = json.dumps(self.to_dict(), sort_keys=True, default=str)
-        desc = model_from_dict(self.to_dict(), "<python>", hashlib.sha256(text.encode()).hexdigest())
+        desc = model_from_dict(self.to_dict(), "<python>",
+                               hashlib.sha256(text.encode()).hexdigest())
         desc.bodies = _reorder(desc)
         return desc
 

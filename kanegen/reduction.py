@@ -1601,6 +1601,7 @@ def _reduce_quiet(tf, order, method, cf_options, freqs):
 
 __all__ = ["TransferFunction", "Rational", "ReducedModel", "ReductionError",
            "transfer_function", "reduce", "reduce_cf", "balanced_truncation",
-           "modal_truncation", "hankel_singular_values", "reduce_cf_search", "cauer_routh", "cauer_series",
+           "modal_truncation", "hankel_singular_values", "reduce_cf_search", "cauer_routh",
+           "cauer_series",
            "select_frequencies", "default_cf_terms", "frequency_error", "gain_margin",
            "phase_crossovers", "closed_loop_poles", "robustness"]

@@ -81,7 +81,8 @@ class CompiledModel:
         values = dict(zip(self.parameters, pv, strict=False))
         meta = self.metadata
         try:
-            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"], strict=False):
+            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"],
+                                           strict=True):
                 m = evaluate(mass, values)
                 if m < 0:
                     raise InputError(f"model '{self.name}': body '{body}' has mass {m:g} kg with "
@@ -316,7 +317,8 @@ class CompiledModel:
         if np.max(np.abs(r0)) == 0.0:
             return q_start
         scale = max(1.0, np.max(np.abs(r0)))
-        K, C, B = np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty((self.n, self._n_in))
+        n = self.n
+        K, C, B = np.empty((n, n)), np.empty((n, n)), np.empty((n, self._n_in))
 
         def jac(q):  # dF/dq = -K, exact
             self.kernels.linear_matrices(np.ascontiguousarray(q), float(t), pv, K, C, B)

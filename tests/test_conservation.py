@@ -24,8 +24,8 @@ def test_energy_balance_with_springs_and_dampers(build_model):
                            t_eval=np.linspace(0, 1, 2001), method="DOP853", rtol=1e-11,
                            atol=1e-13)
     E = np.array([model.energy(q, u)["total"] for q, u in zip(res.q, res.u, strict=False)])
-    dissipated = np.concatenate([[0], np.cumsum(np.diff(res.t) * 0.5 *
-                                                (1.5 * res.u[1:, 0] ** 2 + 1.5 * res.u[:-1, 0] ** 2))])
+    power = 1.5 * res.u[1:, 0] ** 2 + 1.5 * res.u[:-1, 0] ** 2
+    dissipated = np.concatenate([[0], np.cumsum(np.diff(res.t) * 0.5 * power)])
     np.testing.assert_allclose(E + dissipated, E[0], atol=2e-6 * E[0])
 
 

@@ -38,8 +38,8 @@ def test_coriolis_splits_the_modes(turntable):
 
 
 def test_switching_effects_off_removes_their_terms(build_model):
-    no_coriolis = build_model(turntable_text(3.0, name="turntable_nc",
-                                             effects=["large_motion", "centrifugal"]), "turntable_nc")
+    text = turntable_text(3.0, name="turntable_nc", effects=["large_motion", "centrifugal"])
+    no_coriolis = build_model(text, "turntable_nc")
     assert "coriolis" not in no_coriolis.kinds and "centrifugal" in no_coriolis.kinds
     q, u = np.array([0.3, -0.2]), np.array([0.5, 0.7])
     F = no_coriolis.forcing(q, u)

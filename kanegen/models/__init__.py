@@ -75,6 +75,6 @@ def turntable(spin_rate: float = 3.0, spin_up: float | None = None, name: str = 
               f"table_rz = {{ prescribed = {law} }}",
               "[[body]]", 'name = "slider"', 'parent = "table"', 'joint = "dofs"',
               'dofs = ["tx", "ty"]', 'mass = "m"', "[body.dof]",
-              ] + [f'slider_{a} = {{ stiffness = "k"' + (f", damping = {damping}" if damping else "")
-                   + " }" for a in ("tx", "ty")]
+              ] + [f'slider_{a} = {{ stiffness = "k"'
+                   + (f", damping = {damping}" if damping else "") + " }" for a in ("tx", "ty")]
     return "\n".join(lines) + "\n"

@@ -75,7 +75,8 @@ def variant_text(kind: str) -> str:
                 name = re.search(r'name = "(\w+)"', block).group(1)
                 if name not in TRUNK:
                     continue
-                block = block.replace('joint = "free"\nsequence = "xyz"', 'joint = "dofs"\ndofs = ["tz"]')
+                block = block.replace('joint = "free"\nsequence = "xyz"',
+                                      'joint = "dofs"\ndofs = ["tz"]')
                 block = "\n".join(line for line in block.splitlines()
                                   if not re.match(rf"{name}_(tx|ty|rx|ry|rz) =", line))
                 # the vertical chain of the reference: segments stacked on one vertical line

@@ -175,11 +175,8 @@ def import_extension(so_path, name: str):
 
 
 def bundled_names() -> list:
-    try:
-        import kanegen.generated as gen
-    except ImportError:
-        return []
-    return sorted(p.name for p in Path(gen.__path__[0]).iterdir()
+    from .codegen import installed_generated_dirs
+    return sorted(p.name for folder in installed_generated_dirs() for p in folder.iterdir()
                   if p.is_dir() and (p / "__init__.py").is_file())
 
 

@@ -158,7 +158,6 @@ def cmd_info(args):
     print(f"inputs: {', '.join(model.inputs) or 'none'}")
 
 
-_frequencies = frequencies   # kept for cli_reduce
 
 
 def cmd_modes(args):
@@ -292,10 +291,10 @@ def cmd_diagnose(args):
 
 def cmd_add_effect(args):
     from .diagnose import add_effect_to_file
-    out, new, model = add_effect_to_file(_model_arg(args.model), args.effect,
-                                         _parse_params(args.param), args.out, args.force,
-                                         build=not args.no_build)
-    zero = [n for n in new if n not in _parse_params(args.param)]
+    values = _parse_params(args.param)
+    out, new, model = add_effect_to_file(_model_arg(args.model), args.effect, values, args.out,
+                                         args.force, build=not args.no_build)
+    zero = [n for n in new if n not in values]
     if args.json:
         print(to_json({"written": str(out), "new_parameters": new, "left_at_zero": zero,
                           "built": model is not None}, indent=1))

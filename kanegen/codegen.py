@@ -516,10 +516,7 @@ def generate(model: ModelDescription, out_dir, eqs: KaneEquations | None = None)
     Refuses (:class:`~kanegen.errors.ModelError`) to write into a folder kanegen did not
     write, and into an installed bundled model's folder from any file but that model's own.
     """
-    out_dir = Path(out_dir)
-    if str(out_dir) == "":
-        raise ModelError("the output folder is empty; give a folder name", model.source)
-    folder = out_dir / model.name
+    folder = Path(out_dir) / model.name
     check_output_folder(folder, model)
     eqs = eqs or derive(model)
     files = render(eqs)

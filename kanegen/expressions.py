@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import keyword
 import math
+import operator
 import re
 import warnings
 
@@ -42,7 +43,9 @@ MAX_EXPRESSION_DEPTH = 32      # nesting of operators and calls
 MAX_EXPONENT = 64              # |exponent| of a power whose exponent is a plain number
 MAX_MAGNITUDE = 1e100          # a value no model quantity reaches (SI units)
 
-_BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
+# the arithmetic operators (** is checked apart: its exponent is bounded)
+_ARITHMETIC = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+               ast.Div: operator.truediv}
 
 
 class ExpressionError(ValueError):
@@ -112,15 +115,15 @@ class _Builder:
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             operand = self.build(node.operand, depth + 1)
             return -operand if isinstance(node.op, ast.USub) else operand
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        if isinstance(node, ast.BinOp) and (type(node.op) in _ARITHMETIC
+                                            or isinstance(node.op, ast.Pow)):
             left = self.build(node.left, depth + 1)
             right = self.build(node.right, depth + 1)
             if isinstance(node.op, ast.Pow):
                 return self.power(node, left, right)
             if isinstance(node.op, ast.Div) and right == 0:
                 raise self.fail(node, "division by zero")
-            return {ast.Add: sp.Add, ast.Sub: lambda a, b: a - b, ast.Mult: sp.Mul,
-                    ast.Div: lambda a, b: a / b}[type(node.op)](left, right)
+            return _ARITHMETIC[type(node.op)](left, right)
         if isinstance(node, ast.Call):
             return self.call(node, depth)
         what = {ast.Attribute: "attribute access", ast.Subscript: "subscripts",
@@ -143,7 +146,7 @@ class _Builder:
                                       f"exponent is real with |exponent| <= {MAX_EXPONENT})")
             if base.is_number:
                 b = abs(complex(base))
-                if b != 0 and abs(e.real * math.log10(b)) > 100:
+                if b != 0 and abs(e.real * math.log10(b)) > math.log10(MAX_MAGNITUDE):
                     raise self.fail(node, f"value out of range (|value| > {MAX_MAGNITUDE:g} "
                                           "or below its inverse)")
                 if b == 0 and e.real < 0:

@@ -235,7 +235,6 @@ class _Ctx:
     def __init__(self, source: str, parameters: dict):
         self.source = source
         self.symbols = {n: sp.Symbol(n, real=True) for n in parameters}
-        self.defaults = [float(v) for v in parameters.values()]
         self.values = {self.symbols[n]: sp.Float(float(v)) for n, v in parameters.items()}
         self.body = None
 
@@ -287,10 +286,6 @@ class _Ctx:
             raise self.error(f"{_show(str(value))} = {v.real:g} is out of range "
                              f"(|value| <= {MAX_MAGNITUDE:g})", key)
         return expr
-
-    def number(self, value, key) -> float:
-        """The value of a number or expression with the parameter defaults (float)."""
-        return numeric_value(self.expr(value, key), self.values).real
 
     def vector(self, value, key, n=3) -> tuple:
         if not isinstance(value, (list, tuple)) or len(value) != n:
@@ -544,7 +539,7 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     vals["transverse_stiffness"] = ctx.expr(spec.get("transverse_stiffness",
                                                      vals["young"] * vals["area"]),
                                             "transverse_stiffness")
-    num = {s: v for s, v in zip(ctx.symbols.values(), ctx.defaults, strict=False)}
+    num = ctx.values
     for key in ("length", "density", "area", "young"):
         v = vals[key].subs(num)
         if not v.is_number or float(v) <= 0:

@@ -631,12 +631,16 @@ def _lsoda_piece(fun, jac, a, b, x, t_eval, rtol, atol, max_step, samples=1001):
     # LSODA refuses an output time that close to its start
     starts_at_a = te.size and 0 <= te[0] - a <= 1e-9 * max(1.0, abs(b))
     times = te if starts_at_a else np.concatenate([[a], te])
-    y, info = odeint(fun, x, times, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
-                     hmax=0.0 if not np.isfinite(max_step) else max_step, full_output=True,
-                     mxstep=50_000)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # odeint's warning repeats the message raised below
+        y, info = odeint(fun, x, times, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
+                         hmax=0.0 if not np.isfinite(max_step) else max_step,
+                         full_output=True, mxstep=50_000)
     if info["message"] != "Integration successful.":
-        reached = times[max(int(np.count_nonzero(info["tcur"] > 0)), 1) - 1] if len(times) else a
-        raise InputError(f"integration failed near t = {reached:g} s: {info['message']}")
+        # odeint leaves the diagnostics of unreached outputs uninitialised: name the piece
+        raise InputError(f"integration failed between t = {a:g} and {b:g} s: "
+                         f"{info['message']}")
     if times is not te:
         y = y[1:]
     return te, y.T, int(info["nfe"][-1]) if len(info["nfe"]) else 0

@@ -110,8 +110,7 @@ def _read_table(path: Path, src: str, progress=None):
             while first and not first.strip():
                 first = fh.readline()
         except UnicodeDecodeError:
-            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
-                             ) from None
+            raise _undecodable(src, encoding) from None
         if not first.strip():
             raise _fail(src, "empty file; expected a header 't,<channel>,...' or "
                              "'f,<ch>.re,<ch>.im'")
@@ -119,7 +118,7 @@ def _read_table(path: Path, src: str, progress=None):
             header = [h.strip() for h in next(csv.reader([first]))]
         except csv.Error as exc:
             raise InputError(f"{src}: line 1: not a CSV header ({exc})") from None
-        sample, blocks, done = [], [], 0
+        sample, done = [], 0
 
         def lines():
             nonlocal done
@@ -140,20 +139,18 @@ def _read_table(path: Path, src: str, progress=None):
                                  encoding=None)
             if arr.size and arr.shape[1] != len(header):
                 raise ValueError("column count")
-            blocks = arr.reshape(-1, len(header))
+            arr = arr.reshape(-1, len(header))
         except UnicodeDecodeError:
-            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
-                             ) from None
+            raise _undecodable(src, encoding) from None
         except ValueError:
-            blocks = None
-    if blocks is None:          # locate the problem exactly
+            arr = None
+    if arr is None:          # locate the problem exactly
         fh, _ = _open_text(path, src)
         try:
             with fh:
                 rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
         except UnicodeDecodeError:
-            raise InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8"
-                             ) from None
+            raise _undecodable(src, encoding) from None
         except csv.Error as exc:
             raise InputError(f"{src}: not a CSV file ({exc})") from None
         _check_rows(src, header, rows[1:])
@@ -161,11 +158,15 @@ def _read_table(path: Path, src: str, progress=None):
     if progress is not None:
         progress(1.0)
     try:
-        rows = [r for r in csv.reader(sample[:2000]) if r and any(c.strip() for c in r)]
+        rows = [r for r in csv.reader(sample) if r and any(c.strip() for c in r)]
     except csv.Error:
         rows = []
-    digit = max((_last_digit(r[0]) for r in rows if r), default=0.0)
-    return header, blocks, digit
+    digit = max((_last_digit(r[0]) for r in rows), default=0.0)
+    return header, arr, digit
+
+
+def _undecodable(src, encoding):
+    return InputError(f"{src}: cannot decode the file as {encoding}; save it as UTF-8")
 
 
 def _check_rows(src, header, rows):

@@ -18,18 +18,12 @@ from kanegen.codegen import generate, sources_hash
 from kanegen.errors import BuildError, ModelError
 from kanegen.model import read_model
 
-ONE_DOF = """name = "spring_mass"
-[parameters]
-m = 1.0
-k = {stiffness}
-[[body]]
-name = "cart"
-parent = "ground"
-joint = "prismatic"
-axis = "x"
-mass = "m"
-dof = {{ cart_tx = {{ stiffness = "k" }} }}
-"""
+
+def model_text(k1):
+    """The two-mass chain of the closed-form tests with its own k1 (N/m): each value a new
+    build, as a new model would be."""
+    from test_closed_form import SPRING_MASS
+    return SPRING_MASS.replace("k1 = 300.0", f"k1 = {k1}")
 
 # counts compilations into a file, then builds: run in separate processes
 BUILDER = textwrap.dedent("""
@@ -46,7 +40,7 @@ BUILDER = textwrap.dedent("""
 
 def _folder(tmp_path, stiffness):
     path = tmp_path / f"m{stiffness}.toml"
-    path.write_text(ONE_DOF.format(stiffness=stiffness))
+    path.write_text(model_text(stiffness))
     return generate(read_model(path), tmp_path / f"gen{stiffness}")
 
 
@@ -81,8 +75,8 @@ def test_killed_build_leaves_no_entry_and_rebuilds(tmp_path, monkeypatch):
     so = build_folder(folder)
     assert so.is_file() and not list(cache.glob(".*.tmp*"))
     from kanegen.runtime import CompiledModel
-    model = CompiledModel(import_extension(so, "spring_mass"))
-    assert model.param_vector()[1] == 102.0
+    model = CompiledModel(import_extension(so, "two_mass"))
+    assert model.parameters["k1"] == 102.0
 
 
 def test_corrupted_extension_is_detected_and_rebuilt(tmp_path, monkeypatch):
@@ -94,8 +88,8 @@ def test_corrupted_extension_is_detected_and_rebuilt(tmp_path, monkeypatch):
         fh.truncate(size // 3)
     assert build_folder(folder) == so and so.stat().st_size == size
     manifest = json.loads((so.parent / "kg_build.json").read_text())
-    assert manifest["model"] == "spring_mass"
-    with pytest.raises(BuildError, match="is model 'spring_mass', not 'other'"):
+    assert manifest["model"] == "two_mass"
+    with pytest.raises(BuildError, match="is model 'two_mass', not 'other'"):
         import_extension(so, "other")
 
 
@@ -134,8 +128,8 @@ def test_stale_bundled_extension_is_never_used(monkeypatch):
 
 def test_generate_refuses_folders_it_did_not_write(tmp_path):
     path = tmp_path / "m.toml"
-    path.write_text(ONE_DOF.format(stiffness=1.0))
-    mine = tmp_path / "out" / "spring_mass"
+    path.write_text(model_text(1.0))
+    mine = tmp_path / "out" / "two_mass"
     mine.mkdir(parents=True)
     (mine / "notes.txt").write_text("my notes")
     with pytest.raises(ModelError, match="not written by kanegen"):
@@ -157,7 +151,7 @@ def test_a_user_file_named_like_a_bundled_model_cannot_overwrite_it(tmp_path):
 
 def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
     path = tmp_path / "m.toml"
-    path.write_text(ONE_DOF.format(stiffness=105.0))
+    path.write_text(model_text(105.0))
     cache = tmp_path / "cache"
     env = dict(os.environ, KANEGEN_CACHE=str(cache))
     proc = subprocess.Popen([sys.executable, "-m", "kanegen", "build", str(path)], env=env,

@@ -9,6 +9,7 @@ Wired into :mod:`kanegen.cli` by ``add_reduce_parser(subparsers)``; a user error
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from .cli_common import frequencies, to_json
@@ -59,8 +60,8 @@ def _match_list(text):
     except ValueError:
         raise KanegenError(f"--match expects frequencies in Hz separated by commas (e.g. "
                            f"4.85,12), got '{text}'") from None
-    if not vals or any(v <= 0 for v in vals):
-        raise KanegenError("--match: frequencies must be > 0 Hz")
+    if not vals or any(not math.isfinite(v) or v <= 0 for v in vals):
+        raise KanegenError("--match: frequencies must be finite and > 0 Hz")
     return vals
 
 
@@ -72,8 +73,8 @@ def _vary(text):
         factors = [float(v) for v in facs.split(",")] if facs else [0.7, 1.3]
     except ValueError:
         raise KanegenError(f"--vary {name}: factors must be numbers, got '{facs}'") from None
-    if any(f <= 0 for f in factors):
-        raise KanegenError(f"--vary {name}: factors must be > 0")
+    if any(not math.isfinite(f) or f <= 0 for f in factors):
+        raise KanegenError(f"--vary {name}: factors must be finite and > 0")
     return name, sorted(set([1.0] + factors))
 
 
@@ -91,12 +92,13 @@ def cmd_reduce(args):
         robustness,
         transfer_function,
     )
-    f = frequencies(args.f)
+    f = frequencies(args.f)       # every argument checked before any work
+    match = _match_list(args.match)
+    vary = _vary(args.vary) if args.vary else None
     model = _load(args.model)
     params = _parse_params(args.param, model)
     if f[0] <= 0:
         f = f[1:]
-    match = _match_list(args.match)
     methods = ["cf", "bt", "modal"] if args.method == "all" else [args.method]
     lin = model.linearize(p=params)
     tf = transfer_function(model, args.input, args.output, lin=lin, p=params)
@@ -122,8 +124,8 @@ def cmd_reduce(args):
         results.append({"method": meth, "order": R.order, "stable": R.stable,
                         "error": err, "poles": R.poles(), "info": info})
     rob = None
-    if args.vary:
-        name, factors = _vary(args.vary)
+    if vary:
+        name, factors = vary
         cf_r = {k: v for k, v in cf_opts.items() if k != "match_hz"}
         rob = robustness(model, args.input, args.output, args.order, name, factors=factors,
                          methods=methods, freqs_hz=f, match_hz=match, p=params,

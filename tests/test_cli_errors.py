@@ -66,6 +66,8 @@ BAD = [
     "reduce pendulum --input force:bob:x --output bob_ry --order 2 --f 1:0:3",
     "reduce pendulum --input force:bob:x --output bob_ry --order 2 --match a,b",
     "reduce pendulum --input force:bob:x --output bob_ry --order 2 --vary m=-1",
+    "reduce double_pendulum --input force:lower@0,0,-1:x --output theta2 --order 2 --vary m1=nan",
+    "reduce double_pendulum --input force:lower@0,0,-1:x --output theta2 --order 2 --match nan,1",
     "no_such_command", "simulate",
 ]
 

@@ -64,7 +64,7 @@ def rig(n_dof, effects, name):
 
 def case(folder, n_dof, hidden, candidates=None):
     import kanegen
-    from kanegen.diagnose import diagnose
+    from kanegen.measure.diagnose import diagnose
     truth_effects = ["centrifugal", "coriolis"] if hidden == "centrifugal+coriolis" else [hidden]
     truth = folder / f"truth{n_dof}_{hidden.replace('+', '_')}.toml"
     truth.write_text(rig(n_dof, truth_effects, f"truth{n_dof}"))
@@ -95,9 +95,9 @@ def spine_case(folder, kind="trunk_chain"):
     springs apply); "human13": the 78-DOF tree as a small-motion model (effects gravity,
     viscous_damping: its joint laws in full, linearised kinematics)."""
     import kanegen
-    from kanegen.diagnose import diagnose
+    from kanegen.measure import synthetic_measurement
+    from kanegen.measure.diagnose import diagnose
     from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
-    from kanegen.validation import synthetic_measurement
     trunk = trunk_accelerometers(kind)
     name = "human13_trunk_chain" if kind == "trunk_chain" else "human13"
     if kind == "human13":

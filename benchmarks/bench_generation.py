@@ -2,7 +2,7 @@
 
 Models: n-link 3D chains (spherical joints, 3n DOF) and the 78-DOF seated human. Baseline, in
 the same run: plain SymPy ``KanesMethod.kanes_equations`` + ``lambdify`` of M and F on the same
-model (kanegen.reference), stopped after a timeout. Each measurement runs in a fresh process so
+model (kanegen.derive.reference), stopped after a timeout. Each measurement runs in a fresh process so
 peak memory (max RSS) is that stage's own; the build cache is a fresh temporary folder.
 
     python3 benchmarks/bench_generation.py [--chains 1 2 4 8] [--timeout 300] [--no-human]
@@ -35,7 +35,7 @@ out = {}
 t0 = time.perf_counter()
 desc = read_model(path)
 if mode == "kanegen":
-    from kanegen.kane import derive
+    from kanegen.derive.kane import derive
     from kanegen.codegen import generate
     from kanegen.build import build_folder
     t1 = time.perf_counter(); eqs = derive(desc); out["derive_s"] = time.perf_counter() - t1
@@ -44,7 +44,7 @@ if mode == "kanegen":
     t1 = time.perf_counter(); build_folder(folder); out["compile_s"] = time.perf_counter() - t1
 else:
     import sympy as sp
-    from kanegen.reference import kanes_method
+    from kanegen.derive.reference import kanes_method
     t1 = time.perf_counter(); M, F, qs, us, ps, t, w = kanes_method(desc)
     out["derive_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()

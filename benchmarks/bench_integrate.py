@@ -4,7 +4,7 @@
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python3 benchmarks/bench_integrate.py
 
 What a fit in ``kanegen diagnose`` does thousands of times: the model's response on the samples
-of a record (``kanegen.validation.integrate``), with the nonlinear kernels. "dopri" is the
+of a record (``kanegen.simulate.integrate``), with the nonlinear kernels. "dopri" is the
 Dormand-Prince 5(4) integrator generated into every model (templates/kg_integrate.h): one
 Python call per record, every step ending on the next sample. "lsoda" is LSODA through
 ``scipy.integrate.odeint`` with the kernels' exact Jacobian, one Python callback per
@@ -40,10 +40,10 @@ def best_of(fn, repeats=3):
 
 def cases():
     import kanegen
+    from kanegen.inputs import SampledInputs
     from kanegen.model import to_toml
     from kanegen.models import chain
     from kanegen.models.human import seat_sweep, variant_text
-    from kanegen.validation import SampledInputs
     folder = Path(tempfile.mkdtemp(prefix="bench-integrate-"))
     pend = kanegen.load("pendulum")
     t = np.arange(0, 10, 1 / 200)
@@ -70,7 +70,7 @@ def cases():
 
 
 def main():
-    from kanegen.validation import integrate
+    from kanegen.simulate import integrate
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {sys.version.split()[0]}; {time.strftime('%Y-%m-%d')}")
     print("| case | samples | dopri (ms) | rhs evaluations | lsoda (ms) | lsoda / dopri | "
@@ -95,7 +95,8 @@ def laws_table():
     kinematics are linear, so both describe the same system; difference relative to the
     motion, and how it falls with the steps per sample."""
     import kanegen
-    import kanegen.validation as V
+    import kanegen.inputs as V_inputs
+    import kanegen.simulate as V
     from kanegen.models.human import variant_text
     text = variant_text("trunk_chain").replace(
         'name = "human13_trunk_chain"', 'name = "trunk_laws"\neffects = ["gravity", '
@@ -109,7 +110,7 @@ def laws_table():
     pv = m.param_vector()
     q0 = m.equilibrium(pv)
     t = np.arange(0, 3, 1 / 200)
-    w = V.SampledInputs(t, {"ground_acceleration": 6.0 * np.sin(2 * np.pi * (2 + 1.5 * t) * t)})
+    w = V_inputs.SampledInputs(t, {"ground_acceleration": 6.0 * np.sin(2 * np.pi * (2 + 1.5 * t) * t)})
     x0 = np.concatenate([q0, np.zeros(m.n)])
     t_full, full = best_of(lambda: V.integrate(m, t, x0, pv, w, linear=False))
     motion = np.max(np.abs(full.q - q0))

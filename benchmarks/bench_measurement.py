@@ -5,7 +5,7 @@
     python3 benchmarks/bench_measurement.py --sizes 20  # quick
 
 Each row: one read of a time-domain record of chain4 (12 angle channels, 1 kHz, 9 significant
-digits per value) by ``kanegen.validation.read_measurement`` in a fresh process: wall time,
+digits per value) by ``kanegen.measure.read_measurement`` in a fresh process: wall time,
 the process's CPU time and its peak memory (ru_maxrss). The baseline, measured in the same
 run on the smallest file, is the line-by-line reader kanegen had before (Python's csv module
 and one float() per cell, every row kept as a list), which the ratio column compares against
@@ -24,7 +24,7 @@ CHILD = r"""
 import json, resource, sys, time
 import numpy as np
 import kanegen
-from kanegen.validation import read_measurement
+from kanegen.measure import read_measurement
 model = kanegen.load("chain4")
 path, how = sys.argv[1], sys.argv[2]
 c0, w0 = time.process_time(), time.perf_counter()

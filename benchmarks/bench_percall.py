@@ -9,7 +9,7 @@ the 78-DOF seated human ``human13`` (13 bodies on six-DOF joints).
 
 Baselines (each optional; a missing package gives a "not installed" entry):
 
-* plain SymPy: ``kanegen.reference.kanes_method`` (SymPy's ``KanesMethod`` on the model built in
+* plain SymPy: ``kanegen.derive.reference.kanes_method`` (SymPy's ``KanesMethod`` on the model built in
   global frames) + ``lambdify`` (numpy) of M and F, rhs = (u, solve(M, F)); the derivation runs
   under a time limit. Where it is over the limit, lambdify of the PyDy-style derivation below is
   timed instead (marked in the table).
@@ -199,12 +199,12 @@ def time_kanegen(model, q, u, cfg):
 
 
 # ---------------------------------------------------------------------------------------------
-# plain SymPy: kanegen.reference.kanes_method + lambdify
+# plain SymPy: kanegen.derive.reference.kanes_method + lambdify
 # ---------------------------------------------------------------------------------------------
 def lambdify_reference(desc):
     import sympy as sp
 
-    from kanegen.reference import kanes_method
+    from kanegen.derive.reference import kanes_method
     M, F, qs, us, params, ts, inputs = kanes_method(desc)
     fM = sp.lambdify([qs, params, ts], M, "numpy")
     fF = sp.lambdify([qs, us, ts, params, inputs], F, "numpy")
@@ -592,7 +592,7 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
           f"{fmt_us(kg['rhs'])} | {fmt_us(kg['Rhs'])} | " + " | ".join(lcols) + f" | {pcol} | "
           + " | ".join(pincols) + " |")
     if any("lam_alt" in r for r in rows):
-        P(f"\n‡ `kanegen.reference.kanes_method` took longer than {limit:.0f} s; lambdify of the "
+        P(f"\n‡ `kanegen.derive.reference.kanes_method` took longer than {limit:.0f} s; lambdify of the "
           "PyDy-style KanesMethod derivation (the expressions PyDy compiles) instead.")
 
     P("\n## Ratios (same run)\n")

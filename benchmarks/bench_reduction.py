@@ -9,7 +9,7 @@ modal truncation: time to reduce and error over 0.5-20 Hz, as markdown tables.
 Timings are the median of ``--repeat`` runs, each on a fresh TransferFunction built from the
 same linearisation (so every cache - moments, Markov parameters, poles, frequency points - is
 cold); linearisation (one call, shared) is reported separately. BLAS is limited to one thread
-inside kanegen.reduction (see its ``_one_blas_thread``). The second model, a 10-segment
+inside kanegen.analysis.reduction (see its ``_one_blas_thread``). The second model, a 10-segment
 cantilever (seed 000's aluminium rod, Kelvin-Voigt damping), is compiled on first use
 (about 10 s, then cached).
 """
@@ -25,7 +25,7 @@ import warnings
 import numpy as np
 
 import kanegen
-from kanegen.reduction import (
+from kanegen.analysis.reduction import (
     _crossover_grid,
     balanced_truncation,
     closed_loop_poles,

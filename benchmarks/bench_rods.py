@@ -20,10 +20,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from kanegen import codegen
-from kanegen import flexibility as fx
+from kanegen.analysis import flexibility as fx
 from kanegen.build import build_folder, import_extension
 from kanegen.codegen import generate
-from kanegen.kane import derive
+from kanegen.derive.kane import derive
 from kanegen.model import model_from_dict
 from kanegen.models.rods import rod_chain
 from kanegen.runtime import CompiledModel

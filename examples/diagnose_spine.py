@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 import kanegen
-from kanegen.diagnose import apply_candidate, write_report
+from kanegen.measure import synthetic_measurement
+from kanegen.measure.diagnose import apply_candidate, write_report
 from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
-from kanegen.validation import synthetic_measurement
 
 K3_LUMBAR = 2.0e9   # N/m^3
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import kanegen
-from kanegen.diagnose import apply_candidate, write_report
+from kanegen.measure.diagnose import apply_candidate, write_report
 from kanegen.models import turntable
 
 

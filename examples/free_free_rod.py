@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import kanegen  # noqa: E402
+from kanegen.analysis.updating import update_parameters  # noqa: E402
 from kanegen.model import to_toml  # noqa: E402
 from kanegen.models.beams import (  # noqa: E402
     beam_frequencies,
@@ -33,7 +34,6 @@ from kanegen.models.beams import (  # noqa: E402
     similar_beam_parameters,
     similarity_frequency_factor,
 )
-from kanegen.updating import update_parameters  # noqa: E402
 
 SEGMENTS = (5, 10, 20, 40)
 REFERENCE = Path("/work/shared/reference/seed_tables.json")

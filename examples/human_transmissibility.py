@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 import kanegen  # noqa: E402
 from kanegen.analysis import frf, spectrum, spectrum_peaks  # noqa: E402
-from kanegen.iso2631 import wk_response  # noqa: E402
+from kanegen.analysis.iso2631 import wk_response  # noqa: E402
 from kanegen.models.human import variant_text  # noqa: E402
 
 HEAD_CG = "head@0.006,0,0.028"

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import kanegen  # noqa: E402
-from kanegen import flexibility as fx  # noqa: E402
+from kanegen.analysis import flexibility as fx  # noqa: E402
 from kanegen.model import to_toml  # noqa: E402
 from kanegen.models.rods import rod_chain  # noqa: E402
 

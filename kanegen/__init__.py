@@ -1,14 +1,15 @@
 """kanegen: multibody models -> Kane's equations -> generated, compiled C kernels.
 
-Pipeline (one module per stage, data flows one way):
-model (description) -> topology (tree arrays) -> kinematics (SymPy mechanics, joint-local)
--> kane (equations in tree form) -> codegen (templates -> generated/) -> build (compile, cache)
--> runtime (compiled model, simulate) -> linear (M0, C, K, modes).
+Pipeline (one package or module per stage, data flows one way):
+model (description, file reader) -> derive (topology, kinematics, Kane's equations, rods)
+-> codegen (templates -> generated/) -> build (compile, cache) -> runtime (compiled model)
+-> simulate, linear (M0, C, K) -> analysis (modes, FRF, flexibility, reduction)
+-> measure (measurement files, compare, diagnose); cli on top.
 """
 __version__ = "0.1.0"
 
 from .errors import BuildError, InputError, KanegenError, ModelError  # noqa: E402
-from .model import Model, read_model  # noqa: E402
+from .model import Model, read_model
 
 
 def load(name_or_path, **kwargs):
@@ -36,31 +37,26 @@ def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kw
     >>> bool(abs(res["bob_ry"][-1] - 0.1 * np.cos(np.sqrt(9.81))) < 1e-4)
     True
     """
-    from .runtime import simulate as _simulate
+    from .simulate import simulate as _simulate
     return _simulate(model, t_span, x0=x0, params=params, t_eval=t_eval, inputs=inputs, **kwargs)
 
 
 def compare(model, data, params=None, linear=None):
-    """Model against measurement: a :class:`kanegen.validation.Comparison` (NRMSE per channel,
+    """Model against measurement: a :class:`kanegen.measure.Comparison` (NRMSE per channel,
     worst windows, octave bands, amplitude/time dependence; ``.plot()``). ``model``: a
     compiled model, a bundled name or a model file; ``data``: a measurement CSV or
-    :class:`~kanegen.validation.Measurement`."""
-    from .validation import compare as _compare
+    :class:`~kanegen.measure.Measurement`."""
+    from .measure.compare import compare as _compare
     if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
         model = load(model)
     return _compare(model, data, params=params, linear=linear)
 
 
-# the submodule first, so that the function below (not the module) is kanegen.diagnose;
-# ``from kanegen.diagnose import ...`` still reaches the module
-from . import diagnose as _diagnose_module  # noqa: E402
-
-
 def diagnose(model, data, **kwargs):
-    """Which effect the model lacks: a :class:`kanegen.diagnose.Diagnosis` (candidates best
-    first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file is
-    what gets transformed); keyword arguments as :func:`kanegen.diagnose.diagnose`."""
-    _diagnose = _diagnose_module.diagnose
+    """Which effect the model lacks: a :class:`kanegen.measure.diagnose.Diagnosis` (candidates
+    best first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file
+    is what gets transformed); keyword arguments as :func:`kanegen.measure.diagnose.diagnose`."""
+    from .measure.diagnose import diagnose as _diagnose
     if not (isinstance(model, str) or hasattr(model, "__fspath__")):
         raise InputError("diagnose needs the model file (a .toml path or a bundled name), not "
                          "a compiled model: effects are added to the file and rebuilt")

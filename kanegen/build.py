@@ -69,7 +69,7 @@ def extension_suffix() -> str:
 
 
 def _setup_script(name: str) -> str:
-    from .codegen import load_template
+    from .codegen.printer import load_template
     return load_template("build_setup.py.tmpl").replace("${name}", name).replace(
         "${compile_args}", repr(compile_args()))
 
@@ -105,7 +105,7 @@ def build_folder(folder, quiet=True) -> Path:
     atomic rename, and an entry whose extension no longer matches the hash recorded at build
     time (truncated, damaged, replaced) is rebuilt.
     """
-    from .codegen import code_hash
+    from .codegen.files import code_hash
     folder = Path(folder)
     if not (folder / "_kernels.pyx").is_file():
         raise ModelError("not a generated model folder (no _kernels.pyx)", str(folder))
@@ -175,7 +175,7 @@ def import_extension(so_path, name: str):
 
 
 def bundled_names() -> list:
-    from .codegen import installed_generated_dirs
+    from .codegen.files import installed_generated_dirs
     return sorted(p.name for folder in installed_generated_dirs() for p in folder.iterdir()
                   if p.is_dir() and (p / "__init__.py").is_file())
 
@@ -186,8 +186,8 @@ def load(name_or_path, out_dir=None, rebuild=False):
     from .runtime import CompiledModel
     target = Path(str(name_or_path))
     if target.suffix == ".toml" or target.is_file():
-        from .codegen import generate
-        from .model import read_model
+        from .codegen.files import generate
+        from .model.reader import read_model
         model = read_model(target)
         # keyed on the model file's hash: two different files naming the same model never
         # overwrite each other's sources
@@ -203,7 +203,7 @@ def load(name_or_path, out_dir=None, rebuild=False):
         mod = None
     if mod is not None:
         folder = Path(mod.__file__).parent
-        from .codegen import sources_hash
+        from .codegen.files import sources_hash
         if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(folder):
             return mod.model
         # the sources were regenerated after the installed extension was built: never run

@@ -3,12 +3,11 @@
 :class:`CompiledModel` wraps a generated ``_kernels`` extension: names and defaults, the mass
 matrix and forcing (total and by kind), ``rhs`` in ``solve_ivp``'s argument order with its exact
 Jacobian (complex step through the same kernels), the linear matrices, body point kinematics and
-energies. :func:`simulate` integrates it. Units are SI; angles in rad.
-"""
+energies. :func:`simulate` integrates it. Units are SI; angles in rad."""
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -76,7 +75,7 @@ class CompiledModel:
         negative mass, inertias a rigid body can have, and a mass matrix that is positive
         definite at the rest position (zero masses everywhere below a joint make it singular
         and every result NaN). Raises :class:`InputError` naming the body or the cause."""
-        from .expressions import ExpressionError, evaluate
+        from .model.expressions import ExpressionError, evaluate
         pv = self.param_vector(params)
         values = dict(zip(self.parameters, pv, strict=False))
         meta = self.metadata
@@ -375,9 +374,9 @@ class CompiledModel:
 
     def input_samples(self, t, p=None, inputs=None) -> np.ndarray:
         """Input channels at every time of ``t``: (len(t), padded input count); measured
-        inputs given as :class:`~kanegen.validation.SampledInputs` on ``t`` are used as they
+        inputs given as :class:`~kanegen.inputs.SampledInputs` on ``t`` are used as they
         are, the others come from :meth:`input_vector`."""
-        from .validation import SampledInputs
+        from .inputs import SampledInputs
         pv = self.param_vector(p)
         t = np.asarray(t, dtype=float)
         on_grid = inputs.on_grid(self, t) if isinstance(inputs, SampledInputs) else None
@@ -438,7 +437,7 @@ class CompiledModel:
 
     def rod_length(self, rod, p=None) -> tuple:
         """(length, offset) of a rod in m for the parameters p."""
-        from .expressions import evaluate
+        from .model.expressions import evaluate
         pv = self.param_vector(p)
         key = (rod, pv.tobytes())
         cache = self._rod_lengths
@@ -451,7 +450,7 @@ class CompiledModel:
     def section_shapes(self, rod, x, p=None) -> tuple:
         """Rows of d(section displacement)/dq at section x (m) of a rod, in the rod's axes:
         (axial row, transverse row), each an n-vector (the field is linear in q)."""
-        from .elastic import ModeFamily
+        from .derive.elastic import ModeFamily
         meta = self.rods[rod]
         length, _ = self.rod_length(rod, p)
         if not -1e-12 <= x <= length * (1 + 1e-12):
@@ -470,49 +469,6 @@ class CompiledModel:
                             self.param_vector(p), out)
         return {"kinetic": float(out[0]), "gravity": float(out[1]), "spring": float(out[2]),
                 "total": float(out.sum())}
-
-
-@dataclass
-class SimulationResult:
-    """Time history: t (s), q and u (len(t) x n), coordinate names."""
-    t: np.ndarray
-    q: np.ndarray
-    u: np.ndarray
-    coordinates: list
-    model: str = ""
-    info: dict = field(default_factory=dict)
-
-    def __getitem__(self, name):
-        if name in self.coordinates:
-            return self.q[:, self.coordinates.index(name)]
-        if name.endswith("_rate") and name[:-5] in self.coordinates:
-            return self.u[:, self.coordinates.index(name[:-5])]
-        raise KeyError(f"no coordinate '{name}'{did_you_mean(name, self.coordinates)}")
-
-    def to_csv(self, path):
-        header = ",".join(["t"] + self.coordinates + [f"{c}_rate" for c in self.coordinates])
-        np.savetxt(path, np.column_stack([self.t, self.q, self.u]), delimiter=",",
-                   header=header, comments="", fmt="%.10g")
-
-    def plot(self, path=None, coordinates=None, title=None):
-        """Coordinates against time; saves a PNG when ``path`` is given."""
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        names = coordinates or self.coordinates[: min(len(self.coordinates), 8)]
-        fig, ax = plt.subplots(figsize=(8, 4.5))
-        for nme in names:
-            ax.plot(self.t, self[nme], label=nme)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("coordinate (m or rad)")
-        ax.set_title(title or f"{self.model}: simulated coordinates")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
-        fig.tight_layout()
-        if path:
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-        return fig
 
 
 @dataclass
@@ -560,170 +516,3 @@ class single_blas_thread(contextlib.ContextDecorator):
             _BLAS["limited"] = False
             self.ctx.__exit__(*exc)
         return False
-
-
-# beyond this an integration takes minutes (LSODA through solve_ivp: about 100 us a step,
-# 31 steps a cycle measured on a 16 kHz joint mode): say so instead of hanging
-MAX_STEPS = 1_000_000
-
-
-def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, inputs=None,
-             method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf,
-             max_steps=MAX_STEPS):
-    """Integrate a compiled model with ``scipy.integrate.solve_ivp``.
-
-    t_span (s); x0 = (q, u) array, or a dict {coordinate: q} (rates zero), or None for rest at
-    the static equilibrium; params: dict of overrides; inputs: see
-    :meth:`CompiledModel.input_vector`. ``linear=True`` (default: when the model lacks the
-    ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) + g about the
-    equilibrium, g the nonlinear part of the joint laws (friction, cubic springs: small-motion
-    kinematics, the laws in full).
-    ``max_steps``: an integration whose fastest lightly damped mode needs more steps than this
-    is refused up front with the numbers (:func:`check_integrable`); None runs it anyway.
-    The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
-    explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
-    """
-    with single_blas_thread():
-        return _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear,
-                         max_step, max_steps)
-
-
-def check_integrable(model, jac, t_span, steps_per_cycle=31, max_steps=MAX_STEPS, atol=1e-10):
-    """Refuse, with the numbers, an integration that would take millions of steps: a mode
-    so fast and so lightly damped that any integrator accurate to rtol must follow each of
-    its cycles over the span (a light arm on a very stiff joint spring). A fast mode that
-    decays quickly is no obstacle: the stiff methods (LSODA, BDF, Radau) step over it."""
-    lam = np.linalg.eigvals(np.asarray(jac, dtype=float))
-    lam = lam[np.isfinite(lam)]
-    if not lam.size:
-        return
-    span = float(t_span[1] - t_span[0])
-    steps = 0.0
-    worst = None
-    for z in lam:
-        if abs(z.imag) < 1e-12:
-            continue
-        decay = -z.real
-        # followed until it has decayed from O(0.1) to the absolute tolerance
-        alive = span if decay <= 0 else min(span, np.log(0.1 / atol) / decay)
-        cycles = abs(z.imag) / (2 * np.pi) * alive
-        if cycles * steps_per_cycle > steps:
-            steps, worst = cycles * steps_per_cycle, z
-    if steps > max_steps:
-        f = abs(worst.imag) / (2 * np.pi)
-        zeta = -worst.real / abs(worst)
-        slow = [abs(z) for z in lam if 1e-9 < abs(z) < 0.5 * abs(worst)]
-        ratio = f", {abs(worst) / min(slow):.3g} times the slowest" if slow else ""
-        raise InputError(
-            f"model '{model.name}': its fastest mode ({f:.4g} Hz, damping ratio {zeta:.2g}"
-            f"{ratio}) would need about {steps:.2g} integration steps over {span:g} s; "
-            "shorten the span, add joint damping to that mode, or "
-            "stiffen/lighten the model less (simulate(..., max_steps=None) runs it anyway)")
-
-
-def _lsoda_piece(fun, jac, a, b, x, t_eval, rtol, atol, max_step, samples=1001):
-    """LSODA from a to b through ``scipy.integrate.odeint`` (solve_ivp's LSODA keeps memory
-    from every call: 0.14 MB per 156-state integration in SciPy 1.17, measured; odeint's
-    stays flat). Output at ``t_eval`` or, without it, on ``samples`` uniform times."""
-    from scipy.integrate import odeint
-    te = np.linspace(a, b, samples) if t_eval is None else np.asarray(t_eval, dtype=float)
-    # a first output a rounding error after a (a breakpoint beside a sample) is a itself:
-    # LSODA refuses an output time that close to its start
-    starts_at_a = te.size and 0 <= te[0] - a <= 1e-9 * max(1.0, abs(b))
-    times = te if starts_at_a else np.concatenate([[a], te])
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")   # odeint's warning repeats the message raised below
-        y, info = odeint(fun, x, times, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
-                         hmax=0.0 if not np.isfinite(max_step) else max_step,
-                         full_output=True, mxstep=50_000)
-    if info["message"] != "Integration successful.":
-        # odeint leaves the diagnostics of unreached outputs uninitialised: name the piece
-        raise InputError(f"integration failed between t = {a:g} and {b:g} s: "
-                         f"{info['message']}")
-    if times is not te:
-        y = y[1:]
-    return te, y.T, int(info["nfe"][-1]) if len(info["nfe"]) else 0
-
-
-def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear, max_step,
-              max_steps):
-    from scipy.integrate import solve_ivp
-    pv = model.param_vector(params)
-    n = model.n
-    if x0 is None:
-        x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
-    elif isinstance(x0, dict):
-        # the equilibrium only fills coordinates x0 does not give (a model in free fall has
-        # none, and needs none when every coordinate is given)
-        given = all(c in x0 for c in model.coordinates)
-        x = np.concatenate([model.rest_position(pv) if given else model.equilibrium(pv),
-                            np.zeros(n)])
-        for k, v in x0.items():
-            if k in model.coordinates:
-                x[model.coordinates.index(k)] = v
-            elif k.endswith("_rate") and k[:-5] in model.coordinates:
-                x[n + model.coordinates.index(k[:-5])] = v
-            else:
-                raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, model.coordinates)} "
-                                 "in x0")
-    else:
-        x = model._vec(x0, 2 * n, "x0")
-    if linear is None:
-        linear = "large_motion" not in model.effects
-    # restart the integrator at every discontinuity of the model's input laws: an adaptive
-    # step started at rest would otherwise step over a short pulse entirely
-    edges = []
-    if inputs is None:
-        edges = [b for b in model.kernels.breakpoints(pv) if t_span[0] < b < t_span[1]]
-    pieces = [t_span[0], *edges, t_span[1]]
-    stiff = method in ("Radau", "BDF", "LSODA")
-    if linear:
-        lin = model.linearize(p=pv)
-        Minv = lin.mass_inverse
-        jac_lin, B_state = lin.state_matrices()
-        A_q, A_u, Bm = jac_lin[n:, :n], jac_lin[n:, n:], B_state[n:]
-        # small-motion kinematics; joint laws (friction, cubic springs) kept in full
-        law = model.joint_law_remainder(pv, lin.q0)
-
-        def fun(t, y):
-            w = model.input_vector(t, pv, inputs)[:len(model.inputs)]
-            dq = y[:n] - lin.q0
-            du = A_q @ dq + A_u @ y[n:] + Bm @ w
-            if law is not None:
-                du += Minv @ law(y[:n], y[n:])
-            return np.concatenate([y[n:], du])
-        kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
-    else:
-        fun = model.rhs_function(pv, inputs)
-        kw = {"jac": model.jacobian_function(pv, inputs)} if stiff else {}
-    if max_steps:
-        jac0 = jac_lin if linear else model.jacobian(t_span[0], x, p=pv, inputs=inputs)
-        check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
-    ts, ys, nfev = [], [], 0
-    t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
-    for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:], strict=False)):
-        last = k == len(pieces) - 2
-        te = None
-        if t_eval is not None:
-            te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
-            if not last:  # also integrate to b to carry the state across the edge
-                te = np.append(te, b)
-        if method == "LSODA":
-            tt, yy, n_f = _lsoda_piece(fun, kw["jac"], a, b, x, te, rtol, atol, max_step)
-        else:
-            sol = solve_ivp(fun, (a, b), x, method=method, t_eval=te, rtol=rtol, atol=atol,
-                            max_step=max_step, **kw)
-            if not sol.success:
-                raise InputError(f"integration failed at t = {sol.t[-1]:g} s: {sol.message}")
-            tt, yy, n_f = sol.t, sol.y, sol.nfev
-        nfev += n_f
-        x = yy[:, -1].copy()
-        if not last:
-            tt, yy = tt[:-1], yy[:, :-1]
-        ts.append(tt)
-        ys.append(yy)
-    t_out, y_out = np.concatenate(ts), np.concatenate(ys, axis=1)
-    return SimulationResult(t_out, y_out[:n].T, y_out[n:].T, list(model.coordinates), model.name,
-                            {"nfev": nfev, "method": method, "linear": bool(linear),
-                             "restarts": len(pieces) - 2})

@@ -86,7 +86,7 @@ def test_bad_arguments_give_one_line(command, files, capsys, monkeypatch):
 
 
 def test_json_never_holds_nan():
-    from kanegen.cli_common import to_json
+    from kanegen.cli.common import to_json
     text = to_json({"a": float("nan"), "b": [1.0, float("inf")], "c": 1j})
     data = json.loads(text)
     assert data["a"] is None and data["b"] == [1.0, None] and data["c"] == [0.0, 1.0]
@@ -96,7 +96,7 @@ def test_json_never_holds_nan():
 def test_full_initial_state_needs_no_equilibrium(tmp_path, capsys, build_model):
     """A body in free fall has no static equilibrium; with every coordinate given it still
     simulates."""
-    from kanegen.runtime import simulate
+    from kanegen.simulate import simulate
     model = build_model("""name = "falling"
 effects = ["large_motion", "gravity"]
 gravity = [0, 0, -9.81]
@@ -119,7 +119,7 @@ def test_a_stiff_undamped_mode_is_refused_with_its_numbers():
     import numpy as np
 
     from kanegen.errors import InputError
-    from kanegen.runtime import check_integrable
+    from kanegen.simulate import check_integrable
 
     class Named:
         name = "stiff_arm"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import kanegen
-from kanegen.diagnose import apply_candidate, diagnose
 from kanegen.errors import InputError
+from kanegen.measure.diagnose import apply_candidate, diagnose
 from kanegen.models import turntable
 
 BASE = """
@@ -63,7 +63,7 @@ def test_hidden_coulomb_friction(build_model, workdir):
         apply_candidate(d, workdir / "osc.toml")
     with pytest.raises(InputError, match="exists"):
         apply_candidate(d, out)
-    from kanegen.validation import compare
+    from kanegen.measure import compare
     fixed = kanegen.load(out)
     assert compare(fixed, data).error < 2 * NOISE
     assert (workdir / "osc.toml").read_text() == BASE
@@ -183,7 +183,7 @@ def test_hidden_centrifugal_and_coriolis_need_the_pair(workdir, spin_data):
 
 
 def test_hidden_coriolis(workdir, spin_data):
-    from kanegen.diagnose import spectral_peaks
+    from kanegen.measure.diagnose import spectral_peaks
     d = diagnose(turntable_without(workdir, ["centrifugal"]), spin_data,
                  cache_dir=workdir / "cache", pairs=False)
     best = d.candidates[0]
@@ -357,7 +357,7 @@ def test_report_and_python_api(build_model, workdir):
     assert d.best.effect == "coulomb_friction"
     fig = d.plot()
     assert len(fig.axes) == 2
-    from kanegen.diagnose import apply_candidate, write_report
+    from kanegen.measure.diagnose import apply_candidate, write_report
     fixed = apply_candidate(d, workdir / "osc_friction_report.toml")
     report = write_report(d, workdir / "report", fixed_model_file=fixed)
     text = report.read_text()
@@ -397,7 +397,7 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert any("not identifiable from frequency-domain data" in n for n in d.notes)
     assert "mode pairs split in the rotating frame" in best.evidence
-    from kanegen.diagnose import frf_peaks
+    from kanegen.measure.diagnose import frf_peaks
     np.testing.assert_allclose(frf_peaks(np.loadtxt(data, delimiter=",", skiprows=1)[:, 1] +
                                          1j * np.loadtxt(data, delimiter=",", skiprows=1)[:, 2], f),
                                (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)
@@ -440,8 +440,8 @@ K3_LUMBAR = 2.0e9   # N/m^3: at the 3 mm peak deflection the cubic adds ~20 % to
 
 
 def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
+    from kanegen.measure import compare, synthetic_measurement
     from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers
-    from kanegen.validation import compare, synthetic_measurement
     trunk = trunk_accelerometers()
     (workdir / "trunk.toml").write_text(trunk)
     truth_text = trunk.replace('name = "human13_trunk_chain"', 'name = "truth_spine"')

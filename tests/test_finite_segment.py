@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from kanegen.analysis.updating import update_parameters
 from kanegen.linear import LinearModel
 from kanegen.model import to_toml
 from kanegen.models.beams import (
@@ -24,7 +25,6 @@ from kanegen.models.beams import (
     similar_beam_parameters,
     similarity_frequency_factor,
 )
-from kanegen.updating import update_parameters
 
 # the seed's rod, read so that it reproduces Table 3's analytical column (reference README)
 L_ROD, EI_ROD = 0.889, 6.89e10 * math.pi * 0.0127 ** 4 / 64

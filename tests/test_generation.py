@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from kanegen.codegen import render
-from kanegen.kane import derive
+from kanegen.derive.kane import derive
 from kanegen.model import read_model
 
 REPO = Path(__file__).resolve().parent.parent

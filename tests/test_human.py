@@ -59,7 +59,8 @@ def test_c_integrator_with_measured_seat_acceleration(trunk_chain):
     linear: the C integrator (Dormand-Prince, stepping from sample to sample of a measured,
     linearly interpolated seat acceleration) must reproduce the exact first-order-hold solution
     of the linearised model (matrix exponential), and LSODA."""
-    from kanegen.validation import SampledInputs, integrate
+    from kanegen.inputs import SampledInputs
+    from kanegen.simulate import integrate
     m = trunk_chain
     pv = m.param_vector()
     t = np.arange(0, 2.0, 1 / 500)
@@ -89,7 +90,8 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     exponential integrator (linear part exact, the laws' remainder held first-order) must give
     what the nonlinear kernels give -- for the trunk chain, whose kinematics are linear, the
     two formulations describe the same system."""
-    from kanegen.validation import SampledInputs, integrate
+    from kanegen.inputs import SampledInputs
+    from kanegen.simulate import integrate
     text = variant_text("trunk_chain").replace('name = "human13_trunk_chain"',
                                                'name = "trunk_laws"\neffects = ["gravity", '
                                                '"viscous_damping", "coulomb_friction", '
@@ -118,15 +120,16 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     assert np.max(np.abs(plain.q - full.q)) < 1e-5 * motion      # LSODA, same equations
     # an accelerometer sees the laws too: the small-motion model's acceleration output
     # against the nonlinear kernels'
-    from kanegen.validation import Measurement, _channels_from
+    from kanegen.measure import Measurement
+    from kanegen.measure.channels import channels_from
     head = Measurement("time", t, {"head_acc": t}, {}, "")
     m.outputs["head_acc"] = {"body": "head", "point": [0.0, 0.0, 0.0],
                              "quantity": "acceleration", "axis": "z"}
-    a_small = _channels_from(m, head, pv, w, True, x0)[0]["head_acc"]
-    a_full = _channels_from(m, head, pv, w, False, x0)[0]["head_acc"]
+    a_small = channels_from(m, head, pv, w, True, x0)[0]["head_acc"]
+    a_full = channels_from(m, head, pv, w, False, x0)[0]["head_acc"]
     assert np.max(np.abs(a_small - a_full)) < 1e-2 * np.max(np.abs(a_full))
     # and the laws matter here: the plain linearisation (laws dropped) is far off
-    from kanegen.validation import _exact_linear
+    from kanegen.simulate import _exact_linear
     lin = m.linearize(p=pv)
     Minv = np.linalg.inv(lin.M)
     A = np.block([[np.zeros((m.n, m.n)), np.eye(m.n)], [-Minv @ lin.K, -Minv @ lin.C]])

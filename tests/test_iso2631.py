@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from kanegen.iso2631 import weighted_rms, wk_response
+from kanegen.analysis.iso2631 import weighted_rms, wk_response
 
 # ISO 2631-1:1997 Table 3, W_k x 1000 at one-third-octave centre frequencies
 TABLE = {0.5: 418, 1.0: 482, 2.0: 531, 4.0: 967, 5.0: 1039, 6.3: 1054, 8.0: 1036, 10.0: 988,

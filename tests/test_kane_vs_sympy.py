@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
+from kanegen.derive.reference import lambdified
 from kanegen.model import read_model
-from kanegen.reference import lambdified
 
 # Every joint and force kind on a small tree: translation + rotation joint with all joint
 # forces, a prescribed spin, an oblique revolute axis, loads in ground and body axes,

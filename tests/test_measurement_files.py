@@ -7,7 +7,7 @@ import pytest
 
 import kanegen
 from kanegen.errors import InputError
-from kanegen.validation import compare, read_measurement, synthetic_measurement
+from kanegen.measure import compare, read_measurement, synthetic_measurement
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_bad_cell_in_a_large_file_is_located(pendulum, tmp_path):
 
 
 def test_progress_is_reported_on_large_files(pendulum, tmp_path, monkeypatch):
-    import kanegen.validation as v
+    import kanegen.measure.files as v
     monkeypatch.setattr(v, "PROGRESS_BYTES", 100_000)
     data = _swing(pendulum, n=20000, dt=1e-3)
     path = tmp_path / "rec.csv"

@@ -7,16 +7,16 @@ import time
 import pytest
 
 from kanegen.codegen import render
+from kanegen.derive.kane import derive
 from kanegen.errors import ModelError
-from kanegen.expressions import (
+from kanegen.model import model_from_dict, read_model, to_toml
+from kanegen.model.expressions import (
     ExpressionError,
     c_comment,
     docstring_text,
     parse_expression,
     safe_file_label,
 )
-from kanegen.kane import derive
-from kanegen.model import model_from_dict, read_model, to_toml
 
 # one rigid model using every expression field, and one rod model for the rod fields
 RIGID = {

@@ -16,7 +16,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from kanegen.reduction import (
+from kanegen.analysis.reduction import (
     ReductionError,
     TransferFunction,
     _back_substitute,
@@ -272,7 +272,7 @@ def test_robustness_report(chain):
 
 
 def _cli(argv):
-    from kanegen.cli_reduce import add_reduce_parser
+    from kanegen.cli.reduce import add_reduce_parser
     ap = argparse.ArgumentParser(prog="kanegen")
     add_reduce_parser(ap.add_subparsers(dest="command", required=True))
     args = ap.parse_args(argv)
@@ -280,9 +280,9 @@ def _cli(argv):
 
 
 def test_cli_reduce(chain, tmp_path, capsys, monkeypatch):
-    import kanegen.cli
+    import kanegen.cli.common
     from kanegen.errors import KanegenError
-    monkeypatch.setattr(kanegen.cli, "_load", lambda name: chain)
+    monkeypatch.setattr(kanegen.cli.common, "load_model_arg", lambda name: chain)
     png = tmp_path / "bode.png"
     _cli(["reduce", "reduction_chain", "--input", "ground_acceleration", "--output",
           "m5.acceleration.x", "--order", "4", "--f", "0.2:12:200", "--json", "--plot",

@@ -4,7 +4,7 @@ the angular-momentum theorem."""
 import numpy as np
 import pytest
 
-from kanegen import flexibility as fx
+from kanegen.analysis import flexibility as fx
 from kanegen.errors import InputError, ModelError
 from kanegen.model import Model, model_from_dict, to_toml
 
@@ -290,9 +290,11 @@ def test_large_rod_headers_ask_for_O1(monkeypatch, repo):
     """Straight-line kernels of 10^4 statements cost GCC minutes at -O2; the generated header
     then asks for -O1 itself (bundled models are below the threshold)."""
     from kanegen import codegen
+    from kanegen.codegen import rods as rod_emitter
+    from kanegen.derive import derive
     from kanegen.model import read_model
     model = read_model(repo / "kanegen" / "models" / "rod_chain2.toml")
     name = "rod_chain2_model.h"
-    assert "#pragma GCC optimize" not in codegen.render(codegen.derive(model))[name]
-    monkeypatch.setattr(codegen, "LARGE_EXPLICIT_HEADER", 1000)
-    assert '#pragma GCC optimize ("O1")' in codegen.render(codegen.derive(model))[name]
+    assert "#pragma GCC optimize" not in codegen.render(derive(model))[name]
+    monkeypatch.setattr(rod_emitter, "LARGE_EXPLICIT_HEADER", 1000)
+    assert '#pragma GCC optimize ("O1")' in codegen.render(derive(model))[name]

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
+from kanegen.derive.topology import build_topology
 from kanegen.model import read_model
-from kanegen.topology import build_topology
 
 REPO = Path(__file__).resolve().parent.parent
 REFERENCE = REPO.parent / "shared" / "reference" / "seed_tables.json"

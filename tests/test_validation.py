@@ -4,7 +4,7 @@ import pytest
 
 import kanegen
 from kanegen.errors import InputError
-from kanegen.validation import compare, read_measurement
+from kanegen.measure import compare, read_measurement
 
 OSC = """
 name = "oscillator"

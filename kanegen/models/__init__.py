@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..model import Model
+from ..model.builder import Model
 
 MODEL_DIR = Path(__file__).resolve().parent
 

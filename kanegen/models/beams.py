@@ -67,7 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..linear import LinearModel
-from ..model import Model
+from ..model.builder import Model
 
 END_KINDS = ("free", "pinned", "clamped", "guided")
 FAMILIES = ("axial", "bending_xz", "bending_xy", "torsion")

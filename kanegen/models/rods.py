@@ -10,7 +10,7 @@ at a few MPa.
 """
 from __future__ import annotations
 
-from ..model import Model
+from ..model.builder import Model
 
 DEFAULT_LENGTHS = (1.0, 0.8, 0.6, 0.5, 0.4)
 

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .analysis import FrequencyResponse, plot_frf, point_jacobian, receptance_vector
-from .errors import InputError, did_you_mean
+from ..errors import InputError, did_you_mean
+from .ports import point_jacobian
+from .response import FrequencyResponse, plot_frf, receptance_vector
 
 AXES = ("axial", "transverse")
 
@@ -161,7 +162,7 @@ def seed_partial_flexibility(freqs_hz, x_response, x_load, length, young, area, 
     'cosine_free' (cos(eta pi x/l), the seed's rods 2..n; int phi^2 = l for eta = 0, where the
     seed prints l/2) or 'sine' (sin((2 eta+1) pi x/(2l)), its first rod).
     """
-    from .elastic import ModeFamily
+    from ..derive.elastic import ModeFamily
     fam = ModeFamily(family, tuple(range(modes)))
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
     a2 = young / density

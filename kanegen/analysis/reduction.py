@@ -70,8 +70,8 @@ from fractions import Fraction
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import InputError
-from .runtime import single_blas_thread
+from ..errors import InputError
+from ..runtime import single_blas_thread
 
 ZERO_TOL = 1e-10        # relative rounding level below which a computed coefficient is zero
 MAX_EXACT_DOF = 12      # exact rational num/den up to this many degrees of freedom
@@ -583,10 +583,10 @@ def transfer_function(model, input, output, lin=None, p=None, q0=None) -> Transf
     :func:`kanegen.analysis.frf`: a model input, ``force:BODY[@X,Y,Z]:AXIS``,
     ``torque:BODY:AXIS``; ``COORD[.velocity|.acceleration]`` or
     ``BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS``)."""
-    from .analysis import _ground_direction, resolve_input, resolve_output
+    from .ports import ground_direction, resolve_input, resolve_output
     lin = lin or model.linearize(q0=q0, p=p)
     inp = resolve_input(model, lin, input, p)
-    gd = _ground_direction(model, lin) if inp.is_ground_input else None
+    gd = ground_direction(model, lin) if inp.is_ground_input else None
     out = resolve_output(model, lin, output, p, gd)
     return TransferFunction.from_matrices(
         lin.M, lin.C, lin.K, inp.vector, out.vector, out.order, out.ground_feedthrough,
@@ -1515,7 +1515,7 @@ def robustness(model, input, output, order, parameter, factors=(0.7, 1.0, 1.3),
     base = model.param_vector(p)
     names = list(model.parameters)
     if parameter not in names:
-        from .errors import did_you_mean
+        from ..errors import did_you_mean
         raise ReductionError(f"no parameter '{parameter}'{did_you_mean(parameter, names)}")
     kp = names.index(parameter)
 

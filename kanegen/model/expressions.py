@@ -19,7 +19,7 @@ import warnings
 
 import sympy as sp
 
-from .errors import did_you_mean
+from ..errors import did_you_mean
 
 # ---------------------------------------------------------------------------------------
 # Expressions

@@ -13,7 +13,7 @@ builds the chain of primitive motions with ``ReferenceFrame.orient_axis`` and
   accelerations), taken component-wise in child axes.
 
 These are small (a joint has at most six coordinates), so they stay cheap at any model size;
-the tree assembly of Kane's equations happens in the generated kernel (see :mod:`kanegen.kane`).
+the tree assembly of Kane's equations happens in the generated kernel (see :mod:`kanegen.derive.kane`).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from functools import lru_cache
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .model import Body, Dof, ModelDescription
+from ..model.description import Body, Dof, ModelDescription
 
 
 @dataclass

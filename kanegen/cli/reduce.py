@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .cli_common import frequencies, to_json
-from .errors import KanegenError
+from ..errors import KanegenError
+from .common import frequencies, to_json
 
 
 def add_reduce_parser(subparsers):
@@ -81,9 +81,7 @@ def _vary(text):
 def cmd_reduce(args):
     import warnings
 
-    from .analysis import FrequencyResponse, plot_frf
-    from .cli import _load, _parse_params
-    from .reduction import (
+    from ..analysis.reduction import (
         balanced_truncation,
         frequency_error,
         modal_truncation,
@@ -92,11 +90,13 @@ def cmd_reduce(args):
         robustness,
         transfer_function,
     )
+    from ..analysis.response import FrequencyResponse, plot_frf
+    from .common import load_model_arg, parse_params
     f = frequencies(args.f)       # every argument checked before any work
     match = _match_list(args.match)
     vary = _vary(args.vary) if args.vary else None
-    model = _load(args.model)
-    params = _parse_params(args.param, model)
+    model = load_model_arg(args.model)
+    params = parse_params(args.param, model)
     if f[0] <= 0:
         f = f[1:]
     methods = ["cf", "bt", "modal"] if args.method == "all" else [args.method]

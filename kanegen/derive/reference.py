@@ -13,8 +13,8 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics import mechanics as me
 
+from ..model.description import GROUND, ModelDescription
 from .kinematics import build_joint_chain
-from .model import GROUND, ModelDescription
 
 
 def _law_expr(law, t):

@@ -42,8 +42,8 @@ import numpy as np
 import sympy as sp
 from sympy.physics import mechanics as me
 
+from ..model.description import GROUND, ModelDescription
 from .kinematics import coordinate_symbols
-from .model import GROUND, ModelDescription
 from .topology import Topology, build_topology
 
 # ----------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from .errors import KanegenError, did_you_mean
+from ..errors import KanegenError, did_you_mean
 
 MAX_SAMPLES = 10_000_000
 
@@ -178,10 +178,44 @@ def measurement_with_progress(path, model):
     p = Path(path)
     if not (p.is_file() and p.stat().st_size > LARGE_FILE_BYTES and sys.stderr.isatty()):
         return path
-    from .validation import read_measurement
+    from ..measure.files import read_measurement
 
     def show(fraction):
         end = "\n" if fraction >= 1.0 else ""
         print(f"\rreading {p.name}: {100 * fraction:3.0f} %", end=end, file=sys.stderr,
               flush=True)
     return read_measurement(p, model, progress=show)
+
+
+def model_file_arg(value: str):
+    """A model file path or a bundled model name -> the model file."""
+    from ..models import model_file
+    return model_file(value)
+
+
+def out_folder(value, default):
+    """An --out folder argument (None when not given: ``default``)."""
+    if value is None:
+        return Path(default) if default else None
+    if not value.strip():
+        raise KanegenError("--out: expected a folder name, got an empty text")
+    return Path(value)
+
+
+def load_model_arg(value):
+    from ..build import load
+    path = Path(value)
+    if path.suffix == ".toml" or path.exists():
+        return load(path)
+    from ..build import bundled_names
+    if value in bundled_names():
+        return load(value)
+    return load(model_file_arg(value))
+
+
+def parse_params(items, model=None):
+    """--param NAME=VALUE items; with the model, checked to make a physical model."""
+    params = assignments(items, "--param")
+    if model is not None and params:
+        model.check_parameters(params)
+    return params

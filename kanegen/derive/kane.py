@@ -11,7 +11,7 @@ v_k^r, omega_k^r being the partial velocities and partial angular velocities of 
 Because the model is a tree, v_k^r is the joint column S_r of the body that owns DOF r,
 shifted outward to body k; the sums over k therefore collapse body by body along the tree.
 This module collects everything symbolic that enters those sums -- the joint-local kinematics
-(:mod:`kanegen.kinematics`), the mass properties, the applied loads and the joint forces, each
+(:mod:`kanegen.derive.kinematics`), the mass properties, the applied loads and the joint forces, each
 force sorted by kind -- into :class:`KaneEquations`; the generated kernel performs the sums
 numerically (``templates/kg_tree.h``). Nothing here expands the global mass matrix, which is
 what keeps a 78-DOF tree at seconds instead of hours.
@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from ..model.description import ModelDescription
 from .kinematics import coordinate_symbols, model_kinematics
-from .model import ModelDescription
 from .topology import Topology, build_topology
 
 # Generalized-force kinds, in the order of the rows of ``forcing_terms``.
@@ -81,7 +81,7 @@ def body_inertia(body) -> BodyInertia:
 
 def derive(model: ModelDescription) -> KaneEquations:
     """Kane's equations of a validated model (bodies in parent-first order). A model of
-    elastic rods has explicit equations instead (:func:`kanegen.elastic.derive_rods`)."""
+    elastic rods has explicit equations instead (:func:`kanegen.derive.elastic.derive_rods`)."""
     from .elastic import derive_rods, is_rod_model
     if is_rod_model(model):
         return derive_rods(model)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError, did_you_mean
+from ..errors import InputError, did_you_mean
 
 
 @dataclass

@@ -1,25 +1,38 @@
-"""Stage 1 of the pipeline: the model description.
-
-A model is a tree of rigid bodies. Each body names its parent (or ``ground``) and its joint;
-a joint is an ordered list of primitive motions (translation along or rotation about an axis
-of the frame produced by the previous primitive), which covers revolute, prismatic,
-three body-fixed rotations, planar, free six-DOF and explicit DOF lists. Every number in a
-model may be a parameter expression (``"-l1/2"``); parameters carry defaults.
-
-The same description comes from a TOML file (:func:`read_model`) or from the Python API
-(:class:`Model`). Units are SI throughout: m, kg, kg m^2, s, rad, N, N m.
-"""
+"""Reading a model: the TOML structure (from a file or the Python API) checked key by key into a
+:class:`~kanegen.model.description.ModelDescription`; every problem is one
+:class:`~kanegen.errors.ModelError` naming the file, body and key."""
 from __future__ import annotations
 
 import hashlib
 import math
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import sympy as sp
 
-from .errors import ModelError, did_you_mean
+from ..errors import ModelError, did_you_mean
+from .checks import validate
+from .description import (
+    AXES,
+    EFFECTS,
+    GROUND,
+    JOINT_TYPES,
+    LAW_KINDS,
+    LAW_RANGES,
+    MAX_TABLE_SAMPLES,
+    ROD_FIELDS,
+    ROD_SHAPES,
+    Body,
+    Dof,
+    GroundMotion,
+    Law,
+    Load,
+    ModelDescription,
+    Output,
+    Rod,
+    bodies_parent_first,
+    default_effects,
+)
 from .expressions import (
     MAX_MAGNITUDE,
     ExpressionError,
@@ -31,199 +44,6 @@ from .expressions import (
     text_problem,
     unit_problem,
 )
-
-GROUND = "ground"
-AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
-EFFECTS = ("large_motion", "gravity", "centrifugal", "coriolis", "viscous_damping",
-           "coulomb_friction", "cubic_stiffness")
-
-# Joint types as primitive lists: (kind, axis-name) with kind 't' translation, 'r' rotation.
-JOINT_TYPES = ("revolute", "prismatic", "rotations", "planar", "free", "fixed", "dofs")
-
-
-@dataclass(frozen=True)
-class Law:
-    """A time law: ``kind`` in LAW_KINDS with its parameter expressions (SymPy)."""
-    kind: str
-    args: dict
-    table_t: tuple = ()
-    table_v: tuple = ()
-
-
-MAX_TABLE_SAMPLES = 100_000
-
-# Each law kind with its arguments (name -> default or None if required).
-LAW_KINDS = {
-    "constant": {"value": None},
-    "harmonic": {"amplitude": None, "frequency": None, "phase": 0, "offset": 0},
-    "pulse": {"amplitude": None, "start": 0, "duration": None},
-    "sweep": {"amplitude": None, "f_start": None, "f_end": None, "duration": None, "start": 0},
-    "table": {},
-    # prescribed motions (position laws): q = initial + rate t; smooth spin-up to rate.
-    "constant_rate": {"rate": None, "initial": 0},
-    "spin_up": {"rate": None, "duration": None, "initial": 0},
-}
-
-
-_POSITIVE = (lambda v: v > 0, "> 0")
-_NONNEGATIVE = (lambda v: v >= 0, ">= 0")
-# value ranges of law arguments, checked with the parameter defaults when a law is read
-LAW_RANGES = {
-    "harmonic": {"frequency": _NONNEGATIVE},
-    "pulse": {"duration": _POSITIVE},
-    "sweep": {"f_start": _NONNEGATIVE, "f_end": _NONNEGATIVE, "duration": _POSITIVE},
-    "spin_up": {"duration": _POSITIVE},
-}
-
-
-@dataclass
-class Dof:
-    """One generalized coordinate of a joint, with its diagonal joint spring and damper.
-
-    stiffness in N/m or N m/rad, damping in N s/m or N m s/rad, rest in m or rad,
-    cubic_stiffness in N/m^3 or N m/rad^3, friction (Coulomb force level) in N or N m,
-    friction_velocity (smoothing speed of tanh) in m/s or rad/s.
-    A DOF with ``prescribed`` set is driven by that position law and is not a coordinate.
-    """
-    name: str
-    kind: str            # 't' or 'r'
-    axis: tuple          # unit vector (floats) in the frame before this primitive
-    stiffness: sp.Expr = sp.Integer(0)
-    damping: sp.Expr = sp.Integer(0)
-    rest: sp.Expr = sp.Integer(0)
-    cubic_stiffness: sp.Expr = sp.Integer(0)
-    friction: sp.Expr = sp.Integer(0)
-    friction_velocity: sp.Expr = sp.Float(1e-3)
-    prescribed: Law | None = None
-
-
-@dataclass
-class Body:
-    """A rigid body: joint to its parent, mass properties in body axes.
-
-    location: joint origin in the parent frame (m); orientation: fixed rotation of the joint
-    frame relative to the parent (body-fixed x, y, z angles, rad), applied before the joint's
-    own motion (e.g. a thigh pitched forward in a seated posture); mass_centre: body frame (m);
-    inertia: 3x3 about the mass centre in body axes (kg m^2).
-    """
-    name: str
-    parent: str
-    joint: str
-    dofs: list
-    location: tuple
-    mass: sp.Expr
-    mass_centre: tuple
-    inertia: tuple       # 3x3 nested tuples of expressions
-    orientation: tuple = (0, 0, 0)   # fixed joint-frame rotation in the parent (rad, x-y-z)
-    elastic: "Rod | None" = None     # set for an elastic rod (``[[rod]]``), see :class:`Rod`
-
-
-ROD_SHAPES = ("seed", "sine", "cosine", "polynomial")
-ROD_FIELDS = ("axial", "in_plane")
-
-
-@dataclass
-class Rod:
-    """An elastic rod in the x-y plane (``[[rod]]`` in a model file), Galerkin-discretised.
-
-    The rod's frame turns about z relative to its parent's frame by the prescribed angle of
-    its ``<name>_angle`` DOF, about the ground point ``location`` (first rod) or about the
-    parent rod's deformed tip. Material section x in [0, length] sits at ``offset + x + u(x)``
-    along the rod axis (and ``v(x)`` across it with ``fields = "in_plane"``), with
-    u(x) = sum_eta phi_eta(x / length) q_u_eta and v likewise.
-
-    length, offset in m; density in kg/m^3; area in m^2; young in N/m^2; damping beta in 1/s
-    (external viscous damping: force per unit length -rho A beta v, v the section's velocity
-    relative to the ground, as in the seed's Eqs. 17-22); transverse_stiffness in N (the
-    coefficient of v'' in the seed's in-plane model, default young * area).
-    shape: mode family (see :mod:`kanegen.elastic`); base: 'attached' (u(0) = 0 relative to
-    the base point) or 'free' (a free-free rod whose base is a force-free end; ground only).
-    """
-    length: sp.Expr
-    density: sp.Expr
-    area: sp.Expr
-    young: sp.Expr
-    damping: sp.Expr
-    modes: int
-    fields: str
-    shape: str
-    base: str
-    offset: sp.Expr
-    transverse_stiffness: sp.Expr
-
-    @property
-    def mass_per_length(self) -> sp.Expr:
-        return self.density * self.area
-
-
-@dataclass
-class Load:
-    """A force (N) or torque (N m) on a body: magnitude law times a fixed direction."""
-    name: str
-    body: str
-    kind: str            # 'force' or 'torque'
-    point: tuple         # point of application in the body frame (m)
-    direction: tuple     # unit vector
-    frame: str           # 'ground' or 'body': where direction is fixed
-    law: Law
-
-
-@dataclass
-class Output:
-    """A named measurable quantity: a body point's displacement/velocity (relative to the base)
-    or absolute acceleration along a ground axis, in m, m/s, m/s^2."""
-    name: str
-    body: str
-    point: tuple
-    quantity: str        # displacement | velocity | acceleration
-    axis: str            # x | y | z
-
-
-@dataclass
-class GroundMotion:
-    """Prescribed translation of the ground (base) frame: acceleration (m/s^2) along direction."""
-    direction: tuple
-    law: Law             # acceleration law
-
-
-@dataclass
-class ModelDescription:
-    name: str
-    description: str = ""
-    parameters: dict = field(default_factory=dict)     # name -> default float (insertion order)
-    units: dict = field(default_factory=dict)          # name -> unit string
-    gravity: tuple = (sp.Integer(0), sp.Integer(0), sp.Integer(0))
-    bodies: list = field(default_factory=list)
-    loads: list = field(default_factory=list)
-    outputs: list = field(default_factory=list)
-    ground_motion: GroundMotion | None = None
-    effects: tuple = ()
-    source: str = "<python>"
-    source_hash: str = ""
-
-    # -- convenience ------------------------------------------------------------------
-    @property
-    def coordinates(self) -> list:
-        """Names of the generalized coordinates, in tree (body) order."""
-        return [d.name for b in self.bodies for d in b.dofs if d.prescribed is None]
-
-    @property
-    def inputs(self) -> list:
-        """Names of the input channels: each load, and the ground acceleration."""
-        names = [ld.name for ld in self.loads]
-        if self.ground_motion is not None:
-            names.append("ground_acceleration")
-        return names
-
-    def body(self, name: str) -> Body:
-        for b in self.bodies:
-            if b.name == name:
-                return b
-        known = [b.name for b in self.bodies]
-        raise ModelError(f"no body named '{name}'{did_you_mean(name, known)}", self.source)
-
-    def symbols(self) -> dict:
-        return {n: sp.Symbol(n, real=True) for n in self.parameters}
 
 
 # ----------------------------------------------------------------------------------------
@@ -242,7 +62,7 @@ class _Ctx:
         return ModelError(message, self.source, self.body, key)
 
     def expr(self, value, key) -> sp.Expr:
-        """A number or a parameter expression (read by :mod:`kanegen.expressions`, which
+        """A number or a parameter expression (read by :mod:`kanegen.model.expressions`, which
         executes nothing), checked for unknown names and for a finite, real value with the
         parameter defaults."""
         if isinstance(value, bool):
@@ -458,7 +278,7 @@ def _read_name(ctx: _Ctx, spec, index: int, what: str, keys) -> str:
 
 
 def _check_name(ctx: _Ctx, name, what: str, key: str) -> str:
-    """``name`` checked by :func:`kanegen.expressions.name_problem` (one ModelError)."""
+    """``name`` checked by :func:`kanegen.model.expressions.name_problem` (one ModelError)."""
     problem = name_problem(name)
     if problem:
         raise ctx.error(f"{what} name: {problem}", key)
@@ -618,23 +438,6 @@ def _read_inertia(ctx: _Ctx, value) -> tuple:
     return rows
 
 
-def check_inertia(ctx_source: str, body: Body, values: dict):
-    """Physical checks on numeric mass properties (positive mass, triangle inequality)."""
-    num = {sp.Symbol(k, real=True): v for k, v in values.items()}
-    m = float(body.mass.subs(num))
-    if m < 0:
-        raise ModelError(f"mass must be >= 0 kg, got {m}", ctx_source, body.name, "mass")
-    import numpy as np
-    inertia = np.array([[float(e.subs(num)) for e in row] for row in body.inertia])
-    ev = np.linalg.eigvalsh(inertia)
-    tol = 1e-12 * max(1.0, abs(ev).max())
-    if ev.min() < -tol:
-        raise ModelError(f"inertia has a negative principal moment ({ev.min():g} kg m^2)",
-                         ctx_source, body.name, "inertia")
-    a, b, c = ev
-    if a + b < c - tol or a + c < b - tol or b + c < a - tol:
-        raise ModelError(f"principal moments {a:g}, {b:g}, {c:g} kg m^2 break the triangle "
-                         "inequality (no rigid body has them)", ctx_source, body.name, "inertia")
 
 
 TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "rod", "load", "output",
@@ -766,158 +569,6 @@ def model_from_dict(data: dict, source: str = "<python>",
     return model
 
 
-def default_effects(model: ModelDescription) -> tuple:
-    """Effects a model has when its file does not list them: what its data imply."""
-    eff = ["large_motion"]
-    if any(g != 0 for g in model.gravity):
-        eff.append("gravity")
-    dofs = [d for b in model.bodies for d in b.dofs]
-    if any(d.prescribed is not None for d in dofs):
-        eff += ["centrifugal", "coriolis"]   # a prescribed motion makes a moving frame
-    if any(d.damping != 0 for d in dofs):
-        eff.append("viscous_damping")
-    if any(d.friction != 0 for d in dofs):
-        eff.append("coulomb_friction")
-    if any(d.cubic_stiffness != 0 for d in dofs):
-        eff.append("cubic_stiffness")
-    if any(b.elastic is not None and b.elastic.damping != 0 for b in model.bodies):
-        eff.append("viscous_damping")
-    return tuple(dict.fromkeys(eff))
-
-
-def validate(model: ModelDescription):
-    """Tree checks: unique names, known parents, no cycles; numeric mass properties."""
-    src = model.source
-    names = [b.name for b in model.bodies]
-    seen = set()
-    for b in model.bodies:
-        if b.name in seen:
-            raise ModelError("duplicate body name", src, b.name, "name")
-        seen.add(b.name)
-    for b in model.bodies:
-        if b.parent != GROUND and b.parent not in seen:
-            hint = did_you_mean(b.parent, names + [GROUND])
-            raise ModelError(f"unknown parent '{b.parent}'{hint}; "
-                             f"expected a body name or '{GROUND}'", src, b.name, "parent")
-        if b.parent == b.name:
-            raise ModelError("a body cannot be its own parent", src, b.name, "parent")
-    parent = {b.name: b.parent for b in model.bodies}
-    for b in model.bodies:
-        path, node = [b.name], b.parent
-        while node != GROUND:
-            if node in path:
-                cycle = " -> ".join(path[path.index(node):] + [node])
-                raise ModelError(f"the parents form a cycle ({cycle}); a model must be a tree",
-                                 src, b.name, "parent")
-            path.append(node)
-            node = parent[node]
-    _check_namespace(model)
-    bodies = set(names)
-    for od in model.outputs:
-        if od.body not in bodies:
-            raise ModelError(f"output '{od.name}' is on unknown body '{od.body}'"
-                             f"{did_you_mean(od.body, names)}", src, None, "output.body")
-    for ld in model.loads:
-        if ld.body not in bodies:
-            raise ModelError(f"load '{ld.name}' is on unknown body '{ld.body}'"
-                             f"{did_you_mean(ld.body, names)}", src, None, "load.body")
-    if not model.coordinates:
-        raise ModelError("the model has no free coordinates (all joints fixed or prescribed)", src)
-    _validate_rods(model)
-    for b in model.bodies:
-        check_inertia(src, b, model.parameters)
-    # a body with no mass anywhere below it makes the mass matrix singular
-    subtree_mass = {n: 0.0 for n in names}
-    num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
-    masses = {b.name: float(b.mass.subs(num)) for b in model.bodies}
-    order = topological_order(model)
-    for n in reversed(order):
-        subtree_mass[n] += masses[n]
-        if parent[n] != GROUND:
-            subtree_mass[parent[n]] += subtree_mass[n]
-    for b in model.bodies:
-        if b.dofs and subtree_mass[b.name] <= 0.0:
-            raise ModelError("this body and all bodies it carries have zero mass, so its "
-                             "coordinates have no inertia (singular mass matrix)", src, b.name,
-                             "mass")
-
-
-def _check_namespace(model: ModelDescription):
-    """One namespace for every name in a model: parameters, bodies (and rods), coordinates
-    (prescribed ones included), loads and outputs never share a name, so no name can stand
-    for two things in the equations or in the generated code."""
-    seen = {}
-
-    def claim(name, what, body, key):
-        if name in seen:
-            other, other_body = seen[name]
-            where = f" of body '{other_body}'" if other_body else ""
-            raise ModelError(f"{what} name '{name}' is already used by a {other}{where}; every "
-                             "name in a model (parameter, body, coordinate, load, output) must "
-                             "be unique", model.source, body, key)
-        seen[name] = (what, body)
-
-    for p in model.parameters:
-        claim(p, "parameter", None, f"parameters.{p}")
-    for b in model.bodies:
-        claim(b.name, "rod" if b.elastic is not None else "body", b.name, "name")
-    for b in model.bodies:
-        for d in b.dofs:
-            claim(d.name, "coordinate", b.name, "coordinates")
-    for i, ld in enumerate(model.loads):
-        claim(ld.name, "load", None, f"load[{i}].name")
-    for i, od in enumerate(model.outputs):
-        claim(od.name, "output", None, f"output[{i}].name")
-
-
-def _validate_rods(model: ModelDescription):
-    """Loads and outputs on a rod act at a section (x, 0, 0) with 0 <= x <= length; rods live
-    in the x-y plane, so a load on a rod is a force with no z component."""
-    src = model.source
-    rods = {b.name: b for b in model.bodies if b.elastic is not None}
-    if not rods:
-        return
-    num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
-    if model.ground_motion is not None:
-        raise ModelError("ground motion is not supported for rod models yet", src, None,
-                         "ground_motion")
-    def section(point, body, what, key):
-        length = float(rods[body].elastic.length.subs(num))
-        vals = [sp.sympify(c).subs(num) for c in point]
-        if not all(v.is_number for v in vals):
-            raise ModelError(f"{what}: the section must be numeric", src, body, key)
-        x, y, z = (float(v) for v in vals)
-        if y != 0 or z != 0 or not -1e-12 <= x <= length * (1 + 1e-12):
-            raise ModelError(f"{what}: a point on a rod is a section (x, 0, 0) with 0 <= x <= "
-                             f"length = {length:g} m, got {list(point)}", src, body, key)
-    for ld in model.loads:
-        if ld.body in rods:
-            section(ld.point, ld.body, f"load '{ld.name}'", "load.point")
-            if ld.kind != "force" or float(sp.sympify(ld.direction[2])) != 0:
-                raise ModelError(f"load '{ld.name}': a load on a rod is a force in the x-y plane "
-                                 "(direction with no z component)", src, ld.body, "load")
-    for od in model.outputs:
-        if od.body in rods:
-            section(od.point, od.body, f"output '{od.name}'", "output.point")
-
-
-def topological_order(model: ModelDescription) -> list:
-    """Body names with every parent before its children, keeping the file's order wherever
-    it already is parent-first (so body numbers match the user's numbering)."""
-    placed, order = {GROUND}, []
-    pending = [b for b in model.bodies]
-    while pending:
-        for i, b in enumerate(pending):
-            if b.parent in placed:
-                order.append(b.name)
-                placed.add(b.name)
-                del pending[i]
-                break
-        else:  # validate() rejects cycles and unknown parents before we get here
-            raise ModelError("bodies do not form a tree", model.source)
-    return order
-
-
 def read_model(path) -> ModelDescription:
     """Read a model TOML file. Raises :class:`ModelError` naming the file on any problem."""
     path = Path(path)
@@ -930,138 +581,5 @@ def read_model(path) -> ModelDescription:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"not valid TOML: {exc}", str(path)) from None
     model = model_from_dict(data, str(path), hashlib.sha256(raw).hexdigest())
-    model.bodies = _reorder(model)
+    model.bodies = bodies_parent_first(model)
     return model
-
-
-def _reorder(model: ModelDescription) -> list:
-    order = topological_order(model)
-    by_name = {b.name: b for b in model.bodies}
-    return [by_name[n] for n in order]
-
-
-class Model:
-    """Python API equivalent to a model file.
-
-    >>> m = Model("pendulum", parameters={"m": 1.0, "l": 1.0, "g": 9.81}, gravity=[0, 0, "-g"])
-    >>> _ = m.add_body("bob", parent="ground", joint="revolute", axis="y", mass="m",
-    ...                mass_centre=[0, 0, "-l"])
-    >>> desc = m.describe()
-    >>> desc.coordinates
-    ['bob_ry']
-    """
-
-    def __init__(self, name, parameters=None, gravity=(0, 0, 0), description="", effects=None):
-        self._data = {"name": name, "description": description,
-                      "parameters": dict(parameters or {}), "gravity": list(gravity),
-                      "body": [], "rod": [], "load": []}
-        if effects is not None:
-            self._data["effects"] = list(effects)
-
-    def add_body(self, name, parent, joint="fixed", **keys):
-        """Add a body; keys as in the model file (axis, location, mass, mass_centre, inertia,
-        coordinates, dof={coord: {stiffness: ..., damping: ...}})."""
-        self._data["body"].append({"name": name, "parent": parent, "joint": joint, **keys})
-        return self
-
-    def add_rod(self, name, parent="ground", **keys):
-        """Add an elastic rod; keys as in a ``[[rod]]`` table (length, density, area, young,
-        damping, modes, fields, shape, base, rotation, location, offset)."""
-        self._data["rod"].append({"name": name, "parent": parent, **keys})
-        return self
-
-    def add_load(self, name, body, law, kind="force", point=(0, 0, 0), direction="z",
-                 frame="ground"):
-        self._data["load"].append({"name": name, "body": body, "law": law, "kind": kind,
-                                   "point": list(point), "direction": direction, "frame": frame})
-        return self
-
-    def set_ground_motion(self, direction="z", acceleration=None, displacement=None):
-        gm = {"direction": direction}
-        if acceleration is not None:
-            gm["acceleration"] = acceleration
-        if displacement is not None:
-            gm["displacement"] = displacement
-        self._data["ground_motion"] = gm
-        return self
-
-    def to_dict(self) -> dict:
-        out = {k: v for k, v in self._data.items() if v != [] or k == "effects"}
-        if not out.get("body") and not out.get("rod"):
-            out["body"] = []
-        return out
-
-    def describe(self) -> ModelDescription:
-        import json
-        text = json.dumps(self.to_dict(), sort_keys=True, default=str)
-        desc = model_from_dict(self.to_dict(), "<python>",
-                               hashlib.sha256(text.encode()).hexdigest())
-        desc.bodies = _reorder(desc)
-        return desc
-
-
-def _toml_string(text: str) -> str:
-    """A TOML basic string: quotes, backslashes and control characters escaped."""
-    out = []
-    for c in text:
-        if c in '"\\':
-            out.append("\\" + c)
-        elif c == "\n":
-            out.append("\\n")
-        elif c == "\t":
-            out.append("\\t")
-        elif ord(c) < 32 or ord(c) == 0x7f:
-            out.append(f"\\u{ord(c):04x}")
-        else:
-            out.append(c)
-    return '"' + "".join(out) + '"'
-
-
-def to_toml(data: dict) -> str:
-    """Serialise a model dictionary (as read from TOML, or :meth:`Model.to_dict`) to TOML text.
-
-    Handles the model file's structure: scalars, lists, inline tables and [[body]]/[[load]]
-    arrays of tables with their [body.dof] sub-tables. Key order is kept, so output is stable.
-    """
-    def scalar(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return _toml_string(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(scalar(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {scalar(x)}" for k, x in v.items()) + " }"
-        if isinstance(v, sp.Basic):
-            return scalar(float(v)) if v.is_number else scalar(str(v))
-        raise TypeError(f"cannot write {v!r} to TOML")
-
-    lines = []
-    tables = {}
-    for k, v in data.items():
-        if isinstance(v, dict) and k in ("parameters", "ground_motion"):
-            tables[k] = v
-        elif isinstance(v, list) and k in ("body", "rod", "load", "output"):
-            tables[k] = v
-        else:
-            lines.append(f"{k} = {scalar(v)}")
-    for k, v in tables.items():
-        if isinstance(v, dict):
-            lines += ["", f"[{k}]"] + [f"{kk} = {scalar(vv)}" for kk, vv in v.items()]
-        else:
-            for item in v:
-                lines += ["", f"[[{k}]]"]
-                sub = {}
-                for kk, vv in item.items():
-                    if kk == "dof" and isinstance(vv, dict):
-                        sub[kk] = vv
-                    else:
-                        lines.append(f"{kk} = {scalar(vv)}")
-                for kk, vv in sub.items():
-                    if not vv:
-                        continue   # an empty table needs no header
-                    lines.append(f"[{k}.{kk}]")
-                    lines += [f"{c} = {scalar(s)}" for c, s in vv.items()]
-    return "\n".join(lines) + "\n"

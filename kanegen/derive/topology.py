@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model import GROUND, ModelDescription
+from ..model.description import GROUND, ModelDescription
 
 
 @dataclass(frozen=True)

@@ -81,7 +81,7 @@ def check(model, reference_description=None, seed=0) -> list:
     rungs.append(_small_amplitude_rung(model, rng, lin, f_low))
     # 5. SymPy KanesMethod
     if reference_description is not None:
-        from .reference import lambdified
+        from ..derive.reference import lambdified
         M_ref, F_ref = lambdified(reference_description)
         p = model.param_vector()
         worst = 0.0
@@ -125,7 +125,7 @@ def _energy_rung(model, rng, f_low):
 
 
 def _small_amplitude_rung(model, rng, lin, f_low):
-    from .runtime import simulate
+    from ..simulate import simulate
     t_end = min(2.0 / f_low, 3.0)
     t = np.linspace(0, t_end, 201)
     direction = rng.normal(size=model.n)

@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ModelError, did_you_mean
-from .validation import _stack, measured_inputs
+from ...errors import InputError, ModelError, did_you_mean
+from ..channels import measured_inputs, stacked_residuals
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
@@ -210,7 +210,7 @@ def read_model_data(path) -> dict:
 def free_coordinates(data: dict) -> list:
     """(body index, coordinate name) of every free coordinate of a ``[[body]]`` table, as the
     model file names them (coordinates of other tables, e.g. rods, get no per-DOF candidate)."""
-    from .model import model_from_dict
+    from ...model.reader import model_from_dict
     desc = model_from_dict(copy.deepcopy(data))
     names = [bd.get("name") for bd in data.get("body", [])]
     out = []
@@ -225,7 +225,7 @@ def free_coordinates(data: dict) -> list:
 def has_prescribed_rotation(data: dict) -> bool:
     """Whether a model (dictionary) has a prescribed rotation: a moving frame for centrifugal
     and Coriolis terms."""
-    from .model import model_from_dict
+    from ...model.reader import model_from_dict
     desc = model_from_dict(copy.deepcopy(data))
     return any(d.prescribed is not None and d.kind == "r" for b in desc.bodies for d in b.dofs)
 
@@ -244,7 +244,8 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
         raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
                          f"candidates: {', '.join(CANDIDATES)}")
     data = copy.deepcopy(data)
-    from .model import EFFECTS, default_effects, model_from_dict
+    from ...model.description import EFFECTS, default_effects
+    from ...model.reader import model_from_dict
     effects = list(data["effects"] if data.get("effects") is not None else
                    default_effects(model_from_dict(copy.deepcopy(data))))
     if effect not in effects:
@@ -339,7 +340,7 @@ def _uncertain_default(model, data_dict):
     """Parameters of joint springs and dampers of the original model (the usual suspects)."""
     import sympy as sp
 
-    from .model import model_from_dict
+    from ...model.reader import model_from_dict
     desc = model_from_dict(copy.deepcopy(data_dict))
     names = set()
     for b in desc.bodies:
@@ -361,7 +362,8 @@ class _Variants:
         self.pool = None
 
     def text(self, extra):
-        from .model import EFFECTS, to_toml
+        from ...model.description import EFFECTS
+        from ...model.writer import to_toml
         data = copy.deepcopy(self.superset)
         effects = set(data["effects"]) | set(extra)
         data["effects"] = [e for e in EFFECTS if e in effects]
@@ -371,7 +373,7 @@ class _Variants:
         return data["name"], to_toml(data)
 
     def _build(self, path):
-        from .build import load
+        from ...build import load
         t0 = time.perf_counter()
         model = load(path)
         return model, time.perf_counter() - t0
@@ -458,7 +460,7 @@ class _Fit:
 
     def residual(self, model, params, linear, x0=None):
         """(stacked residual, channel samples) from x0 (default: the refined start)."""
-        from .validation import _channels_from, _stack
+        from ..channels import channels_from, stacked_residuals
         pv = model.param_vector(params)
         x = self.x_start if x0 is None else x0
         if len(self.indices(model)) < model.n * 2:   # unmeasured coordinates start at rest
@@ -468,8 +470,8 @@ class _Fit:
             x = eq
         inputs = self.inputs
         self.simulations += 1
-        sim, _ = _channels_from(model, self.data, pv, inputs, linear, x)
-        return _stack(sim, self.data), sim
+        sim, _ = channels_from(model, self.data, pv, inputs, linear, x)
+        return stacked_residuals(sim, self.data), sim
 
     def close(self):
         self.pool.shutdown(wait=False)
@@ -478,7 +480,7 @@ class _Fit:
         """The initial state from the data alone (a local quadratic through the first samples,
         model-independent: what the scans start from) and refined on the baseline
         (Gauss-Newton on the whole record, which a wrong model biases)."""
-        from .validation import simulate_channels
+        from ..channels import simulate_channels
         _, res = simulate_channels(model, self.data, params, linear, fit_initial=False)
         self.x_data = np.concatenate([res.q[0], res.u[0]])
         sim, res = simulate_channels(model, self.data, params, linear, fit_initial=True)
@@ -533,7 +535,7 @@ class _Fit:
         # estimate can leave the least squares in a worse local minimum
         tries = [self.x_start, self.x_data]
         try:
-            from .validation import simulate_channels
+            from ..channels import simulate_channels
             with np.errstate(all="ignore"):
                 _, res0 = simulate_channels(model, data, fixed, linear, fit_initial=True)
             tries.append(np.concatenate([res0.q[0], res0.u[0]]))
@@ -610,7 +612,7 @@ class _FitFRF:
         self.simulations = 0
 
     def residual(self, model, params, linear=True, x0=None):
-        from .validation import model_frfs
+        from ..channels import model_frfs
         self.simulations += 1
         sim = model_frfs(model, self.data, params)
         parts = []
@@ -702,11 +704,11 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
     """Rank the candidate effects by how much they reduce the model-vs-data error.
 
     model_file: a model TOML file; data_file: a measurement CSV (or a
-    :class:`~kanegen.validation.Measurement`); candidates: effects to try (default: every one
+    :class:`~kanegen.measure.Measurement`); candidates: effects to try (default: every one
     in CANDIDATES the model lacks and that applies to it); uncertain: parameters refitted with
     every candidate (default: those of the joint springs and dampers; [] for none); pairs: try
     pairs when no single candidate closes the gap."""
-    from .runtime import single_blas_thread
+    from ...runtime import single_blas_thread
     opened = []
     try:
         with single_blas_thread():
@@ -719,9 +721,10 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
 
 def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir,
               opened):
-    from .build import cache_root
-    from .model import read_model
-    from .validation import Measurement, compare, read_measurement
+    from ...build import cache_root
+    from ...model.reader import read_model
+    from ..compare import compare
+    from ..files import Measurement, read_measurement
     t0 = time.perf_counter()
     model_file = Path(model_file)
     original = read_model_data(model_file)
@@ -755,7 +758,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     # one superset model with every parametric candidate at zero; compile-time effects as
     # variants of it
     superset, new_params = copy.deepcopy(original), {}
-    from .model import EFFECTS
+    from ...model.description import EFFECTS
     superset["effects"] = [e for e in EFFECTS if e in desc.effects]
     for eff in cands:
         if eff in PARAMETRIC:
@@ -907,7 +910,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         # motion tells a nonlinear force from a wrong parameter
         features["forced"] = True
         features["residual_exponent"] = _amplitude_exponent(
-            r_r if refit else _stack(baseline.model, data), data)
+            r_r if refit else stacked_residuals(baseline.model, data), data)
     def without(cand, keep):
         """The channels of the model with only the effects ``keep`` of a candidate, at the
         model's own values of the uncertain parameters (what the missing one must explain)."""
@@ -1017,7 +1020,8 @@ MAX_SIMULATION_SECONDS = 2.0   # a candidate whose simulations cost more is left
 def _nonlinear_cost(model, data, params, x0):
     """Seconds one simulation of the record with the nonlinear equations takes, from a
     twentieth of it (at least 20 samples)."""
-    from .validation import SampledInputs, integrate
+    from ...inputs import SampledInputs
+    from ...simulate import integrate
     k = min(len(data.x), max(20, len(data.x) // 20))
     t = data.x[:k]
     inputs = SampledInputs(t, {n: v[:k] for n, v in data.inputs.items()}) if data.inputs \
@@ -1417,7 +1421,8 @@ def write_model(data: dict, out_path, header="", overwrite=False, protect=()) ->
     """Write a model dictionary as a new TOML file and check it reads back as a valid model.
     Refuses to overwrite an existing file (and always the files in ``protect``, the user's
     own model, unless ``overwrite``)."""
-    from .model import read_model, to_toml
+    from ...model.reader import read_model
+    from ...model.writer import to_toml
     out_path = Path(out_path)
     for pth in protect:
         if out_path.resolve() == Path(pth).resolve() and not overwrite:
@@ -1465,7 +1470,7 @@ def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrit
     parameter ``values`` set; built through the ordinary path when ``build``. Returns
     (path, new parameter names, compiled model or None)."""
     model_file = Path(model_file)
-    from .model import read_model
+    from ...model.reader import read_model
     desc = read_model(model_file)
     if isinstance(effects, str):
         effects = effects.split("+")
@@ -1484,7 +1489,7 @@ def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrit
     write_model(data, out, header, overwrite, protect=[model_file])
     model = None
     if build:
-        from .build import load
+        from ...build import load
         model = load(out)
     return out, new, model
 
@@ -1504,8 +1509,8 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -
         after_err = dict(cand.per_channel)
         after_total = cand.error
     if fixed_model_file is not None and cand is not None:
-        from .build import load
-        from .validation import compare
+        from ...build import load
+        from ..compare import compare
         cmp = compare(load(fixed_model_file), d.measurement)
         after, after_err, after_total = cmp.model, {k: v["error"] for k, v in
                                                      cmp.per_channel.items()}, cmp.error

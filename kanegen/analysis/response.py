@@ -1,0 +1,177 @@
+"""Frequency responses (receptance, mobility, accelerance, transmissibility), time responses
+to pulses and spectra of the small-oscillation model; frequencies in Hz, SI units."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import InputError
+from ..linear import LinearModel
+from .ports import ground_direction, resolve_input, resolve_output
+
+
+# ----------------------------------------------------------------------------------------
+# frequency response
+# ----------------------------------------------------------------------------------------
+@dataclass
+class FrequencyResponse:
+    """H(f) = output / input (complex) at frequencies f (Hz)."""
+    frequencies_hz: np.ndarray
+    response: np.ndarray
+    input: str
+    output: str
+    input_unit: str = ""
+    output_unit: str = ""
+    info: dict = field(default_factory=dict)
+
+    @property
+    def magnitude(self):
+        return np.abs(self.response)
+
+    @property
+    def phase_deg(self):
+        return np.degrees(np.unwrap(np.angle(self.response)))
+
+    def peaks(self, count=3, min_prominence=0.05):
+        """Local maxima of |H| (frequency Hz, magnitude), largest first."""
+        from scipy.signal import find_peaks
+        mag = self.magnitude
+        idx, props = find_peaks(mag, prominence=min_prominence * mag.max())
+        idx = idx[np.argsort(mag[idx])[::-1]][:count]
+        return [(float(self.frequencies_hz[i]), float(mag[i])) for i in idx]
+
+    def to_dict(self):
+        return {"input": self.input, "output": self.output, "input_unit": self.input_unit,
+                "output_unit": self.output_unit,
+                "frequencies_hz": self.frequencies_hz.tolist(),
+                "magnitude": self.magnitude.tolist(), "phase_deg": self.phase_deg.tolist(),
+                "peaks": [{"frequency_hz": f, "magnitude": m} for f, m in self.peaks()]}
+
+    def plot(self, path=None, title=None, ax=None, label=None):
+        return plot_frf([self], path, title=title, labels=[label] if label else None)
+
+
+def frf(model, freqs_hz, input, output, lin: LinearModel | None = None, p=None, q0=None):
+    """Frequency response between an input and an output of a compiled model (see module
+    docstring for the specs). Uses one complex solve of (K - w^2 M + i w C) per frequency.
+
+    A horizontal force on the pendulum's bob (1 m below the pivot) turns it by -1/(m g)
+    rad/N statically:
+
+    >>> import kanegen
+    >>> h = frf(kanegen.load("pendulum"), [0.0, 0.3], "force:bob@0,0,-1:x", "bob_ry")
+    >>> print(f"{h.response[0].real:.5f} rad/N")
+    -0.10194 rad/N
+    """
+    lin = lin or model.linearize(q0=q0, p=p)
+    ground_dir = ground_direction(model, lin)
+    inp = resolve_input(model, lin, input, p)
+    out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
+    f = np.asarray(freqs_hz, dtype=float)
+    H = receptance_vector(lin, f, inp.vector) @ out.vector
+    w = 2 * np.pi * f
+    H = H * (1j * w) ** out.order + out.ground_feedthrough
+    return FrequencyResponse(f, H, input, output, inp.unit, out.unit,
+                             {"model": model.name, "q0": lin.q0.tolist()})
+
+
+def receptance_vector(lin: LinearModel, freqs_hz, b) -> np.ndarray:
+    """X(f) = (K - w^2 M + i w C)^-1 b for each frequency (len(f) x n, complex)."""
+    out = np.empty((len(freqs_hz), lin.n), dtype=complex)
+    for i, f in enumerate(freqs_hz):
+        w = 2 * np.pi * f
+        out[i] = sla.solve(lin.K - w * w * lin.M + 1j * w * lin.C, b, check_finite=False)
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# time responses and spectra
+# ----------------------------------------------------------------------------------------
+def time_response(model, t, input, output, kind="step", lin: LinearModel | None = None, p=None):
+    """Unit step or unit impulse response of the linear model, input -> output (same specs as
+    :func:`frf`), at times t (s) from rest at the equilibrium. Returns the output samples.
+
+    Exact for the linear model: the state-space solution by the matrix exponential
+    (scipy.signal), not a numerical integration."""
+    from scipy import signal
+    if kind not in ("step", "impulse"):
+        raise InputError(f"kind must be 'step' or 'impulse', got {kind!r}")
+    lin = lin or model.linearize(p=p)
+    ground_dir = ground_direction(model, lin)
+    inp = resolve_input(model, lin, input, p)
+    out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
+    n = lin.n
+    A, _ = lin.state_matrices()
+    B = np.concatenate([np.zeros(n), lin.mass_inverse @ inp.vector])[:, None]
+    if out.order == 0:
+        C, D = np.concatenate([out.vector, np.zeros(n)]), 0.0
+    elif out.order == 1:
+        C, D = np.concatenate([np.zeros(n), out.vector]), 0.0
+    else:  # acceleration: c . qdd = c . (A x + B w)[n:]
+        C, D = (out.vector @ A[n:]), float(out.vector @ B[n:, 0]) + out.ground_feedthrough
+    sys = signal.StateSpace(A, B, C[None, :], np.array([[D]]))
+    t = np.asarray(t, dtype=float)
+    if kind == "step":
+        _, y = signal.step(sys, T=t)
+    else:
+        if D != 0.0:
+            raise InputError("the impulse response of an output with direct feedthrough "
+                             "contains a Dirac impulse; use a displacement or velocity output")
+        _, y = signal.impulse(sys, T=t)
+    return np.asarray(y, dtype=float)
+
+
+def spectrum(t, y, window=None):
+    """One-sided amplitude spectrum of a uniformly sampled signal: (f Hz, |Y| in signal units,
+    scaled so a sine of amplitude A gives A)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    dt = t[1] - t[0]
+    if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
+        raise InputError("spectrum needs uniformly sampled data")
+    w = np.ones_like(y) if window is None else window(len(y))
+    Y = np.fft.rfft((y - y.mean()) * w)
+    f = np.fft.rfftfreq(len(y), dt)
+    return f, 2 * np.abs(Y) / w.sum()
+
+
+def spectrum_peaks(f, mag, f_max=None, count=3, min_prominence=0.05):
+    from scipy.signal import find_peaks
+    sel = np.ones_like(f, dtype=bool) if f_max is None else f <= f_max
+    idx, _ = find_peaks(mag[sel], prominence=min_prominence * mag[sel].max())
+    idx = idx[np.argsort(mag[sel][idx])[::-1]][:count]
+    return [(float(f[sel][i]), float(mag[sel][i])) for i in idx]
+
+
+# ----------------------------------------------------------------------------------------
+# plots
+# ----------------------------------------------------------------------------------------
+def plot_frf(responses, path=None, title=None, labels=None, log_magnitude=False):
+    """Bode-style plot (magnitude and phase against frequency) of one or more responses."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True,
+                                 gridspec_kw={"height_ratios": [2, 1]})
+    for i, r in enumerate(responses):
+        lab = labels[i] if labels else f"{r.output} / {r.input}"
+        a1.plot(r.frequencies_hz, r.magnitude, label=lab)
+        a2.plot(r.frequencies_hz, r.phase_deg)
+    if log_magnitude:
+        a1.set_yscale("log")
+    r0 = responses[0]
+    unit = f"{r0.output_unit} / {r0.input_unit}" if r0.output_unit != r0.input_unit else "-"
+    a1.set_ylabel(f"|H| ({unit})")
+    a2.set_ylabel("phase (deg)")
+    a2.set_xlabel("frequency (Hz)")
+    a1.set_title(title or f"{r0.info.get('model', '')}: frequency response")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig

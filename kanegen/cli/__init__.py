@@ -1,0 +1,167 @@
+"""The ``kanegen`` command: generate, build, simulate, info.
+
+A user error (bad model file, unknown name, failed build) prints one line ``kanegen: error: ...``
+and exits with status 1; ``--help`` on every subcommand.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import KanegenError
+from .commands import (
+    cmd_add_effect,
+    cmd_build,
+    cmd_check,
+    cmd_compare,
+    cmd_diagnose,
+    cmd_frf,
+    cmd_generate,
+    cmd_info,
+    cmd_modes,
+    cmd_simulate,
+)
+from .common import ArgumentParser
+
+SOLVE_IVP_METHODS = ["LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF"]
+
+
+def build_parser():
+    ap = ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
+    sub = ap.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="derive a model and write its generated sources")
+    g.add_argument("model", help="model TOML file or bundled model name")
+    g.add_argument("--out", help="folder to write <model>/ into (default: ./generated)")
+    g.add_argument("--build", action="store_true", help="also compile into the build cache")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=cmd_generate)
+    b = sub.add_parser("build", help="generate (into the cache) and compile a model")
+    b.add_argument("model", help="model TOML file, bundled name, or generated folder")
+    b.add_argument("--out", help="folder for the generated sources (default: the cache)")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_build)
+    s = sub.add_parser("simulate", help="integrate a model; CSV and PNG out")
+    s.add_argument("model", help="bundled model name or model TOML file")
+    s.add_argument("--t", nargs=2, type=float, default=[0.0, 5.0], metavar=("T0", "T1"),
+                   help="time span (s)")
+    s.add_argument("--samples", type=int, default=501, help="output samples")
+    s.add_argument("--x0", nargs="*", metavar="COORD=VALUE",
+                   help="initial coordinates (others at equilibrium; COORD_rate for speeds)")
+    s.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    s.add_argument("--method", default="LSODA", choices=SOLVE_IVP_METHODS,
+                   help="integration method (LSODA: stiff/non-stiff switching with the exact "
+                        "Jacobian; RK45, RK23, DOP853, Radau, BDF)")
+    s.add_argument("--linear", action="store_true", help="integrate the linearised model")
+    s.add_argument("--csv", help="write t, q, u to this CSV file")
+    s.add_argument("--plot", help="write a PNG plot of the coordinates")
+    s.add_argument("--plot-coordinates", nargs="*", help="coordinates to plot")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_simulate)
+    m = sub.add_parser("modes", help="natural frequencies, damping ratios, mode shapes")
+    m.add_argument("model", help="bundled model name or model TOML file")
+    m.add_argument("--count", type=int, default=12, help="modes to list")
+    m.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    m.add_argument("--plot", help="PNG of mode shapes drawn on the body tree")
+    m.add_argument("--plane", nargs=2, default=["x", "z"], choices=["x", "y", "z"],
+                   help="ground-axes plane of the mode-shape plot")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=cmd_modes)
+    r = sub.add_parser("frf", help="frequency response between an input and outputs")
+    r.add_argument("model", help="bundled model name or model TOML file")
+    r.add_argument("--input", required=True,
+                   help="model input (a load name, ground_acceleration), force:BODY[@X,Y,Z]:AXIS "
+                        "or torque:BODY:AXIS")
+    r.add_argument("--output", required=True, nargs="+",
+                   help="COORD[.velocity|.acceleration] or "
+                        "BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS")
+    r.add_argument("--f", default="0.5:20:400", help="START:STOP:COUNT in Hz")
+    r.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    r.add_argument("--plot", help="PNG Bode plot")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=cmd_frf)
+    c = sub.add_parser("compare", help="model vs measurement: errors per channel, where it fails")
+    c.add_argument("model", help="bundled model name or model TOML file")
+    c.add_argument("data", help="measurement CSV: t,<channel>,... or f,<ch>.re,<ch>.im,...")
+    c.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
+    c.add_argument("--linear", action="store_true", help="simulate the linearised model")
+    c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_compare)
+    d = sub.add_parser("diagnose", help="which physical effect is missing: add, fit, rank")
+    d.add_argument("model", help="model TOML file")
+    d.add_argument("data", help="measurement CSV: t,<channel>,... (time domain) or "
+                                "f,<ch>.re,<ch>.im,... (frequency domain: the linear candidates)")
+    d.add_argument("--candidates", help="comma-separated effects to try (default: all the model "
+                                        "lacks)")
+    d.add_argument("--uncertain", help="comma-separated parameters refitted with each candidate "
+                                       "(default: joint spring and damper parameters; '' none)")
+    d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
+    d.add_argument("--apply", action="store_true",
+                   help="write a new model file with the best candidate and its fitted values")
+    d.add_argument("--out", help="file for --apply (default MODEL_<effect>.toml; never the "
+                                 "model file itself)")
+    d.add_argument("--force", action="store_true", help="let --apply overwrite --out")
+    d.add_argument("--report", metavar="DIR",
+                   help="with --apply: write DIR/report.md, overlay.png and errors.png (before "
+                        "and after, the after from compare on the written model)")
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(func=cmd_diagnose)
+    a = sub.add_parser("add-effect", help="write a new model file with an effect added "
+                                          "(and build it)")
+    a.add_argument("model", help="model TOML file (only read)")
+    a.add_argument("effect", help="large_motion, centrifugal, coriolis, viscous_damping, "
+                                  "coulomb_friction, cubic_stiffness or gravity (a+b for two)")
+    a.add_argument("--param", nargs="*", metavar="NAME=VALUE",
+                   help="values of the new (or existing) parameters, e.g. c_cart_tx=12")
+    a.add_argument("-o", "--out", help="output file (default MODEL_<effect>.toml)")
+    a.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    a.add_argument("--no-build", action="store_true", help="write the file only")
+    a.add_argument("--json", action="store_true")
+    a.set_defaults(func=cmd_add_effect)
+    k = sub.add_parser("check", help="verification ladder: mass matrix, Jacobian, energy "
+                                     "balance, linear vs nonlinear, optional SymPy reference")
+    k.add_argument("model", help="bundled model name or model TOML file")
+    k.add_argument("--reference", action="store_true",
+                   help="also compare with SymPy's KanesMethod (slow beyond a few DOF)")
+    k.add_argument("--json", action="store_true")
+    k.set_defaults(func=cmd_check)
+    from .reduce import add_reduce_parser
+    add_reduce_parser(sub)
+    i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
+    i.add_argument("model", help="model TOML file or bundled model name")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=cmd_info)
+    return ap
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except KanegenError as exc:   # BuildError included: its text carries the compiler output
+        print(f"kanegen: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:        # a file given on the command line: name it, one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"kanegen: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("kanegen: interrupted (nothing half-written is left in the build cache)",
+              file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into head & co.: stop quietly
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Exception as exc:    # a bug, not bad input: still one line, and how to see more
+        import os
+        if os.environ.get("KANEGEN_DEBUG"):
+            raise
+        print(f"kanegen: internal error: {type(exc).__name__}: {exc} -- this is a bug; rerun "
+              "with KANEGEN_DEBUG=1 for the traceback and report it", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

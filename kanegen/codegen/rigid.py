@@ -1,0 +1,366 @@
+"""The rigid-tree emitter: Kane's equations in tree form -> the model header, the driver with
+the input laws, the Cython wrapper, the package and the readable listing."""
+from __future__ import annotations
+
+import json
+from string import Template
+
+import sympy as sp
+
+from .. import __version__
+from ..derive.kane import FORCE_KINDS, KaneEquations
+from ..derive.kinematics import coordinate_symbols
+from ..model.expressions import docstring_text, safe_file_label
+from .printer import (
+    KanegenCPrinter,
+    cse_block,
+    header_lines,
+    include_lines,
+    load_template,
+    parameter_locals,
+    template_snippets,
+    used_symbols,
+)
+
+TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h",
+                  "kg_integrate.h")
+
+
+def law_call(law, snippets, printer, time, d1, d2, table_name=None):
+    if law.kind == "table":
+        return snippets["table_law_call"].substitute(time=time, table=table_name,
+                                                     n=len(law.table_t), d1=d1, d2=d2).strip()
+    args = ", ".join(printer.doprint(a) for a in law.args.values())
+    return snippets["law_call"].substitute(kind=law.kind, time=time, args=args, d1=d1,
+                                           d2=d2).strip()
+
+
+def law_text(law) -> str:
+    if law.kind == "table":
+        return f"table of {len(law.table_t)} samples"
+    return f"{law.kind}(" + ", ".join(f"{k}={v}" for k, v in law.args.items()) + ")"
+
+
+def input_blocks(model, sn, pr_real):
+    """C text of the input laws, their tables and breakpoints (shared by both model kinds)."""
+    gm, used = model.ground_motion, used_symbols
+
+    def param_locals(names):
+        return parameter_locals(sn, model, names)
+    # --- input laws and tables ----------------------------------------------------------
+    laws = [(ld.name, ld.law) for ld in model.loads]
+    if gm:
+        laws.append(("ground_acceleration", gm.law))
+    tables, input_laws = "", ""
+    law_exprs = [a for _, law in laws for a in law.args.values()]
+    used_in = used(law_exprs)
+    input_laws += param_locals(used_in)
+    for i, (lname, law) in enumerate(laws):
+        if law.kind == "table":
+            tables += sn["table"].substitute(table=lname, n=len(law.table_t),
+                                             t=", ".join(repr(x) for x in law.table_t),
+                                             v=", ".join(repr(x) for x in law.table_v))
+        input_laws += sn["input_law"].substitute(
+            index=i, name=lname, call=law_call(law, sn, pr_real, "t", "d1", "d2", lname))
+
+    # breakpoints of the input laws (pulse edges, sweep ends, table samples)
+    bp_lines, n_break, bp_exprs = "", 0, []
+    for _lname, law in laws:
+        times = []
+        if law.kind in ("pulse", "sweep"):
+            times = [law.args["start"], law.args["start"] + law.args["duration"]]
+        elif law.kind == "table":
+            times = [sp.Float(x) for x in law.table_t]
+        for tt in times:
+            bp_exprs.append(tt)
+            bp_lines += sn["assign"].substitute(lhs="out[n++]", expr=pr_real.doprint(tt))
+            n_break += 1
+    used_bp = used(bp_exprs)
+    bp_lines = param_locals(used_bp) + bp_lines
+
+    return tables, input_laws, bp_lines, n_break
+
+
+def render_rigid(eqs) -> dict:
+    """The generated files of a rigid-body model."""
+    model = eqs.model
+    name = model.name
+    sn = template_snippets()
+    params = list(model.parameters)
+    pr = KanegenCPrinter(params)
+    pr_real = KanegenCPrinter(params, real=True)
+    header = header_lines(model, eqs)
+    free_index = {c: i for i, c in enumerate(eqs.coordinates)}
+
+    used = used_symbols
+
+    def param_locals(names):
+        return parameter_locals(sn, model, names)
+
+    # --- joint kinematics ---------------------------------------------------------------
+    all_joint = []
+    for jk in eqs.joints:
+        all_joint += list(jk.E) + list(jk.r) + list(jk.S) + list(jk.v_prescribed) + list(jk.c)
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.prescribed is not None:
+                all_joint += list(d.prescribed.args.values())
+    used_j = used(all_joint)
+    param_locals_j = param_locals(used_j)
+    presc_lines = ""
+    for b in model.bodies:
+        for d in b.dofs:
+            if d.prescribed is not None:
+                q, u, ud = coordinate_symbols(d.name)
+                call = law_call(d.prescribed, sn, pr_real, "t", f"u_{d.name}", f"ud_{d.name}",
+                                 table_name=d.name)
+                presc_lines += sn["prescribed_local"].substitute(name=d.name, call=call,
+                                                                 law=law_text(d.prescribed))
+    coord_lines = ""
+    coord_u_lines = ""
+    for c in eqs.coordinates:
+        q, u, _ = coordinate_symbols(c)
+        if q.name in used_j:
+            coord_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
+        if u.name in used_j:
+            coord_lines += sn["speed_local_masked"].substitute(name=c, index=free_index[c])
+    blocks = ""
+    for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints, strict=False)):
+        fields = [("E", list(jk.E)), ("r", list(jk.r)), ("vp", list(jk.v_prescribed)),
+                  ("c", list(jk.c))]
+        # S stored column by column: S[6*c + row]
+        S_flat = [jk.S[row, col] for col in range(jk.S.shape[1]) for row in range(6)]
+        fields.insert(2, ("S", S_flat))
+        flat = [e for _, lst in fields for e in lst]
+        lines, reduced, _ = cse_block(flat, pr, sn)
+        parent = b.parent
+        blocks += sn["body_open"].substitute(number=k + 1, name=b.name, parent=parent,
+                                             joint=b.joint,
+                                             dofs=" ".join(d.name for d in b.dofs) or "no DOF")
+        blocks += "".join(lines)
+        pos = 0
+        for fname, lst in fields:
+            for i in range(len(lst)):
+                blocks += sn["body_assign"].substitute(field=fname, body=k, k=i,
+                                                       expr=pr.doprint(reduced[pos]))
+                pos += 1
+        blocks += sn["body_close"].template
+
+    # --- mass properties ----------------------------------------------------------------
+    inertia_exprs = []
+    for bi in eqs.inertia:
+        inertia_exprs += [bi.mass] + bi.h + bi.Io
+    used_i = used(inertia_exprs)
+    param_locals_i = param_locals(used_i)
+    inertia_lines = ""
+    for k, bi in enumerate(eqs.inertia):
+        inertia_lines += sn["assign"].substitute(lhs=f"mass[{k}]", expr=pr.doprint(bi.mass))
+        for a in range(3):
+            inertia_lines += sn["assign"].substitute(lhs=f"h[{k}][{a}]", expr=pr.doprint(bi.h[a]))
+        for a in range(9):
+            inertia_lines += sn["assign"].substitute(lhs=f"Io[{k}][{a}]", expr=pr.doprint(bi.Io[a]))
+
+    # --- joint forces ---------------------------------------------------------------------
+    jf_rows = ("spring", "damper", "friction", "cubic_spring")
+    jf_exprs = [e for kind in jf_rows for e in eqs.joint_forces[kind]]
+    used_f = used(jf_exprs)
+    param_locals_f = param_locals(used_f)
+    coord_u_lines = ""
+    for c in eqs.coordinates:
+        q, u, _ = coordinate_symbols(c)
+        if q.name in used_f:
+            coord_u_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
+        if u.name in used_f:
+            coord_u_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
+    jf_lines = ""
+    for r_i, kind in enumerate(jf_rows):
+        for i, e in enumerate(eqs.joint_forces[kind]):
+            jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][{i}]", expr=pr.doprint(e))
+
+    # --- spring energy and rest positions ---------------------------------------------
+    spring_energy = sp.Integer(0)
+    rest_lines = ""
+    rest_exprs = []
+    for i, d in enumerate([d for b in model.bodies for d in b.dofs if d.prescribed is None]):
+        q = coordinate_symbols(d.name)[0]
+        spring_energy += d.stiffness * (q - d.rest) ** 2 / 2
+        if "cubic_stiffness" in model.effects:
+            spring_energy += d.cubic_stiffness * (q - d.rest) ** 4 / 4
+        rest_exprs.append(d.rest)
+        rest_lines += sn["assign"].substitute(lhs=f"q[{i}]", expr=pr.doprint(d.rest))
+    used_r = used(rest_exprs)
+    param_locals_r = param_locals(used_r)
+    used_e = used([spring_energy])
+    coord_q_lines = "".join(sn["coordinate_local"].substitute(name=c, index=free_index[c])
+                            for c in eqs.coordinates
+                            if coordinate_symbols(c)[0].name in used_e)
+    if not used_e <= used_f | {coordinate_symbols(c)[0].name for c in eqs.coordinates}:
+        raise AssertionError("spring energy uses parameters the joint forces do not")
+
+    # --- loads and base motion ----------------------------------------------------------
+    body_index = {b.name: k for k, b in enumerate(model.bodies)}
+    load_lines = ""
+    if any(ld.frame == "ground" for ld in model.loads):
+        load_lines += sn["load_frames"].template
+    load_exprs = []
+    for i, ld in enumerate(model.loads):
+        load_exprs += list(ld.point)
+        load_lines += sn["load"].substitute(
+            name=ld.name, kind=ld.kind, body=ld.body, frame=ld.frame,
+            direction=", ".join(pr_real.doprint(sp.sympify(c)) for c in ld.direction),
+            point=", ".join(pr.doprint(c) for c in ld.point), body_index=body_index[ld.body],
+            rotation=f"R[{body_index[ld.body]}]" if ld.frame == "ground" else "0",
+            is_torque=int(ld.kind == "torque"), index=i)
+    used_l = used(load_exprs)
+    load_lines = param_locals(used_l) + load_lines
+    g = model.gravity if "gravity" in model.effects else (0, 0, 0)
+    base_exprs = list(g)
+    base_lines = ""
+    n_in = len(model.inputs)
+    gm = model.ground_motion
+    for a in range(3):
+        acc = sp.sympify(gm.direction[a]) * sp.Symbol("GROUND_ACC") if gm else sp.Integer(0)
+        base_lines += sn["assign"].substitute(
+            lhs=f"a_base[{a}]", expr=pr.doprint(acc).replace("GROUND_ACC", f"inputs[{n_in - 1}]"))
+    for a in range(3):
+        base_lines += sn["assign"].substitute(lhs=f"g[{a}]", expr=pr.doprint(sp.sympify(g[a])))
+    used_b = used(base_exprs)
+    param_locals_b = param_locals(used_b)
+
+    tables, input_laws, bp_lines, n_break = input_blocks(model, sn, pr_real)
+
+    hdr_c = "\n".join(f" * {h}" for h in header)
+    subs = dict(name=name, header=hdr_c, source_name=safe_file_label(model.source))
+    files = {}
+    files[f"{name}_model.h"] = Template(load_template("model_part.h.tmpl")).substitute(
+        subs, parameter_locals_joint=param_locals_j, prescribed_locals=presc_lines,
+        coordinate_locals=coord_lines, body_blocks=blocks, parameter_locals_inertia=param_locals_i,
+        inertia_lines=inertia_lines, parameter_locals_forces=param_locals_f,
+        joint_force_lines=jf_lines, coordinate_locals_u=coord_u_lines, load_lines=load_lines,
+        parameter_locals_base=param_locals_b, base_lines=base_lines,
+        coordinate_locals_q=coord_q_lines, spring_energy=pr.doprint(sp.expand(spring_energy)),
+        parameter_locals_rest=param_locals_r, rest_lines=rest_lines)
+    velocity_kinds = {"centrifugal", "coriolis", "euler"}
+    has_prescribed = any(d.prescribed is not None for b in model.bodies for d in b.dofs)
+    single_pass = int(not has_prescribed or velocity_kinds <= set(eqs.kinds))
+    files.update(driver_and_package(
+        eqs, subs, header, (tables, input_laws, bp_lines, n_break), single_pass,
+        include_lines(name, "kg_equations.h"), TEMPLATE_FILES, model_metadata(eqs), listing(eqs)))
+    return files
+
+
+def driver_and_package(eqs, subs, header, inputs, single_pass, includes, template_files,
+                        metadata, listing_text) -> dict:
+    """The files every model has: the C driver (sizes, tree arrays, input laws, the real and
+    complex instantiations), the copied generic headers, the Cython wrapper with the metadata,
+    the package's __init__ and the equations listing."""
+    model, topo = eqs.model, eqs.topology
+    tables, input_laws, bp_lines, n_break = inputs
+    kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
+    files = {f"{model.name}.c": Template(load_template("model.c.tmpl")).substitute(
+        subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n,
+        n_parameters=max(len(model.parameters), 1), n_inputs_alloc=max(len(model.inputs), 1),
+        n_kinds=len(eqs.kinds), single_pass=single_pass,
+        kinds=", ".join(str(kind_codes[k]) for k in eqs.kinds),
+        parent=", ".join(str(p - 1) for p in topo.lower_body),
+        dof_start=", ".join(map(str, topo.dof_start)),
+        dof_count=", ".join(map(str, topo.dof_count)),
+        dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
+        input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, kernel_includes=includes)}
+    for fname in template_files:
+        files[fname] = load_template(fname)
+    hdr_py = "\n".join(f"# {h}" for h in header)
+    pyx = Template(load_template("kernels.pyx.tmpl")).substitute(
+        subs, header_py=hdr_py, metadata=_py_literal(metadata), sources_hash="")
+    files["__init__.py"] = Template(load_template("package_init.py.tmpl")).substitute(
+        subs, header_py=hdr_py,
+        description=docstring_text(model.description) or f"Model {model.name}.")
+    files["equations.txt"] = Template(load_template("equations.txt.tmpl")).substitute(
+        subs, header_txt="\n".join(f"# {h}" for h in header), body=listing_text)
+    files["_kernels.pyx"] = pyx
+    return files
+
+
+def model_metadata(eqs: KaneEquations) -> dict:
+    model = eqs.model
+    return {
+        "name": model.name,
+        "description": model.description,
+        "source": safe_file_label(model.source),
+        "source_hash": model.source_hash,
+        "kanegen_version": __version__,
+        "coordinates": list(eqs.coordinates),
+        "coordinate_kinds": [d.kind for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "coordinate_bodies": [b.name for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "parameters": list(model.parameters),
+        "defaults": [model.parameters[p] for p in model.parameters],
+        "units": [model.units.get(p, "") for p in model.parameters],
+        "inputs": list(model.inputs),
+        "outputs": [{"name": o.name, "body": o.body, "point": list(o.point),
+                     "quantity": o.quantity, "axis": o.axis} for o in model.outputs],
+        "bodies": [b.name for b in model.bodies],
+        "parents": [b.parent for b in model.bodies],
+        "lower_body": list(eqs.topology.lower_body),
+        "kinds": list(eqs.kinds),
+        "effects": list(model.effects),
+        "rest": [str(d.rest) for b in model.bodies for d in b.dofs if d.prescribed is None],
+        "mass_centres": [[str(c) for c in b.mass_centre] for b in model.bodies],
+        "masses": [str(b.mass) for b in model.bodies],
+        "inertias": [[str(e) for row in b.inertia for e in row] for b in model.bodies],
+        "gravity": [str(g) for g in model.gravity],
+        "stiffness": [str(d.stiffness) for b in model.bodies for d in b.dofs
+                      if d.prescribed is None],
+        "cubic_stiffness": [str(d.cubic_stiffness) for b in model.bodies for d in b.dofs
+                            if d.prescribed is None],
+    }
+
+
+def _py_literal(obj) -> str:
+    return json.dumps(obj, indent=4, sort_keys=False)
+
+
+def listing(eqs: KaneEquations) -> str:
+    """Per-body listing of every symbolic quantity the kernel uses (sympy str form)."""
+    model, topo = eqs.model, eqs.topology
+    out = ["[topology]",
+           "bodies: " + ", ".join(f"{k + 1} {n}" for k, n in enumerate(topo.names)),
+           f"L1 (lower body) = {list(topo.lower_body)}"]
+    for i, arr in enumerate(topo.lower_body_arrays(topo.depth())[1:], start=2):
+        out.append(f"L{i} = {list(arr)}")
+    out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
+    out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
+    out += ["", f"[force kinds] {', '.join(eqs.kinds)}", f"gravity = {list(model.gravity)}"]
+    for b, jk, bi in zip(model.bodies, eqs.joints, eqs.inertia, strict=False):
+        out += ["", f"[body {b.name}] parent {b.parent}, joint {b.joint}: "
+                    + (" ".join(f"{d.name}({d.kind}{'*' if d.prescribed else ''})" for d in b.dofs)
+                       or "fixed")]
+        for d in b.dofs:
+            if d.prescribed:
+                out.append(f"prescribed {d.name} = {law_text(d.prescribed)}")
+        for i in range(3):
+            out.append(f"E[{i}] = {[jk.E[i, j] for j in range(3)]}")
+        out.append(f"r = {list(jk.r)}")
+        for c, cname in enumerate(jk.free):
+            out.append(f"S[{cname}] = {list(jk.S[:, c])}")
+        if any(e != 0 for e in jk.v_prescribed):
+            out.append(f"v_prescribed = {list(jk.v_prescribed)}")
+        out.append(f"c = {list(jk.c)}")
+        out.append(f"mass = {bi.mass}; h = {bi.h}")
+        out.append(f"Io = {bi.Io}")
+    out += ["", "[joint forces]"]
+    for i, c in enumerate(eqs.coordinates):
+        terms = [f"{k}: {eqs.joint_forces[k][i]}" for k in ("spring", "damper", "friction",
+                                                          "cubic_spring")
+                 if eqs.joint_forces[k][i] != 0]
+        out.append(f"{c}: " + ("; ".join(terms) or "none"))
+    if model.loads:
+        out += ["", "[loads]"]
+        for ld in model.loads:
+            out.append(f"{ld.name}: {ld.kind} on {ld.body} at {list(ld.point)} along "
+                       f"{list(ld.direction)} ({ld.frame} axes), {law_text(ld.law)}")
+    if model.ground_motion:
+        gm = model.ground_motion
+        out += ["", "[ground motion]",
+                f"acceleration along {list(gm.direction)}: {law_text(gm.law)}"]
+    return "\n".join(out) + "\n"

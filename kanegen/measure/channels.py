@@ -1,0 +1,172 @@
+"""Stage 9: validation — compare a model with measurements, and say where it fails.
+
+Measurement files (fixed formats, SI units, angles in rad):
+
+* time domain: CSV with header ``t,<channel>,...``; t in s, uniformly sampled, increasing;
+* frequency domain: CSV with header ``f,<channel>.re,<channel>.im,...``; f in Hz; each channel
+  one complex transfer function, named ``OUTPUT/INPUT`` (or ``OUTPUT`` when the model has one
+  input).
+
+A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
+a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
+
+:func:`compare` simulates the model with the data's inputs and initial state and returns a
+:class:`Comparison`: per channel the normalised RMS error rms(model - data) / rms(data), the
+worst time windows (or frequency ranges), the error per octave band, and how the error depends
+on amplitude and time."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, did_you_mean
+from ..inputs import SampledInputs
+from ..simulate import integrate
+from .files import Measurement, channel_names, frf_channel
+
+
+def output_spec(model, name) -> str:
+    """An analysis-style output spec for a channel (coordinate or model-file output)."""
+    if name in model.coordinates:
+        return name
+    o = model.outputs[name]
+    pt = ",".join(repr(float(v)) for v in o["point"])
+    return f"{o['body']}@{pt}.{o['quantity']}.{o['axis']}"
+
+
+# ----------------------------------------------------------------------------------------
+# model responses at the data's samples
+# ----------------------------------------------------------------------------------------
+def simulate_channels(model, data: Measurement, params=None, linear=None, fit_initial=True):
+    """Simulate the model over the data's time grid with its measured inputs and initial state;
+    returns ({channel: model samples}, simulation result).
+
+    The initial state of the measured coordinates is estimated from the data: first from a
+    quadratic through the first samples, then (``fit_initial``) refined by up to three Gauss-Newton
+    step on the whole record -- a finite difference of noisy samples would start the model
+    with a wrong rate, whose lightly damped transient then pollutes the whole comparison.
+    """
+    t = data.x
+    inputs = measured_inputs(data)
+    pv = model.param_vector(params)
+    x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
+    k = 7   # a local fit: over a longer window a quadratic no longer follows an oscillation
+    measured = []
+    for name, v in data.channels.items():
+        if name in model.coordinates:
+            i = model.coordinates.index(name)
+            c2, c1, c0 = np.polyfit(t[:k] - t[0], v[:k], 2)
+            x0[i], x0[model.n + i] = c0, c1
+            measured += [i, model.n + i]
+    out, res = channels_from(model, data, pv, inputs, linear, x0)
+    for _ in range(3 if fit_initial and measured and len(measured) <= 12 else 0):
+        r0 = stacked_residuals(out, data)
+        scale = np.array([max(np.std(data.channels[model.coordinates[j % model.n]]), 1e-9)
+                          * (1.0 if j < model.n else 2 * np.pi / max(t[-1] - t[0], 1e-9) * 10)
+                          for j in measured])
+        J = np.empty((len(r0), len(measured)))
+        for col, (j, h) in enumerate(zip(measured, 1e-3 * scale, strict=False)):
+            xp = x0.copy()
+            xp[j] += h
+            J[:, col] = (stacked_residuals(channels_from(model, data, pv, inputs, linear, xp)[0], data)
+                         - r0) / h
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r0))):
+            break
+        step, *_ = np.linalg.lstsq(J, -r0, rcond=None)
+        x1 = x0.copy()
+        x1[measured] += step
+        out1, res1 = channels_from(model, data, pv, inputs, linear, x1)
+        gain = np.sum(r0 ** 2) - np.sum(stacked_residuals(out1, data) ** 2)
+        if gain <= 0:
+            break
+        out, res, x0 = out1, res1, x1
+        if gain < 1e-6 * np.sum(r0 ** 2):
+            break
+    return out, res
+
+
+def stacked_residuals(sim, data):
+    """Residuals of all channels, each scaled by its data rms, as one vector."""
+    parts = []
+    for name, d in data.channels.items():
+        s = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0
+        parts.append((sim[name] - d) / s)
+    return np.concatenate(parts)
+
+
+def measured_inputs(data):
+    """The measurement's input columns as :class:`SampledInputs` (None without any)."""
+    return SampledInputs(data.x, data.inputs) if data.inputs else None
+
+
+def channels_from(model, data, pv, inputs, linear, x0):
+    """The model's samples of every data channel, simulated from x0; body-point outputs along
+    the whole trajectory in one C loop."""
+    t = data.x
+    res = integrate(model, t, x0, pv, inputs, linear)
+    out = {}
+    need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
+                   for n in data.channels)
+    qdd = None
+    if need_acc and res.info["linear"]:
+        # the linear trajectory's own acceleration (the nonlinear rhs at its states is not
+        # the derivative of its rates)
+        lin = model.linearize(p=pv)
+        w = model.input_samples(t, pv, inputs)[:, :len(model.inputs)]
+        rhs = -(res.q - lin.q0) @ lin.K.T - res.u @ lin.C.T
+        if model.inputs:
+            rhs += w @ lin.B.T
+        law = model.joint_law_remainder(pv, lin.q0)   # the laws in full, as integrated
+        if law is not None:
+            rhs += np.array([law(q, u) for q, u in zip(res.q, res.u, strict=False)])
+        qdd = np.linalg.solve(lin.M, rhs.T).T
+    elif need_acc:
+        qdd = model.accelerations(t, res.q, res.u, pv, inputs)
+    for name in data.channels:
+        if name in model.coordinates:
+            out[name] = res[name]
+            continue
+        o = model.outputs[name]
+        s = model.point_trajectory(o["body"], o["point"], t, res.q, res.u, qdd, pv, inputs)
+        out[name] = s[o["quantity"] if o["quantity"] != "displacement" else "position"][
+            :, "xyz".index(o["axis"])]
+    return out, res
+
+
+def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None, noise=0.0,
+                          seed=0, linear=None, path=None) -> Measurement:
+    """A measurement made with a model: its ``channels`` (coordinates or ``[[output]]`` names)
+    simulated on the uniform grid ``t`` (s) from ``x0`` (default: rest at the equilibrium),
+    driven by ``inputs`` (name -> samples on t, kept as measured input columns), plus white
+    noise of ``noise`` times each channel's standard deviation (fixed ``seed``). Written as a
+    time-domain CSV when ``path`` is given. For testing a model-vs-measurement workflow on data
+    whose truth is known."""
+    t = np.asarray(t, dtype=float)
+    known = channel_names(model)
+    for c in channels:
+        if c not in known:
+            raise InputError(f"synthetic_measurement: model '{model.name}' has no channel "
+                             f"'{c}'{did_you_mean(c, known)}")
+    pv = model.param_vector(params)
+    x = np.concatenate([model.equilibrium(pv), np.zeros(model.n)]) if x0 is None else \
+        model._vec(x0, 2 * model.n, "x0")
+    inputs = {k: np.asarray(v, dtype=float) for k, v in (inputs or {}).items()}
+    blank = Measurement("time", t, {c: t for c in channels}, inputs, "synthetic")
+    clean, _ = channels_from(model, blank, pv, measured_inputs(blank), linear, x)
+    rng = np.random.default_rng(seed)
+    noisy = {c: clean[c] + noise * np.std(clean[c]) * rng.normal(size=len(t)) for c in channels}
+    data = Measurement("time", t, noisy, inputs, str(path) if path else "synthetic")
+    if path is not None:
+        cols = [t, *inputs.values(), *noisy.values()]
+        np.savetxt(path, np.column_stack(cols), delimiter=",", comments="",
+                   header=",".join(["t", *inputs, *noisy]))
+    return data
+
+
+def model_frfs(model, data: Measurement, params=None):
+    from ..analysis.response import frf
+    lin = model.linearize(p=params)
+    out = {}
+    for name in data.channels:
+        o, i = frf_channel(model, name, data.source)
+        out[name] = frf(model, data.x, i, output_spec(model, o), lin=lin, p=params).response
+    return out

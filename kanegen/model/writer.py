@@ -1,0 +1,71 @@
+"""A model description written back as a model file (TOML)."""
+from __future__ import annotations
+
+import sympy as sp
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = []
+    for c in text:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif c == "\n":
+            out.append("\\n")
+        elif c == "\t":
+            out.append("\\t")
+        elif ord(c) < 32 or ord(c) == 0x7f:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
+
+
+def to_toml(data: dict) -> str:
+    """Serialise a model dictionary (as read from TOML, or :meth:`Model.to_dict`) to TOML text.
+
+    Handles the model file's structure: scalars, lists, inline tables and [[body]]/[[load]]
+    arrays of tables with their [body.dof] sub-tables. Key order is kept, so output is stable.
+    """
+    def scalar(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return _toml_string(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {scalar(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, sp.Basic):
+            return scalar(float(v)) if v.is_number else scalar(str(v))
+        raise TypeError(f"cannot write {v!r} to TOML")
+
+    lines = []
+    tables = {}
+    for k, v in data.items():
+        if isinstance(v, dict) and k in ("parameters", "ground_motion"):
+            tables[k] = v
+        elif isinstance(v, list) and k in ("body", "rod", "load", "output"):
+            tables[k] = v
+        else:
+            lines.append(f"{k} = {scalar(v)}")
+    for k, v in tables.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{k}]"] + [f"{kk} = {scalar(vv)}" for kk, vv in v.items()]
+        else:
+            for item in v:
+                lines += ["", f"[[{k}]]"]
+                sub = {}
+                for kk, vv in item.items():
+                    if kk == "dof" and isinstance(vv, dict):
+                        sub[kk] = vv
+                    else:
+                        lines.append(f"{kk} = {scalar(vv)}")
+                for kk, vv in sub.items():
+                    if not vv:
+                        continue   # an empty table needs no header
+                    lines.append(f"[{k}.{kk}]")
+                    lines += [f"{c} = {scalar(s)}" for c, s in vv.items()]
+    return "\n".join(lines) + "\n"

@@ -4,7 +4,7 @@
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python3 benchmarks/bench_integrate.py
 
 What a fit in ``kanegen diagnose`` does thousands of times: the model's response on the samples
-of a record (``kanegen.simulate.integrate``), with the nonlinear kernels. "dopri" is the
+of a record (``kanegen.simulation.integrate``), with the nonlinear kernels. "dopri" is the
 Dormand-Prince 5(4) integrator generated into every model (templates/kg_integrate.h): one
 Python call per record, every step ending on the next sample. "lsoda" is LSODA through
 ``scipy.integrate.odeint`` with the kernels' exact Jacobian, one Python callback per
@@ -70,7 +70,7 @@ def cases():
 
 
 def main():
-    from kanegen.simulate import integrate
+    from kanegen.simulation import integrate
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {sys.version.split()[0]}; {time.strftime('%Y-%m-%d')}")
     print("| case | samples | dopri (ms) | rhs evaluations | lsoda (ms) | lsoda / dopri | "
@@ -96,7 +96,7 @@ def laws_table():
     motion, and how it falls with the steps per sample."""
     import kanegen
     import kanegen.inputs as V_inputs
-    import kanegen.simulate as V
+    import kanegen.simulation as V
     from kanegen.models.human import variant_text
     text = variant_text("trunk_chain").replace(
         'name = "human13_trunk_chain"', 'name = "trunk_laws"\neffects = ["gravity", '

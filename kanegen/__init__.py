@@ -27,7 +27,7 @@ def load(name_or_path, **kwargs):
 
 
 def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kwargs):
-    """Integrate a compiled model; see :func:`kanegen.runtime.simulate`.
+    """Integrate a compiled model; see :func:`kanegen.simulation.simulate`.
 
     A pendulum (l = 1 m) released from 0.1 rad swings as 0.1 cos(sqrt(g/l) t) to within its
     small amplitude correction:
@@ -37,7 +37,7 @@ def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kw
     >>> bool(abs(res["bob_ry"][-1] - 0.1 * np.cos(np.sqrt(9.81))) < 1e-4)
     True
     """
-    from .simulate import simulate as _simulate
+    from .simulation import simulate as _simulate
     return _simulate(model, t_span, x0=x0, params=params, t_eval=t_eval, inputs=inputs, **kwargs)
 
 

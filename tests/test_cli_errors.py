@@ -96,7 +96,7 @@ def test_json_never_holds_nan():
 def test_full_initial_state_needs_no_equilibrium(tmp_path, capsys, build_model):
     """A body in free fall has no static equilibrium; with every coordinate given it still
     simulates."""
-    from kanegen.simulate import simulate
+    from kanegen.simulation import simulate
     model = build_model("""name = "falling"
 effects = ["large_motion", "gravity"]
 gravity = [0, 0, -9.81]
@@ -119,7 +119,7 @@ def test_a_stiff_undamped_mode_is_refused_with_its_numbers():
     import numpy as np
 
     from kanegen.errors import InputError
-    from kanegen.simulate import check_integrable
+    from kanegen.simulation import check_integrable
 
     class Named:
         name = "stiff_arm"

@@ -60,7 +60,7 @@ def test_c_integrator_with_measured_seat_acceleration(trunk_chain):
     linearly interpolated seat acceleration) must reproduce the exact first-order-hold solution
     of the linearised model (matrix exponential), and LSODA."""
     from kanegen.inputs import SampledInputs
-    from kanegen.simulate import integrate
+    from kanegen.simulation import integrate
     m = trunk_chain
     pv = m.param_vector()
     t = np.arange(0, 2.0, 1 / 500)
@@ -91,7 +91,7 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     what the nonlinear kernels give -- for the trunk chain, whose kinematics are linear, the
     two formulations describe the same system."""
     from kanegen.inputs import SampledInputs
-    from kanegen.simulate import integrate
+    from kanegen.simulation import integrate
     text = variant_text("trunk_chain").replace('name = "human13_trunk_chain"',
                                                'name = "trunk_laws"\neffects = ["gravity", '
                                                '"viscous_damping", "coulomb_friction", '
@@ -129,7 +129,7 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     a_full = channels_from(m, head, pv, w, False, x0)[0]["head_acc"]
     assert np.max(np.abs(a_small - a_full)) < 1e-2 * np.max(np.abs(a_full))
     # and the laws matter here: the plain linearisation (laws dropped) is far off
-    from kanegen.simulate import _exact_linear
+    from kanegen.simulation import _exact_linear
     lin = m.linearize(p=pv)
     Minv = np.linalg.inv(lin.M)
     A = np.block([[np.zeros((m.n, m.n)), np.eye(m.n)], [-Minv @ lin.K, -Minv @ lin.C]])

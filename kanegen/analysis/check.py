@@ -125,7 +125,7 @@ def _energy_rung(model, rng, f_low):
 
 
 def _small_amplitude_rung(model, rng, lin, f_low):
-    from ..simulate import simulate
+    from ..simulation import simulate
     t_end = min(2.0 / f_low, 3.0)
     t = np.linspace(0, t_end, 201)
     direction = rng.normal(size=model.n)

@@ -70,7 +70,7 @@ def cmd_build(args):
 def cmd_simulate(args):
     import numpy as np
 
-    from ..simulate import simulate
+    from ..simulation import simulate
     t0, t1 = time_span(args.t)
     samples = sample_count(args.samples)
     csv_path, plot_path = output_file(args.csv, "csv"), output_file(args.plot, "plot")

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import InputError, did_you_mean
 from ..inputs import SampledInputs
-from ..simulate import integrate
+from ..simulation import integrate
 from .files import Measurement, channel_names, frf_channel
 
 

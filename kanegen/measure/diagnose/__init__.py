@@ -1021,7 +1021,7 @@ def _nonlinear_cost(model, data, params, x0):
     """Seconds one simulation of the record with the nonlinear equations takes, from a
     twentieth of it (at least 20 samples)."""
     from ...inputs import SampledInputs
-    from ...simulate import integrate
+    from ...simulation import integrate
     k = min(len(data.x), max(20, len(data.x) // 20))
     t = data.x[:k]
     inputs = SampledInputs(t, {n: v[:k] for n, v in data.inputs.items()}) if data.inputs \

@@ -233,7 +233,7 @@ class _Diverged(InputError):
 def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
               method="auto"):
     """The model's response at the samples ``t`` (s) from state ``x0``: the same equations as
-    :func:`kanegen.runtime.simulate` -- the nonlinear kernels, or the linearised
+    :func:`kanegen.simulation.simulate` -- the nonlinear kernels, or the linearised
     M0 x'' + C x' + K x = B w about the equilibrium.
 
     ``inputs``: None (the model's time laws), a dict as :meth:`CompiledModel.input_vector`
@@ -249,7 +249,7 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
         inputs given as Python callables, and as the fallback when the explicit method meets a
         stiff system (more than 20000 steps in one sample interval).
     The integration restarts at the edges of the model's own input laws (pulses, sweeps)."""
-    from .simulate import SimulationResult
+    from .simulation import SimulationResult
     t = np.asarray(t, dtype=float)
     n = model.n
     x = np.array(x0, dtype=float)

@@ -25,11 +25,20 @@ from .description import (  # noqa: F401
     topological_order,
     bodies_parent_first,
 )
+from .schema import (  # noqa: F401
+    REQUIRED,
+    Key,
+    SECTIONS,
+    LAW_DOC,
+    section_keys,
+    allowed,
+    unit,
+    reference_markdown,
+)
 from .reader import (  # noqa: F401
     BODY_KEYS,
     DOF_KEYS,
     ROD_KEYS,
-    ROD_UNITS,
     TOP_KEYS,
     model_from_dict,
     read_model,

@@ -33,6 +33,7 @@ from .description import (
     bodies_parent_first,
     default_effects,
 )
+from .schema import allowed, section_keys, unit
 from .expressions import (
     MAX_MAGNITUDE,
     ExpressionError,
@@ -185,12 +186,13 @@ def _tables(ctx: _Ctx, data: dict, key: str) -> list:
     return items
 
 
-def _check_keys(ctx: _Ctx, table: dict, allowed, key=None):
+def _check_keys(ctx: _Ctx, table: dict, keys, key=None):
+    """Every key of ``table`` one of ``keys`` (the schema's for that table)."""
     for k in table:
-        if k not in allowed:
+        if k not in keys:
             where = f"{key}.{k}" if key else k
-            raise ctx.error(f"unknown key{did_you_mean(k, allowed)}; expected one of "
-                            f"{', '.join(sorted(allowed))}", where)
+            raise ctx.error(f"unknown key{did_you_mean(k, keys)}; expected one of "
+                            f"{', '.join(sorted(keys))}", where)
 
 
 def _primitives(ctx: _Ctx, spec: dict) -> list:
@@ -253,11 +255,8 @@ def _primitive_list(ctx: _Ctx, spec: dict) -> list:
     return []  # fixed
 
 
-BODY_KEYS = {"name", "parent", "joint", "axis", "sequence", "normal", "dofs", "coordinates",
-             "location", "orientation", "mass", "mass_centre", "inertia", "dof",
-             "description"}
-DOF_KEYS = {"stiffness", "damping", "rest", "cubic_stiffness", "friction", "friction_velocity",
-            "prescribed"}
+BODY_KEYS = allowed("body")
+DOF_KEYS = allowed("dof")
 
 
 def _read_name(ctx: _Ctx, spec, index: int, what: str, keys) -> str:
@@ -337,9 +336,7 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
                 inertia, orientation)
 
 
-ROD_KEYS = {"name", "parent", "length", "density", "area", "young", "damping", "modes", "fields",
-            "shape", "base", "rotation", "location", "offset", "transverse_stiffness",
-            "description"}
+ROD_KEYS = allowed("rod")
 
 
 def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
@@ -352,7 +349,7 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     vals = {}
     for key in ("length", "density", "area", "young"):
         if key not in spec:
-            raise ctx.error(f"missing '{key}' ({ROD_UNITS[key]})", key)
+            raise ctx.error(f"missing '{key}' ({unit('rod', key)})", key)
         vals[key] = ctx.expr(spec[key], key)
     vals["damping"] = ctx.expr(spec.get("damping", 0), "damping")
     vals["offset"] = ctx.expr(spec.get("offset", 0), "offset")
@@ -363,11 +360,11 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     for key in ("length", "density", "area", "young"):
         v = vals[key].subs(num)
         if not v.is_number or float(v) <= 0:
-            raise ctx.error(f"'{key}' must be > 0 ({ROD_UNITS[key]}), got {v}", key)
+            raise ctx.error(f"'{key}' must be > 0 ({unit('rod', key)}), got {v}", key)
     for key in ("damping", "offset"):
         v = vals[key].subs(num)
         if not v.is_number or float(v) < 0:
-            raise ctx.error(f"'{key}' must be >= 0 ({ROD_UNITS[key]}), got {v}", key)
+            raise ctx.error(f"'{key}' must be >= 0 ({unit('rod', key)}), got {v}", key)
     modes = spec.get("modes", 4)
     if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 60:
         raise ctx.error(f"'modes' (assumed modes per field) must be an integer 1..60, got "
@@ -416,8 +413,6 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
                 inertia, (0, 0, 0), rod)
 
 
-ROD_UNITS = {"length": "m", "density": "kg/m^3", "area": "m^2", "young": "N/m^2",
-             "damping": "1/s", "offset": "m"}
 
 
 def _read_inertia(ctx: _Ctx, value) -> tuple:
@@ -440,8 +435,7 @@ def _read_inertia(ctx: _Ctx, value) -> tuple:
 
 
 
-TOP_KEYS = {"name", "description", "parameters", "gravity", "body", "rod", "load", "output",
-            "ground_motion", "effects"}
+TOP_KEYS = allowed("model")
 
 
 def model_from_dict(data: dict, source: str = "<python>",
@@ -457,28 +451,7 @@ def model_from_dict(data: dict, source: str = "<python>",
     problem = text_problem(description, "description")
     if problem:
         raise pctx.error(problem, "description")
-    params, units = {}, {}
-    raw = data.get("parameters", {})
-    if not isinstance(raw, dict):
-        raise pctx.error("[parameters] must be a table of name = value", "parameters")
-    for pname, pval in raw.items():
-        problem = name_problem(pname, parameter=True)
-        if problem:
-            raise pctx.error(f"parameter name: {problem}", f"parameters.{_show(pname)[1:-1]}")
-        if isinstance(pval, dict):
-            _check_keys(pctx, pval, {"value", "unit", "doc"}, f"parameters.{pname}")
-            unit = pval.get("unit", "")
-            problem = unit_problem(unit) or text_problem(pval.get("doc", ""), "doc")
-            if problem:
-                field_name = "unit" if unit_problem(unit) else "doc"
-                raise pctx.error(problem, f"parameters.{pname}.{field_name}")
-            units[pname] = unit
-            pval = pval.get("value")
-        if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval) \
-                or abs(pval) > MAX_MAGNITUDE:
-            raise pctx.error(f"parameter default must be a finite number (|value| <= "
-                             f"{MAX_MAGNITUDE:g}), got {_show(str(pval))}", f"parameters.{pname}")
-        params[pname] = float(pval)
+    params, units = _read_parameters(pctx, data.get("parameters", {}))
     ctx = _Ctx(source, params)
     model = ModelDescription(name=name, description=description,
                              parameters=params, units=units, source=source,
@@ -493,69 +466,107 @@ def model_from_dict(data: dict, source: str = "<python>",
     model.bodies = ([_read_body(ctx, b, i) for i, b in enumerate(bodies)] +
                     [_read_rod(ctx, r, i) for i, r in enumerate(rods)])
     ctx.body = None
-    for i, ld in enumerate(_tables(ctx, data, "load")):
-        ctx.body = None
-        _check_keys(ctx, ld, {"name", "body", "kind", "point", "direction", "frame", "law"},
-                    f"load[{i}]")
-        lname = _check_name(ctx, ld.get("name", f"load{i + 1}"), "load", f"load[{i}].name")
-        kind = ld.get("kind", "force")
-        if kind not in ("force", "torque"):
-            raise ctx.error(f"load kind must be 'force' or 'torque', got {kind!r}",
-                            f"load[{i}].kind")
-        frame = ld.get("frame", "ground")
-        if frame not in ("ground", "body"):
-            raise ctx.error(f"load frame must be 'ground' or 'body', got {frame!r}",
-                            f"load[{i}].frame")
-        if "law" not in ld:
-            raise ctx.error("a load needs a time law, e.g. law = {type = \"constant\", value = 1}",
-                            f"load[{i}].law")
-        model.loads.append(Load(lname, str(ld.get("body")), kind,
-                                ctx.vector(ld.get("point", [0, 0, 0]), f"load[{i}].point"),
-                                ctx.axis(ld.get("direction", "z"), f"load[{i}].direction"),
-                                frame, ctx.law(ld["law"], f"load[{i}].law")))
-    for i, od in enumerate(_tables(ctx, data, "output")):
-        ctx.body = None
-        key = f"output[{i}]"
-        _check_keys(ctx, od, {"name", "body", "point", "quantity", "axis"}, key)
-        oname = _check_name(ctx, od.get("name"), "output", f"{key}.name")
-        quantity = od.get("quantity", "acceleration")
-        if quantity not in ("displacement", "velocity", "acceleration"):
-            raise ctx.error(f"quantity must be displacement, velocity or acceleration, got "
-                            f"{quantity!r}", f"{key}.quantity")
-        axis = od.get("axis", "z")
-        if not isinstance(axis, str) or axis not in AXES:
-            raise ctx.error(f"axis must be x, y or z, got {axis!r}", f"{key}.axis")
-        point = od.get("point", [0, 0, 0])
-        if not (isinstance(point, list) and len(point) == 3 and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                and abs(v) <= MAX_MAGNITUDE for v in point)):
-            raise ctx.error("point must be 3 finite numbers (m, body axes)", f"{key}.point")
-        model.outputs.append(Output(oname, str(od.get("body")), tuple(float(v) for v in point),
-                                    quantity, axis))
-    gm = data.get("ground_motion")
-    if gm is not None:
-        if not isinstance(gm, dict):
-            raise ctx.error("[ground_motion] must be a table with 'direction' and an "
-                            "'acceleration' or 'displacement' law", "ground_motion")
-        _check_keys(ctx, gm, {"direction", "acceleration", "displacement"}, "ground_motion")
-        if ("acceleration" in gm) == ("displacement" in gm):
-            raise ctx.error("give exactly one of 'acceleration' or 'displacement' (a law)",
-                            "ground_motion")
-        if "acceleration" in gm:
-            law = ctx.law(gm["acceleration"], "ground_motion.acceleration")
-        else:
-            law = ctx.law(gm["displacement"], "ground_motion.displacement")
-            if law.kind != "harmonic":
-                raise ctx.error("a displacement law must be harmonic (it is differentiated twice); "
-                                "give other motions as 'acceleration'",
-                                "ground_motion.displacement")
-            w = 2 * sp.pi * law.args["frequency"]
-            law = Law("harmonic", {"amplitude": -law.args["amplitude"] * w ** 2,
-                                   "frequency": law.args["frequency"],
-                                   "phase": law.args["phase"], "offset": sp.Integer(0)})
-        model.ground_motion = GroundMotion(ctx.axis(gm.get("direction", "z"),
-                                                    "ground_motion.direction"), law)
-    effects = data.get("effects")
+    model.loads = [_read_load(ctx, ld, i) for i, ld in enumerate(_tables(ctx, data, "load"))]
+    model.outputs = [_read_output(ctx, od, i)
+                     for i, od in enumerate(_tables(ctx, data, "output"))]
+    if data.get("ground_motion") is not None:
+        model.ground_motion = _read_ground_motion(ctx, data["ground_motion"])
+    model.effects = _read_effects(ctx, data.get("effects"), model)
+    validate(model)
+    return model
+
+
+def _read_parameters(ctx: _Ctx, raw) -> tuple:
+    """``[parameters]`` -> (name -> default, name -> unit text)."""
+    params, units = {}, {}
+    if not isinstance(raw, dict):
+        raise ctx.error("[parameters] must be a table of name = value", "parameters")
+    for pname, pval in raw.items():
+        problem = name_problem(pname, parameter=True)
+        if problem:
+            raise ctx.error(f"parameter name: {problem}", f"parameters.{_show(pname)[1:-1]}")
+        if isinstance(pval, dict):
+            _check_keys(ctx, pval, allowed("parameters"), f"parameters.{pname}")
+            unit_text = pval.get("unit", "")
+            problem = unit_problem(unit_text) or text_problem(pval.get("doc", ""), "doc")
+            if problem:
+                field_name = "unit" if unit_problem(unit_text) else "doc"
+                raise ctx.error(problem, f"parameters.{pname}.{field_name}")
+            units[pname] = unit_text
+            pval = pval.get("value")
+        if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval) \
+                or abs(pval) > MAX_MAGNITUDE:
+            raise ctx.error(f"parameter default must be a finite number (|value| <= "
+                            f"{MAX_MAGNITUDE:g}), got {_show(str(pval))}", f"parameters.{pname}")
+        params[pname] = float(pval)
+    return params, units
+
+
+def _choice(ctx: _Ctx, table: dict, section: str, key: str, where: str):
+    """``table[key]`` (or the schema's default) checked against the schema's choices."""
+    spec = section_keys(section)[key]
+    value = table.get(key, spec.default)
+    if not isinstance(value, str) or value not in spec.choices:
+        raise ctx.error(f"{key} must be {' or '.join(map(repr, spec.choices))}, got {value!r}"
+                        f"{did_you_mean(str(value), spec.choices)}", where)
+    return value
+
+
+def _read_load(ctx: _Ctx, ld: dict, i: int) -> Load:
+    ctx.body = None
+    _check_keys(ctx, ld, allowed("load"), f"load[{i}]")
+    lname = _check_name(ctx, ld.get("name", f"load{i + 1}"), "load", f"load[{i}].name")
+    kind = _choice(ctx, ld, "load", "kind", f"load[{i}].kind")
+    frame = _choice(ctx, ld, "load", "frame", f"load[{i}].frame")
+    if "law" not in ld:
+        raise ctx.error("a load needs a time law, e.g. law = {type = \"constant\", value = 1}",
+                        f"load[{i}].law")
+    return Load(lname, str(ld.get("body")), kind,
+                ctx.vector(ld.get("point", [0, 0, 0]), f"load[{i}].point"),
+                ctx.axis(ld.get("direction", "z"), f"load[{i}].direction"),
+                frame, ctx.law(ld["law"], f"load[{i}].law"))
+
+
+def _read_output(ctx: _Ctx, od: dict, i: int) -> Output:
+    ctx.body = None
+    key = f"output[{i}]"
+    _check_keys(ctx, od, allowed("output"), key)
+    oname = _check_name(ctx, od.get("name"), "output", f"{key}.name")
+    quantity = _choice(ctx, od, "output", "quantity", f"{key}.quantity")
+    axis = _choice(ctx, od, "output", "axis", f"{key}.axis")
+    point = od.get("point", [0, 0, 0])
+    if not (isinstance(point, list) and len(point) == 3 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            and abs(v) <= MAX_MAGNITUDE for v in point)):
+        raise ctx.error("point must be 3 finite numbers (m, body axes)", f"{key}.point")
+    return Output(oname, str(od.get("body")), tuple(float(v) for v in point), quantity, axis)
+
+
+def _read_ground_motion(ctx: _Ctx, gm) -> GroundMotion:
+    if not isinstance(gm, dict):
+        raise ctx.error("[ground_motion] must be a table with 'direction' and an "
+                        "'acceleration' or 'displacement' law", "ground_motion")
+    _check_keys(ctx, gm, allowed("ground_motion"), "ground_motion")
+    if ("acceleration" in gm) == ("displacement" in gm):
+        raise ctx.error("give exactly one of 'acceleration' or 'displacement' (a law)",
+                        "ground_motion")
+    if "acceleration" in gm:
+        law = ctx.law(gm["acceleration"], "ground_motion.acceleration")
+    else:
+        law = ctx.law(gm["displacement"], "ground_motion.displacement")
+        if law.kind != "harmonic":
+            raise ctx.error("a displacement law must be harmonic (it is differentiated twice); "
+                            "give other motions as 'acceleration'",
+                            "ground_motion.displacement")
+        w = 2 * sp.pi * law.args["frequency"]
+        law = Law("harmonic", {"amplitude": -law.args["amplitude"] * w ** 2,
+                               "frequency": law.args["frequency"],
+                               "phase": law.args["phase"], "offset": sp.Integer(0)})
+    return GroundMotion(ctx.axis(gm.get("direction", "z"), "ground_motion.direction"), law)
+
+
+def _read_effects(ctx: _Ctx, effects, model: ModelDescription) -> tuple:
+    """``effects`` (default: what the model's data imply) in the canonical order."""
     if effects is None:
         effects = list(default_effects(model))
     if not isinstance(effects, list):
@@ -564,9 +575,7 @@ def model_from_dict(data: dict, source: str = "<python>",
         if not isinstance(e, str) or e not in EFFECTS:
             raise ctx.error(f"unknown effect {e!r}{did_you_mean(str(e), EFFECTS)}; "
                             f"known effects: {', '.join(EFFECTS)}", "effects")
-    model.effects = tuple(e for e in EFFECTS if e in effects)
-    validate(model)
-    return model
+    return tuple(e for e in EFFECTS if e in effects)
 
 
 def read_model(path) -> ModelDescription:

@@ -26,9 +26,9 @@ import numpy as np
 
 import kanegen
 from kanegen.analysis.reduction import (
-    _crossover_grid,
     balanced_truncation,
     closed_loop_poles,
+    crossover_grid,
     frequency_error,
     gain_margin,
     modal_truncation,
@@ -68,7 +68,7 @@ def human(order, repeat):
     lam = tf.poles()
     f_lam = np.abs(lam) / (2 * np.pi)
     n_real = int(np.sum(np.abs(lam.imag) <= 1e-9 * np.abs(lam)))
-    fx = _crossover_grid(BAND)
+    fx = crossover_grid(BAND)
     gm, fpc = gain_margin(tf, fx)
     print(f"## human13: {out} / {inp}\n")
     print(f"* {tf.n_states} states; poles |lambda|/2pi from {f_lam.min():.3g} to "

@@ -19,8 +19,7 @@ import pytest
 from kanegen.analysis.reduction import (
     ReductionError,
     TransferFunction,
-    _back_substitute,
-    _series_div,
+    back_substitute,
     balanced_truncation,
     cauer_routh,
     cauer_series,
@@ -30,6 +29,7 @@ from kanegen.analysis.reduction import (
     reduce_cf,
     reduce_cf_search,
     robustness,
+    series_quotient,
     transfer_function,
 )
 
@@ -79,7 +79,7 @@ REM = ([Fraction(1), Fraction(1, 2)], [Fraction(3), Fraction(2), Fraction(5, 4)]
 
 def test_routh_array_recovers_a_known_continued_fraction():
     """G = [h1 + [h2/s + [h3 + [h4/s + [E1 s + [E2 + [E3 s + [E4 + F]^-1 ..."""
-    num, den = _back_substitute(H_KNOWN, E_KNOWN, *REM)
+    num, den = back_substitute(H_KNOWN, E_KNOWN, *REM)
     assert len(den) - 1 == 4 + 2 and len(num) < len(den)      # n = (i + j)/2 + deg F_D
     h, E, FN, FD = cauer_routh(num, den, 4, 4)
     assert h == H_KNOWN and E == E_KNOWN                      # exact (Fraction) equality
@@ -91,11 +91,11 @@ def test_routh_array_recovers_a_known_continued_fraction():
 
 
 def test_series_route_gives_the_routh_coefficients():
-    num, den = _back_substitute(H_KNOWN, E_KNOWN, *REM)
-    taylor = _series_div(num, den, 4)
+    num, den = back_substitute(H_KNOWN, E_KNOWN, *REM)
+    taylor = series_quotient(num, den, 4)
     # about infinity: G(1/z) = z^(deg den - deg num) rev(num)(z) / rev(den)(z)
     shift = len(den) - len(num)
-    laurent = [Fraction(0)] * shift + _series_div(num[::-1], den[::-1], 12)
+    laurent = [Fraction(0)] * shift + series_quotient(num[::-1], den[::-1], 12)
     h, E = cauer_series(taylor, laurent, 4, 4)
     assert h == H_KNOWN and E == E_KNOWN
 

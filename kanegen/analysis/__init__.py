@@ -9,18 +9,18 @@ from .modes import (  # noqa: F401
 )
 from .ports import (  # noqa: F401
     AXIS,
-    point_jacobian,
     Channel,
+    ground_direction,
+    point_jacobian,
     resolve_input,
     resolve_output,
-    ground_direction,
 )
 from .response import (  # noqa: F401
     FrequencyResponse,
     frf,
+    plot_frf,
     receptance_vector,
-    time_response,
     spectrum,
     spectrum_peaks,
-    plot_frf,
+    time_response,
 )

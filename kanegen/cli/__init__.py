@@ -6,7 +6,6 @@ and exits with status 1; ``--help`` on every subcommand.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from ..errors import KanegenError
 from .commands import (
@@ -21,7 +20,7 @@ from .commands import (
     cmd_modes,
     cmd_simulate,
 )
-from .common import ArgumentParser
+from .common import JSON_HELP, ArgumentParser
 
 SOLVE_IVP_METHODS = ["LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF"]
 
@@ -33,12 +32,12 @@ def build_parser():
     g.add_argument("model", help="model TOML file or bundled model name")
     g.add_argument("--out", help="folder to write <model>/ into (default: ./generated)")
     g.add_argument("--build", action="store_true", help="also compile into the build cache")
-    g.add_argument("--json", action="store_true")
+    g.add_argument("--json", action="store_true", help=JSON_HELP)
     g.set_defaults(func=cmd_generate)
     b = sub.add_parser("build", help="generate (into the cache) and compile a model")
     b.add_argument("model", help="model TOML file, bundled name, or generated folder")
     b.add_argument("--out", help="folder for the generated sources (default: the cache)")
-    b.add_argument("--json", action="store_true")
+    b.add_argument("--json", action="store_true", help=JSON_HELP)
     b.set_defaults(func=cmd_build)
     s = sub.add_parser("simulate", help="integrate a model; CSV and PNG out")
     s.add_argument("model", help="bundled model name or model TOML file")
@@ -55,7 +54,7 @@ def build_parser():
     s.add_argument("--csv", help="write t, q, u to this CSV file")
     s.add_argument("--plot", help="write a PNG plot of the coordinates")
     s.add_argument("--plot-coordinates", nargs="*", help="coordinates to plot")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--json", action="store_true", help=JSON_HELP)
     s.set_defaults(func=cmd_simulate)
     m = sub.add_parser("modes", help="natural frequencies, damping ratios, mode shapes")
     m.add_argument("model", help="bundled model name or model TOML file")
@@ -64,7 +63,7 @@ def build_parser():
     m.add_argument("--plot", help="PNG of mode shapes drawn on the body tree")
     m.add_argument("--plane", nargs=2, default=["x", "z"], choices=["x", "y", "z"],
                    help="ground-axes plane of the mode-shape plot")
-    m.add_argument("--json", action="store_true")
+    m.add_argument("--json", action="store_true", help=JSON_HELP)
     m.set_defaults(func=cmd_modes)
     r = sub.add_parser("frf", help="frequency response between an input and outputs")
     r.add_argument("model", help="bundled model name or model TOML file")
@@ -77,7 +76,7 @@ def build_parser():
     r.add_argument("--f", default="0.5:20:400", help="START:STOP:COUNT in Hz")
     r.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
     r.add_argument("--plot", help="PNG Bode plot")
-    r.add_argument("--json", action="store_true")
+    r.add_argument("--json", action="store_true", help=JSON_HELP)
     r.set_defaults(func=cmd_frf)
     c = sub.add_parser("compare", help="model vs measurement: errors per channel, where it fails")
     c.add_argument("model", help="bundled model name or model TOML file")
@@ -85,7 +84,7 @@ def build_parser():
     c.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
     c.add_argument("--linear", action="store_true", help="simulate the linearised model")
     c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--json", action="store_true", help=JSON_HELP)
     c.set_defaults(func=cmd_compare)
     d = sub.add_parser("diagnose", help="which physical effect is missing: add, fit, rank")
     d.add_argument("model", help="model TOML file")
@@ -104,7 +103,7 @@ def build_parser():
     d.add_argument("--report", metavar="DIR",
                    help="with --apply: write DIR/report.md, overlay.png and errors.png (before "
                         "and after, the after from compare on the written model)")
-    d.add_argument("--json", action="store_true")
+    d.add_argument("--json", action="store_true", help=JSON_HELP)
     d.set_defaults(func=cmd_diagnose)
     a = sub.add_parser("add-effect", help="write a new model file with an effect added "
                                           "(and build it)")
@@ -116,20 +115,20 @@ def build_parser():
     a.add_argument("-o", "--out", help="output file (default MODEL_<effect>.toml)")
     a.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     a.add_argument("--no-build", action="store_true", help="write the file only")
-    a.add_argument("--json", action="store_true")
+    a.add_argument("--json", action="store_true", help=JSON_HELP)
     a.set_defaults(func=cmd_add_effect)
     k = sub.add_parser("check", help="verification ladder: mass matrix, Jacobian, energy "
                                      "balance, linear vs nonlinear, optional SymPy reference")
     k.add_argument("model", help="bundled model name or model TOML file")
     k.add_argument("--reference", action="store_true",
                    help="also compare with SymPy's KanesMethod (slow beyond a few DOF)")
-    k.add_argument("--json", action="store_true")
+    k.add_argument("--json", action="store_true", help=JSON_HELP)
     k.set_defaults(func=cmd_check)
     from .reduce import add_reduce_parser
     add_reduce_parser(sub)
     i = sub.add_parser("info", help="coordinates, parameters and tree of a model")
     i.add_argument("model", help="model TOML file or bundled model name")
-    i.add_argument("--json", action="store_true")
+    i.add_argument("--json", action="store_true", help=JSON_HELP)
     i.set_defaults(func=cmd_info)
     return ap
 

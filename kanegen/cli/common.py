@@ -134,6 +134,9 @@ def _same_kind(path: Path, kind: str) -> bool:
         path.suffix.lower() == ".svg" and head.lstrip().startswith(b"<svg"))
 
 
+JSON_HELP = "print the result as JSON (non-finite numbers as null, listed under \"nulls\")"
+
+
 def to_json(obj, indent=None) -> str:
     """JSON text of a result: NumPy values converted, complex as [re, im], and NaN or
     infinite numbers (not JSON) as null, listed with their place under ``"nulls"``."""

@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 
 from ..errors import KanegenError
-from .common import frequencies, to_json
+from .common import JSON_HELP, frequencies, to_json
 
 
 def add_reduce_parser(subparsers):
@@ -47,7 +47,7 @@ def add_reduce_parser(subparsers):
                    help="robustness: also scale parameter NAME by these factors (default "
                         "0.7,1.3) in the full model and report each method's errors")
     r.add_argument("--plot", help="PNG Bode plot of the full and reduced models")
-    r.add_argument("--json", action="store_true")
+    r.add_argument("--json", action="store_true", help=JSON_HELP)
     r.set_defaults(func=cmd_reduce)
     return r
 

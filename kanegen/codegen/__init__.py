@@ -21,40 +21,40 @@ Modules: :mod:`~kanegen.codegen.printer` (C printer, templates, shared pieces),
 :mod:`~kanegen.codegen.rigid` and :mod:`~kanegen.codegen.rods` (the two emitters),
 :mod:`~kanegen.codegen.files` (render, generate, source hashes).
 """
+from .files import (  # noqa: F401
+    GENERATED_MARK,
+    check_output_folder,
+    code_hash,
+    generate,
+    installed_generated_dirs,
+    render,
+    sources_hash,
+    written_by_kanegen,
+)
 from .printer import (  # noqa: F401
-    template_dir,
-    load_template,
-    template_snippets,
     KanegenCPrinter,
-    header_lines,
     cse_block,
-    used_symbols,
-    parameter_locals,
+    header_lines,
     include_lines,
+    load_template,
+    parameter_locals,
+    template_dir,
+    template_snippets,
+    used_symbols,
 )
 from .rigid import (  # noqa: F401
     TEMPLATE_FILES,
+    driver_and_package,
+    input_blocks,
     law_call,
     law_text,
-    input_blocks,
-    render_rigid,
-    driver_and_package,
-    model_metadata,
     listing,
+    model_metadata,
+    render_rigid,
 )
 from .rods import (  # noqa: F401
     LARGE_EXPLICIT_HEADER,
     ROD_TEMPLATE_FILES,
     render_rods,
     rod_listing,
-)
-from .files import (  # noqa: F401
-    render,
-    generate,
-    GENERATED_MARK,
-    written_by_kanegen,
-    check_output_folder,
-    installed_generated_dirs,
-    code_hash,
-    sources_hash,
 )

@@ -11,10 +11,10 @@ v_k^r, omega_k^r being the partial velocities and partial angular velocities of 
 Because the model is a tree, v_k^r is the joint column S_r of the body that owns DOF r,
 shifted outward to body k; the sums over k therefore collapse body by body along the tree.
 This module collects everything symbolic that enters those sums -- the joint-local kinematics
-(:mod:`kanegen.derive.kinematics`), the mass properties, the applied loads and the joint forces, each
-force sorted by kind -- into :class:`KaneEquations`; the generated kernel performs the sums
-numerically (``templates/kg_tree.h``). Nothing here expands the global mass matrix, which is
-what keeps a 78-DOF tree at seconds instead of hours.
+(:mod:`kanegen.derive.kinematics`), the mass properties, the applied loads and the joint
+forces, each force sorted by kind -- into :class:`KaneEquations`; the generated kernel performs
+the sums numerically (``templates/kg_tree.h``). Nothing here expands the global mass matrix,
+which is what keeps a 78-DOF tree at seconds instead of hours.
 """
 from __future__ import annotations
 

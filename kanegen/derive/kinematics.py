@@ -13,7 +13,8 @@ builds the chain of primitive motions with ``ReferenceFrame.orient_axis`` and
   accelerations), taken component-wise in child axes.
 
 These are small (a joint has at most six coordinates), so they stay cheap at any model size;
-the tree assembly of Kane's equations happens in the generated kernel (see :mod:`kanegen.derive.kane`).
+the tree assembly of Kane's equations happens in the generated kernel (see
+:mod:`kanegen.derive.kane`).
 """
 from __future__ import annotations
 

@@ -2,30 +2,30 @@
 the model's channels on a record (:mod:`~kanegen.measure.channels`), where the model fails
 (:mod:`~kanegen.measure.compare`), and which effect it lacks (:mod:`kanegen.measure.diagnose`).
 """
-from .files import (  # noqa: F401
-    MIN_SAMPLES,
-    MAX_ANGLE_RAD,
-    Measurement,
-    measurement_error,
-    PROGRESS_BYTES,
-    read_measurement,
-    is_angle_coordinate,
-    channel_names,
-    frf_channel,
-)
 from .channels import (  # noqa: F401
+    channels_from,
+    measured_inputs,
+    model_frfs,
     output_spec,
     simulate_channels,
     stacked_residuals,
-    measured_inputs,
-    channels_from,
     synthetic_measurement,
-    model_frfs,
 )
 from .compare import (  # noqa: F401
-    nrmse,
+    DEGREE,
     Comparison,
     compare,
-    DEGREE,
+    nrmse,
     unit_hints,
+)
+from .files import (  # noqa: F401
+    MAX_ANGLE_RAD,
+    MIN_SAMPLES,
+    PROGRESS_BYTES,
+    Measurement,
+    channel_names,
+    frf_channel,
+    is_angle_coordinate,
+    measurement_error,
+    read_measurement,
 )

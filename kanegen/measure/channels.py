@@ -67,8 +67,8 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
         for col, (j, h) in enumerate(zip(measured, 1e-3 * scale, strict=False)):
             xp = x0.copy()
             xp[j] += h
-            J[:, col] = (stacked_residuals(channels_from(model, data, pv, inputs, linear, xp)[0], data)
-                         - r0) / h
+            r = stacked_residuals(channels_from(model, data, pv, inputs, linear, xp)[0], data)
+            J[:, col] = (r - r0) / h
         if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r0))):
             break
         step, *_ = np.linalg.lstsq(J, -r0, rcond=None)

@@ -193,13 +193,15 @@ def read_measurement(path, model, progress=None) -> Measurement:
         raise InputError(f"{src}: is a folder; expected a measurement CSV file")
     header, arr, t_digit = _read_table(path, src, progress)
     if header[0] not in ("t", "f"):
-        raise measurement_error(src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0][:40]}'",
+        raise measurement_error(
+            src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0][:40]}'",
                     line=1)
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise measurement_error(src, "column appears twice", dup, 1)
     if arr.shape[0] < MIN_SAMPLES:
-        raise measurement_error(src, f"only {arr.shape[0]} samples; at least {MIN_SAMPLES} are needed")
+        raise measurement_error(
+            src, f"only {arr.shape[0]} samples; at least {MIN_SAMPLES} are needed")
     for j, col in enumerate(header):
         bad = np.where(~np.isfinite(arr[:, j]))[0]
         if len(bad) == arr.shape[0]:
@@ -210,7 +212,8 @@ def read_measurement(path, model, progress=None) -> Measurement:
     d = np.diff(x)
     if np.any(d <= 0):
         k = int(np.argmax(d <= 0))
-        raise measurement_error(src, f"'{header[0]}' must increase strictly (value {x[k + 1]:g} after "
+        raise measurement_error(
+            src, f"'{header[0]}' must increase strictly (value {x[k + 1]:g} after "
                     f"{x[k]:g})", header[0], k + 3)
     kind = "time" if header[0] == "t" else "frequency"
     if kind == "time":
@@ -220,7 +223,8 @@ def read_measurement(path, model, progress=None) -> Measurement:
         dev = np.abs(d - step)
         if dev.max() > tol:
             k = int(np.argmax(dev))
-            raise measurement_error(src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
+            raise measurement_error(
+                src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
                         f"mean step {step:g} s); resample to a uniform grid", "t", k + 3)
         x = x[0] + step * np.arange(len(x))
     known = channel_names(model)
@@ -234,10 +238,12 @@ def read_measurement(path, model, progress=None) -> Measurement:
                 channels[col] = arr[:, j]
                 if col in model.coordinates and is_angle_coordinate(model, col) and \
                         np.max(np.abs(arr[:, j])) > MAX_ANGLE_RAD:
-                    raise measurement_error(src, f"angle channel reaches {np.max(np.abs(arr[:, j])):.4g} rad; "
+                    raise measurement_error(
+                        src, f"angle channel reaches {np.max(np.abs(arr[:, j])):.4g} rad; "
                                 "angles must be in rad (were degrees written?)", col)
             else:
-                raise measurement_error(src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
+                raise measurement_error(
+                    src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
                             f"channels of model '{model.name}': coordinates "
                             f"{', '.join(model.coordinates[:12])}"
                             f"{'...' if len(model.coordinates) > 12 else ''}"
@@ -282,8 +288,10 @@ def frf_channel(model, name, src=""):
         raise measurement_error(src, f"name FRF channels OUTPUT/INPUT (the model has inputs "
                     f"{', '.join(model.inputs) or 'none'})", name, 1)
     if out not in channel_names(model):
-        raise measurement_error(src, f"unknown output '{out}'{did_you_mean(out, channel_names(model))}",
+        raise measurement_error(
+            src, f"unknown output '{out}'{did_you_mean(out, channel_names(model))}",
                     name, 1)
     if inp not in model.inputs:
-        raise measurement_error(src, f"unknown input '{inp}'{did_you_mean(inp, model.inputs)}", name, 1)
+        raise measurement_error(
+            src, f"unknown input '{inp}'{did_you_mean(inp, model.inputs)}", name, 1)
     return out, inp

@@ -3,37 +3,34 @@
 (:func:`to_toml`). Expressions in it are read by :mod:`kanegen.model.expressions`, which
 executes nothing. Units SI: m, kg, kg m^2, s, rad, N, N m.
 """
+from .builder import (  # noqa: F401
+    Model,
+)
+from .checks import (  # noqa: F401
+    check_inertia,
+    validate,
+)
 from .description import (  # noqa: F401
-    GROUND,
     AXES,
     EFFECTS,
+    GROUND,
     JOINT_TYPES,
-    Law,
-    MAX_TABLE_SAMPLES,
     LAW_KINDS,
     LAW_RANGES,
-    Dof,
-    Body,
-    ROD_SHAPES,
+    MAX_TABLE_SAMPLES,
     ROD_FIELDS,
-    Rod,
-    Load,
-    Output,
+    ROD_SHAPES,
+    Body,
+    Dof,
     GroundMotion,
+    Law,
+    Load,
     ModelDescription,
+    Output,
+    Rod,
+    bodies_parent_first,
     default_effects,
     topological_order,
-    bodies_parent_first,
-)
-from .schema import (  # noqa: F401
-    REQUIRED,
-    Key,
-    SECTIONS,
-    LAW_DOC,
-    section_keys,
-    allowed,
-    unit,
-    reference_markdown,
 )
 from .reader import (  # noqa: F401
     BODY_KEYS,
@@ -43,12 +40,15 @@ from .reader import (  # noqa: F401
     model_from_dict,
     read_model,
 )
-from .checks import (  # noqa: F401
-    validate,
-    check_inertia,
-)
-from .builder import (  # noqa: F401
-    Model,
+from .schema import (  # noqa: F401
+    LAW_DOC,
+    REQUIRED,
+    SECTIONS,
+    Key,
+    allowed,
+    reference_markdown,
+    section_keys,
+    unit,
 )
 from .writer import (  # noqa: F401
     to_toml,

@@ -233,9 +233,9 @@ def name_problem(name, parameter: bool = False) -> str | None:
     Python identifiers and file names), or None if it can. ``parameter``: the stricter rules
     of parameter names, which stand bare in the equations."""
     if not isinstance(name, str):
-        return f"expected a name (text), got {type(name).__name__} {_show(str(name))}"
+        return f"expected a name (text), got {type(name).__name__} {shown_text(str(name))}"
     if not IDENTIFIER.match(name):
-        return (f"{_show(name)} is not a name: use letters, digits and '_', not starting "
+        return (f"{shown_text(name)} is not a name: use letters, digits and '_', not starting "
                 "with a digit")
     if len(name) > MAX_NAME_LENGTH:
         return f"name is {len(name)} characters long; at most {MAX_NAME_LENGTH}"
@@ -263,7 +263,7 @@ def _suggest(name: str) -> str:
     return base if base and IDENTIFIER.match(base) else "my_" + name.strip("_")
 
 
-def _show(text: str) -> str:
+def shown_text(text: str) -> str:
     """A printable, bounded rendering of untrusted text for an error message."""
     s = repr(text)
     return s if len(s) <= 70 else s[:67] + "...'"
@@ -283,7 +283,7 @@ def unit_problem(unit) -> str | None:
     if len(unit) > MAX_UNIT_LENGTH:
         return f"unit is {len(unit)} characters long; at most {MAX_UNIT_LENGTH}"
     if not UNIT.match(unit) or "*/" in unit or "/*" in unit:
-        return (f"unit {_show(unit)} may use letters, digits, spaces and ^ * / . ( ) % + - "
+        return (f"unit {shown_text(unit)} may use letters, digits, spaces and ^ * / . ( ) % + - "
                 "(no quotes, backslashes, ';' or comment marks)")
     return None
 

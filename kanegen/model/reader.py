@@ -33,18 +33,18 @@ from .description import (
     bodies_parent_first,
     default_effects,
 )
-from .schema import allowed, section_keys, unit
 from .expressions import (
     MAX_MAGNITUDE,
     ExpressionError,
     UnknownName,
-    _show,
     name_problem,
     numeric_value,
     parse_expression,
+    shown_text,
     text_problem,
     unit_problem,
 )
+from .schema import allowed, section_keys, unit
 
 
 # ----------------------------------------------------------------------------------------
@@ -88,23 +88,23 @@ class _Ctx:
                 raise self.error(f"{exc.args[0]}{did_you_mean(exc.name, self.symbols)}; "
                                  "declare it under [parameters]", key) from None
             except ExpressionError as exc:
-                raise self.error(f"cannot read expression {_show(value)}: {exc.args[0]}",
+                raise self.error(f"cannot read expression {shown_text(value)}: {exc.args[0]}",
                                  key) from None
         else:
             raise self.error(f"expected a number or a parameter expression, got "
-                             f"{type(value).__name__} {_show(str(value))}", key)
+                             f"{type(value).__name__} {shown_text(str(value))}", key)
         if not isinstance(expr, sp.Expr):
             raise self.error("expected a number or a parameter expression, got "
-                             f"{_show(str(value))}", key)
+                             f"{shown_text(str(value))}", key)
         try:
             v = numeric_value(expr, self.values)
         except ExpressionError as exc:
-            raise self.error(f"{_show(str(value))} {exc.args[0]}", key) from None
+            raise self.error(f"{shown_text(str(value))} {exc.args[0]}", key) from None
         if abs(v.imag) > 1e-12 * max(1.0, abs(v.real)):
-            raise self.error(f"{_show(str(value))} is complex ({v:g}) with the parameter "
+            raise self.error(f"{shown_text(str(value))} is complex ({v:g}) with the parameter "
                              "defaults; expected a real number", key)
         if abs(v.real) > MAX_MAGNITUDE:
-            raise self.error(f"{_show(str(value))} = {v.real:g} is out of range "
+            raise self.error(f"{shown_text(str(value))} = {v.real:g} is out of range "
                              f"(|value| <= {MAX_MAGNITUDE:g})", key)
         return expr
 
@@ -484,7 +484,7 @@ def _read_parameters(ctx: _Ctx, raw) -> tuple:
     for pname, pval in raw.items():
         problem = name_problem(pname, parameter=True)
         if problem:
-            raise ctx.error(f"parameter name: {problem}", f"parameters.{_show(pname)[1:-1]}")
+            raise ctx.error(f"parameter name: {problem}", f"parameters.{shown_text(pname)[1:-1]}")
         if isinstance(pval, dict):
             _check_keys(ctx, pval, allowed("parameters"), f"parameters.{pname}")
             unit_text = pval.get("unit", "")
@@ -497,7 +497,8 @@ def _read_parameters(ctx: _Ctx, raw) -> tuple:
         if isinstance(pval, bool) or not isinstance(pval, (int, float)) or not math.isfinite(pval) \
                 or abs(pval) > MAX_MAGNITUDE:
             raise ctx.error(f"parameter default must be a finite number (|value| <= "
-                            f"{MAX_MAGNITUDE:g}), got {_show(str(pval))}", f"parameters.{pname}")
+                            f"{MAX_MAGNITUDE:g}), got {shown_text(str(pval))}",
+                            f"parameters.{pname}")
         params[pname] = float(pval)
     return params, units
 

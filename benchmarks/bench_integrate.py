@@ -118,11 +118,11 @@ def laws_table():
     print("| small-motion model with joint laws | steps a sample | time (ms) | C integrator, "
           "nonlinear kernels (ms) | max difference / motion |")
     print("|---|---|---|---|---|")
-    orig = V._exponential_laws
+    default_substeps = V.EXPONENTIAL_SUBSTEPS
     for sub in (1, 2, 4, 8):
-        V._exponential_laws = lambda *a, sub=sub, **k: orig(*a, substeps=sub, **k)
+        V.EXPONENTIAL_SUBSTEPS = sub
         t_small, small = best_of(lambda: V.integrate(m, t, x0, pv, w, linear=True))
-        V._exponential_laws = orig
+        V.EXPONENTIAL_SUBSTEPS = default_substeps
         print(f"| trunk, cubic lumbar spring + neck friction, {len(t)} samples | {sub} | "
               f"{1e3 * t_small:.1f} | {1e3 * t_full:.1f} | "
               f"{np.max(np.abs(small.q - full.q)) / motion:.1e} |", flush=True)

@@ -26,8 +26,10 @@ def load(name_or_path, **kwargs):
     return _load(name_or_path, **kwargs)
 
 
-def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kwargs):
-    """Integrate a compiled model; see :func:`kanegen.simulation.simulate`.
+def simulate(model, t, x0=None, inputs=None, params=None, method="auto", **kwargs):
+    """Integrate a compiled model over the span ``t`` = (t0, t1) s (outputs at ``t_eval``) or
+    at the times ``t``: a :class:`~kanegen.simulation.SimulationResult`; see
+    :func:`kanegen.simulation.simulate` for the methods and options.
 
     A pendulum (l = 1 m) released from 0.1 rad swings as 0.1 cos(sqrt(g/l) t) to within its
     small amplitude correction:
@@ -38,7 +40,7 @@ def simulate(model, t_span, x0=None, params=None, t_eval=None, inputs=None, **kw
     True
     """
     from .simulation import simulate as _simulate
-    return _simulate(model, t_span, x0=x0, params=params, t_eval=t_eval, inputs=inputs, **kwargs)
+    return _simulate(model, t, x0=x0, inputs=inputs, params=params, method=method, **kwargs)
 
 
 def compare(model, data, params=None, linear=None):

@@ -52,7 +52,7 @@ class SampledInputs(dict):
         key = (id(model), np.asarray(pv).tobytes())
         if key not in self._vanish:
             free = [j for j in range(len(model.inputs)) if not flags[j]]
-            times = np.concatenate([self.t, model.kernels.breakpoints(pv)])
+            times = np.concatenate([self.t, model.breakpoints(pv)])
             self._vanish[key] = all(not np.any(model.input_vector(tk, pv)[free])
                                     for tk in times)
         return self._vanish[key]

@@ -243,6 +243,36 @@ class CompiledModel:
     def jacobian_function(self, p=None, inputs=None):
         return lambda t, x: self.jacobian(t, x, p, inputs)
 
+    def jacobian_into(self, t, x, pv, w, out):
+        """d(rhs)/dx into ``out`` (2n x 2n) with the inputs ``w`` given (no checks: the inner
+        loop of an implicit integrator)."""
+        self.kernels.rhs_jacobian(float(t), np.ascontiguousarray(x, dtype=float), pv, w, out)
+
+    def breakpoints(self, p=None) -> np.ndarray:
+        """Sorted times (s) where one of the model's input laws jumps or kinks (pulse edges,
+        sweep ends, table samples): an integration restarts there."""
+        return self.kernels.breakpoints(self.param_vector(p))
+
+    def dopri_samples(self, grid, x0, pv, w, flags, rtol, atol, max_steps, bound2, out):
+        """The generated Dormand-Prince 5(4) integrator on ``grid`` (s), every step ending on a
+        grid time: (status, time reached, rhs evaluations); see the wrapper's ``integrate``."""
+        return self.kernels.integrate(np.ascontiguousarray(grid), np.ascontiguousarray(x0), pv,
+                                      w, flags, rtol, atol, 0.0, max_steps, bound2, out)
+
+    def joint_law_samples(self, *args):
+        """The exponential integrator of the small-oscillation model with nonlinear joint laws
+        (the wrapper's ``integrate_laws``): status, states in ``out``."""
+        return self.kernels.integrate_laws(*args)
+
+    def per_parameters(self, kind, pv, compute):
+        """``compute()`` once per (kind, parameter vector), kept in the model's small LRU of
+        what depends on the parameters only (equilibria, linearisations, simulation
+        workspaces): a fit simulates many initial states with one parameter vector."""
+        key = (kind, np.asarray(pv, dtype=float).tobytes())
+        if key in self._per_parameters:
+            return self._remember(key)
+        return self._remember(key, compute())
+
     # -- linearisation -----------------------------------------------------------------------
     def linearize(self, q0=None, p=None, t=0.0):
         """Small-oscillation matrices about (q0, u = 0): M0 x'' + C x' + K x = B w(t).

@@ -1,9 +1,25 @@
-"""Simulation: the model's time response from the compiled kernels.
+"""Simulation: the model's time response from the compiled kernels, one layer for everything
+that integrates.
 
-:func:`simulate` integrates the nonlinear kernels (or the small-oscillation model) over a time
-span with SciPy; :func:`integrate` gives the response at the samples of a record, choosing the
-fastest exact method (the linear model's matrix exponential, the generated C Dormand-Prince
-integrator, LSODA with the exact Jacobian). Times in s, states x = (q, u) in SI units."""
+:func:`simulate` is the user's entry point (named coordinates, parameter overrides, a time span
+or sample times) and :func:`integrate` the same engine for a fit (a state array and a parameter
+vector, on the samples of a record). The method:
+
+* ``"exact"``: the small-oscillation model on a uniform grid, solved by one matrix exponential
+  (a first-order hold is exact for inputs linear between samples);
+* ``"exponential"``: the small-oscillation model with nonlinear joint laws (friction, cubic
+  springs) by an exponential integrator in C: linear part exact, the laws held first-order;
+* ``"dopri"``: the generated Dormand-Prince 5(4) integrator in C, every step ending on a sample;
+* ``"lsoda"``: LSODA (``scipy.integrate.odeint``) with the kernels' exact Jacobian, for inputs
+  given as Python callables and as the fallback when "dopri" meets a stiff system;
+* ``"auto"`` (default): the first of these that applies;
+* a ``scipy.integrate.solve_ivp`` method name (``"RK45"``, ``"Radau"``, ``"BDF"``, ...).
+
+Every integration restarts at the edges of the model's own input laws (pulse edges, sweep ends),
+so an adaptive step never jumps over a short pulse. What depends on the parameters only -- the
+equilibrium, M0, C, K, B, the joint laws' remainder, the matrix exponentials of a grid step --
+is computed once per parameter vector (:func:`linear_workspace`). Times in s, states
+x = (q, u) in SI units."""
 from __future__ import annotations
 
 import warnings
@@ -64,25 +80,147 @@ class SimulationResult:
 MAX_STEPS = 1_000_000
 
 
-def simulate(model: CompiledModel, t_span, x0=None, params=None, t_eval=None, inputs=None,
-             method="LSODA", rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf,
-             max_steps=MAX_STEPS):
-    """Integrate a compiled model with ``scipy.integrate.solve_ivp``.
+METHODS = ("auto", "exact", "exponential", "dopri", "lsoda")
+SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+DEFAULT_SAMPLES = 1001   # output times of a span given without t_eval
 
-    t_span (s); x0 = (q, u) array, or a dict {coordinate: q} (rates zero), or None for rest at
-    the static equilibrium; params: dict of overrides; inputs: see
-    :meth:`CompiledModel.input_vector`. ``linear=True`` (default: when the model lacks the
-    ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) + g about the
-    equilibrium, g the nonlinear part of the joint laws (friction, cubic springs: small-motion
-    kinematics, the laws in full).
-    ``max_steps``: an integration whose fastest lightly damped mode needs more steps than this
-    is refused up front with the numbers (:func:`check_integrable`); None runs it anyway.
-    The default LSODA switches between non-stiff and stiff steps (stiff joint springs make
-    explicit methods crawl); stiff methods (Radau, BDF, LSODA) get the exact Jacobian.
+
+def simulate(model: CompiledModel, t, x0=None, inputs=None, params=None, method="auto", *,
+             t_eval=None, rtol=1e-8, atol=1e-10, linear=None, max_step=np.inf,
+             max_steps=MAX_STEPS) -> SimulationResult:
+    """Integrate a compiled model.
+
+    t: a span (t0, t1) in s, with the output times in ``t_eval`` (default: 1001 uniform times),
+    or the output times themselves (increasing; the integration starts at the first).
+    x0: a state array (q, u), a dict {coordinate: q, coordinate_rate: u} (the others at the
+    static equilibrium, rates zero), or None for rest at the equilibrium. inputs: see
+    :meth:`CompiledModel.input_vector`, or :class:`~kanegen.inputs.SampledInputs`. params: dict
+    of parameter overrides. method: see the module docstring. ``linear=True`` (default: when
+    the model lacks the ``large_motion`` effect) integrates M0 x'' + C x' + K x = B w(t) + g
+    about the equilibrium, g the nonlinear part of the joint laws. ``max_steps``: an
+    integration whose fastest lightly damped mode needs more steps than this is refused up
+    front with the numbers (:func:`check_integrable`); None runs it anyway. ``max_step`` (s)
+    bounds the step of the LSODA and SciPy methods.
     """
+    t_span, t_out = _output_times(t, t_eval)
+    if method not in METHODS + SCIPY_METHODS:
+        raise InputError(f"unknown method {method!r}{did_you_mean(str(method), METHODS)}; "
+                         f"expected one of {', '.join(METHODS + SCIPY_METHODS)}")
+    pv = model.param_vector(params)
+    x = initial_state(model, x0, pv)
+    if linear is None:
+        linear = "large_motion" not in model.effects
     with single_blas_thread():
-        return _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear,
-                         max_step, max_steps)
+        if max_steps:
+            jac0 = (linear_workspace(model, pv).A if linear else
+                    model.jacobian(t_span[0], x, p=pv, inputs=inputs))
+            check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
+        if method in SCIPY_METHODS or np.isfinite(max_step):
+            return _solve_ivp(model, t_span, x, pv, t_out, inputs,
+                              "LSODA" if method in METHODS else method, rtol, atol, linear,
+                              max_step)
+        # the grid engine starts on its first time: integrate from t0 when the outputs do not
+        starts = t_out[0] == t_span[0]
+        grid = t_out if starts else np.concatenate([[t_span[0]], t_out])
+        res = integrate(model, grid, x, pv, inputs, linear, rtol, atol, method)
+    if not starts:
+        res.t, res.q, res.u = res.t[1:], res.q[1:], res.u[1:]
+    return res
+
+
+def _output_times(t, t_eval):
+    """(span, output times) from simulate's ``t`` and ``t_eval``, checked."""
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)):
+        raise InputError(f"t must be a span (t0, t1) or increasing output times, got {t!r}")
+    if len(t) == 2 and t_eval is None:
+        t_out = np.linspace(t[0], t[1], DEFAULT_SAMPLES)
+    elif len(t) == 2:
+        t_out = np.asarray(t_eval, dtype=float).ravel()
+    else:
+        if t_eval is not None:
+            raise InputError("give the output times either as t or as t_eval, not both")
+        t_out = t
+    span = (float(t[0]), float(t[-1]))
+    if not span[1] > span[0]:
+        raise InputError(f"the time span must increase, got {span[0]:g} .. {span[1]:g} s")
+    if len(t_out) == 0 or np.any(np.diff(t_out) < 0) or t_out[0] < span[0] \
+            or t_out[-1] > span[1] * (1 + 1e-12) + 1e-12:
+        raise InputError("output times must increase and lie within the span "
+                         f"{span[0]:g} .. {span[1]:g} s")
+    return span, t_out
+
+
+def initial_state(model, x0, pv) -> np.ndarray:
+    """The state (q, u) from simulate's ``x0``: None (rest at the equilibrium), a dict of
+    coordinates (and ``<coordinate>_rate`` speeds) or an array of 2n values."""
+    n = model.n
+    if x0 is None:
+        return np.concatenate([model.equilibrium(pv), np.zeros(n)])
+    if not isinstance(x0, dict):
+        return model._vec(x0, 2 * n, "x0")
+    # the equilibrium only fills coordinates x0 does not give (a model in free fall has none,
+    # and needs none when every coordinate is given)
+    given = all(c in x0 for c in model.coordinates)
+    x = np.concatenate([model.rest_position(pv) if given else model.equilibrium(pv),
+                        np.zeros(n)])
+    for k, v in x0.items():
+        if k in model.coordinates:
+            x[model.coordinates.index(k)] = v
+        elif k.endswith("_rate") and k[:-5] in model.coordinates:
+            x[n + model.coordinates.index(k[:-5])] = v
+        else:
+            raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, model.coordinates)} "
+                             "in x0")
+    return x
+
+
+@dataclass
+class LinearWorkspace:
+    """What a small-motion simulation needs that depends on the parameters only: the linear
+    model about the equilibrium, the state matrices A (2n x 2n) and B (n rows of the
+    accelerations), the equilibrium state, the joint laws' nonlinear remainder (None without
+    friction or cubic springs) and M0^-1; ``exponentials`` keeps the matrix exponentials per
+    grid step."""
+    lin: object
+    A: np.ndarray
+    B: np.ndarray
+    x_eq: np.ndarray
+    law: object
+    mass_inverse: np.ndarray
+    exponentials: dict = field(default_factory=dict)
+
+    def exponential(self, key, compute):
+        if key not in self.exponentials:
+            self.exponentials[key] = compute()
+        return self.exponentials[key]
+
+
+def linear_workspace(model, pv) -> LinearWorkspace:
+    """The :class:`LinearWorkspace` of the parameter vector ``pv`` (computed once, kept in the
+    model's per-parameter cache)."""
+    def compute():
+        lin = model.linearize(p=pv)
+        A, B_state = lin.state_matrices()
+        n = model.n
+        # small-motion kinematics, but joint laws (friction, cubic springs) in full
+        return LinearWorkspace(lin, A, B_state[n:], np.concatenate([lin.q0, np.zeros(n)]),
+                               model.joint_law_remainder(pv, lin.q0), lin.mass_inverse)
+    return model.per_parameters("linear_workspace", pv, compute)
+
+
+def law_pieces(model, pv, t0, t1, t=None) -> list:
+    """[t0, edges..., t1]: the times between which the model's own input laws are smooth, so
+    an integration restarts at each edge; with output times ``t``, an edge a rounding error off
+    a sample is that sample."""
+    edges = [float(b) for b in model.breakpoints(pv) if t0 < b < t1]
+    if edges and t is not None and len(t) > 1:
+        near = np.clip(np.searchsorted(t, edges), 1, len(t) - 1)
+        near = np.where(np.abs(t[near - 1] - edges) < np.abs(t[near] - edges), near - 1, near)
+        tol = 1e-9 * (np.abs(edges) + float(np.min(np.diff(t))))
+        edges = sorted(set(np.where(np.abs(t[near] - edges) < tol, t[near], edges)))
+        edges = [float(b) for b in edges if t0 < b < t1]
+    return [t0, *edges, t1]
 
 
 def check_integrable(model, jac, t_span, steps_per_cycle=31, max_steps=MAX_STEPS, atol=1e-10):
@@ -143,69 +281,33 @@ def _lsoda_piece(fun, jac, a, b, x, t_eval, rtol, atol, max_step, samples=1001):
     return te, y.T, int(info["nfe"][-1]) if len(info["nfe"]) else 0
 
 
-def _simulate(model, t_span, x0, params, t_eval, inputs, method, rtol, atol, linear, max_step,
-              max_steps):
+def _solve_ivp(model, t_span, x, pv, t_eval, inputs, method, rtol, atol, linear, max_step):
+    """simulate with a SciPy method (LSODA through odeint), restarted at the law edges."""
     from scipy.integrate import solve_ivp
-    pv = model.param_vector(params)
     n = model.n
-    if x0 is None:
-        x = np.concatenate([model.equilibrium(pv), np.zeros(n)])
-    elif isinstance(x0, dict):
-        # the equilibrium only fills coordinates x0 does not give (a model in free fall has
-        # none, and needs none when every coordinate is given)
-        given = all(c in x0 for c in model.coordinates)
-        x = np.concatenate([model.rest_position(pv) if given else model.equilibrium(pv),
-                            np.zeros(n)])
-        for k, v in x0.items():
-            if k in model.coordinates:
-                x[model.coordinates.index(k)] = v
-            elif k.endswith("_rate") and k[:-5] in model.coordinates:
-                x[n + model.coordinates.index(k[:-5])] = v
-            else:
-                raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, model.coordinates)} "
-                                 "in x0")
-    else:
-        x = model._vec(x0, 2 * n, "x0")
-    if linear is None:
-        linear = "large_motion" not in model.effects
-    # restart the integrator at every discontinuity of the model's input laws: an adaptive
-    # step started at rest would otherwise step over a short pulse entirely
-    edges = []
-    if inputs is None:
-        edges = [b for b in model.kernels.breakpoints(pv) if t_span[0] < b < t_span[1]]
-    pieces = [t_span[0], *edges, t_span[1]]
+    pieces = law_pieces(model, pv, *t_span) if inputs is None else list(t_span)
     stiff = method in ("Radau", "BDF", "LSODA")
     if linear:
-        lin = model.linearize(p=pv)
-        Minv = lin.mass_inverse
-        jac_lin, B_state = lin.state_matrices()
-        A_q, A_u, Bm = jac_lin[n:, :n], jac_lin[n:, n:], B_state[n:]
-        # small-motion kinematics; joint laws (friction, cubic springs) kept in full
-        law = model.joint_law_remainder(pv, lin.q0)
+        ws = linear_workspace(model, pv)
+        A_q, A_u, Bm, law = ws.A[n:, :n], ws.A[n:, n:], ws.B, ws.law
+        q0 = ws.lin.q0
 
         def fun(t, y):
             w = model.input_vector(t, pv, inputs)[:len(model.inputs)]
-            dq = y[:n] - lin.q0
-            du = A_q @ dq + A_u @ y[n:] + Bm @ w
+            du = A_q @ (y[:n] - q0) + A_u @ y[n:] + Bm @ w
             if law is not None:
-                du += Minv @ law(y[:n], y[n:])
+                du += ws.mass_inverse @ law(y[:n], y[n:])
             return np.concatenate([y[n:], du])
-        kw = {"jac": lambda t, y: jac_lin} if stiff else {}   # LSODA wants a callable
+        kw = {"jac": lambda t, y: ws.A} if stiff else {}   # LSODA wants a callable
     else:
         fun = model.rhs_function(pv, inputs)
         kw = {"jac": model.jacobian_function(pv, inputs)} if stiff else {}
-    if max_steps:
-        jac0 = jac_lin if linear else model.jacobian(t_span[0], x, p=pv, inputs=inputs)
-        check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
     ts, ys, nfev = [], [], 0
-    t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
     for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:], strict=False)):
         last = k == len(pieces) - 2
-        te = None
-        if t_eval is not None:
-            te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
-            if not last:  # also integrate to b to carry the state across the edge
-                te = np.append(te, b)
+        te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
+        if not last:  # also integrate to b to carry the state across the edge
+            te = np.append(te, b)
         if method == "LSODA":
             tt, yy, n_f = _lsoda_piece(fun, kw["jac"], a, b, x, te, rtol, atol, max_step)
         else:
@@ -231,33 +333,23 @@ class _Diverged(InputError):
 
 
 def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
-              method="auto"):
-    """The model's response at the samples ``t`` (s) from state ``x0``: the same equations as
-    :func:`kanegen.simulation.simulate` -- the nonlinear kernels, or the linearised
-    M0 x'' + C x' + K x = B w about the equilibrium.
-
-    ``inputs``: None (the model's time laws), a dict as :meth:`CompiledModel.input_vector`
-    takes, or :class:`SampledInputs` (measured inputs, linear between their samples).
-
-    method "auto" picks, in order:
-      * the linear model on a uniform grid, with no inputs or with every input sampled on ``t``:
-        its exact solution (matrix exponential; a first-order hold is exact for a linearly
-        interpolated input);
-      * "dopri": the generated C integrator (Dormand-Prince 5(4), every step ending on the next
-        sample, so the kinks of a sampled input cost nothing): one Python call per simulation;
-      * "lsoda": LSODA through ``scipy.integrate.odeint`` with the kernels' exact Jacobian, for
-        inputs given as Python callables, and as the fallback when the explicit method meets a
-        stiff system (more than 20000 steps in one sample interval).
-    The integration restarts at the edges of the model's own input laws (pulses, sweeps)."""
-    from .simulation import SimulationResult
+              method="auto") -> SimulationResult:
+    """The response at the samples ``t`` (s) from the state ``x0`` (2n array) with the
+    parameter vector ``pv``: :func:`simulate`'s engine, without its argument handling, for fits
+    that simulate thousands of times. ``inputs``: None (the model's time laws), a dict as
+    :meth:`CompiledModel.input_vector` takes, or :class:`~kanegen.inputs.SampledInputs`
+    (measured inputs, linear between their samples). method: "auto", "exact",
+    "exponential", "dopri" or "lsoda" (module docstring); "auto" takes the exact or
+    exponential solution of a small-motion model when the grid is uniform and every input is
+    sampled on it, else "dopri" for the nonlinear kernels (LSODA where it meets a stiff
+    system, or for inputs given as callables)."""
     t = np.asarray(t, dtype=float)
-    n = model.n
     x = np.array(x0, dtype=float)
     if linear is None:
         linear = "large_motion" not in model.effects
-    if method not in ("auto", "dopri", "lsoda"):
-        raise InputError(f"integrate: method must be 'auto', 'dopri' or 'lsoda', got {method!r}")
-    bound2 = (1e8 * (1.0 + float(np.max(np.abs(x))))) ** 2   # a diverging trial stops early
+    if method not in METHODS:
+        raise InputError(f"integrate: method must be one of {', '.join(METHODS)}, got "
+                         f"{method!r}")
     on_grid = inputs.on_grid(model, t) if isinstance(inputs, SampledInputs) else None
     sampled = on_grid is not None
     w, flags = on_grid if sampled else (None, None)
@@ -265,40 +357,50 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
     if model.inputs and inputs is not None and not sampled and method == "dopri":
         raise InputError("integrate: method 'dopri' takes inputs as samples on t "
                          "(SampledInputs) or the model's own laws")
-    lin_system = None
-    if linear:
-        lin = model.linearize(p=pv)
-        Minv = lin.mass_inverse
-        A, B_state = lin.state_matrices()
-        Bm = B_state[n:]
-        q0 = np.concatenate([lin.q0, np.zeros(n)])
-        # small-motion kinematics, but joint laws (friction, cubic springs) in full
-        law = model.joint_law_remainder(pv, lin.q0)
-        lin_system = (A, Bm, q0, law, Minv)
-        if method == "auto":
-            ww = w if all_sampled else None
-            exact = (_exact_linear(model, t, x, pv, inputs, A, Bm, q0, ww) if law is None else
-                     _exponential_laws(model, t, x, pv, A, Bm, q0, ww, law, Minv))
-            if exact is not None:
-                return SimulationResult(t, exact[:, :n], exact[:, n:], list(model.coordinates),
-                                        model.name, {"linear": True, "restarts": 0,
-                                                     "method": "exact" if law is None else
-                                                     "exponential", "joint_laws": law is not None})
+    ws = linear_workspace(model, pv) if linear else None
+    if method in ("auto", "exact", "exponential") and linear:
+        res = _linear_on_grid(model, t, x, pv, ws, w if all_sampled else None)
+        if res is not None or method == "auto":
+            if res is not None:
+                return res
+        else:
+            raise InputError(f"integrate: method {method!r} needs a uniform grid with every "
+                             "input sampled on it (or none); use 'lsoda'")
+    elif method in ("exact", "exponential"):
+        raise InputError(f"integrate: method {method!r} solves the small-oscillation model; "
+                         "this model has large_motion (use linear=True, or 'dopri')")
     # restart where an input law the model still computes has a jump or a kink (measured
     # inputs on t replace every law)
-    edges = [] if all_sampled else [b for b in model.kernels.breakpoints(pv)
-                                    if t[0] < b < t[-1]]
-    if edges and len(t) > 1:   # an edge a rounding error off a sample is that sample
-        near = np.clip(np.searchsorted(t, edges), 1, len(t) - 1)
-        near = np.where(np.abs(t[near - 1] - edges) < np.abs(t[near] - edges), near - 1, near)
-        tol = 1e-9 * (np.abs(edges) + float(np.min(np.diff(t))))
-        edges = sorted(set(np.where(np.abs(t[near] - edges) < tol, t[near], edges)))
-        edges = [float(b) for b in edges if t[0] < b < t[-1]]
-    pieces = [t[0], *edges, t[-1]]
+    pieces = [t[0], t[-1]] if all_sampled else law_pieces(model, pv, t[0], t[-1], t)
     use_c = (not linear and method in ("auto", "dopri") and (sampled or inputs is None or
                                                             not model.inputs))
+    return _integrate_pieces(model, t, x, pv, inputs, ws, pieces, use_c, method,
+                             w, None if all_sampled else flags, rtol, atol)
+
+
+def _linear_on_grid(model, t, x, pv, ws, w):
+    """The small-motion model's exact (or, with joint laws, exponential) solution on a uniform
+    grid; None when the grid or the inputs do not allow it."""
+    n = model.n
+    if ws.law is None:
+        y = exact_linear_response(model, t, x, ws, w)
+    else:
+        y = _exponential_laws(model, t, x, pv, ws, w)
+    if y is None:
+        return None
+    return SimulationResult(t, y[:, :n], y[:, n:], list(model.coordinates), model.name,
+                            {"linear": True, "restarts": 0,
+                             "method": "exact" if ws.law is None else "exponential",
+                             "joint_laws": ws.law is not None})
+
+
+def _integrate_pieces(model, t, x, pv, inputs, ws, pieces, use_c, method, w, flags, rtol,
+                      atol):
+    """dopri (or LSODA) from piece to piece of ``pieces``, the state carried across edges."""
+    n = model.n
+    bound2 = (1e8 * (1.0 + float(np.max(np.abs(x))))) ** 2   # a diverging trial stops early
     out = np.empty((len(t), 2 * n))
-    info = {"linear": bool(linear), "restarts": len(pieces) - 2, "rhs_evaluations": 0}
+    info = {"linear": ws is not None, "restarts": len(pieces) - 2, "rhs_evaluations": 0}
     with single_blas_thread():
         for k, (a, b) in enumerate(zip(pieces[:-1], pieces[1:], strict=False)):
             last = k == len(pieces) - 2
@@ -310,14 +412,13 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
             if use_c:
                 wg = None if w is None else np.column_stack(
                     [np.interp(grid, t, col) for col in w.T])   # samples at the piece's grid
-                y = _dopri(model, grid, x, pv, wg, None if all_sampled else flags, rtol, atol,
-                           bound2, info)
+                y = _dopri(model, grid, x, pv, wg, flags, rtol, atol, bound2, info)
                 if y is None and method == "dopri":
                     raise InputError(f"integration of model '{model.name}' is too stiff for "
                                      "the explicit method near t = "
                                      f"{info['t_stiff']:g} s; use method='lsoda'")
             if y is None:
-                y = _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2)
+                y = _lsoda(model, grid, x, pv, inputs, ws, rtol, atol, bound2)
                 info["method"] = "lsoda"
             else:
                 info["method"] = "dopri"
@@ -350,9 +451,9 @@ def _dopri(model, grid, x, pv, w, flags, rtol, atol, bound2, info):
         end = min(start + DOPRI_CHUNK, len(grid) - 1)
         wc = None if w is None else np.ascontiguousarray(w[start:end + 1])
         part = np.empty((end - start + 1, 2 * model.n))
-        status, t_reached, evals = model.kernels.integrate(
-            np.ascontiguousarray(grid[start:end + 1]), np.ascontiguousarray(y[start]), pv, wc,
-            flags, rtol, atol, 0.0, DOPRI_MAX_STEPS, bound2, part)
+        status, t_reached, evals = model.dopri_samples(
+            grid[start:end + 1], y[start], pv, wc, flags, rtol, atol, DOPRI_MAX_STEPS, bound2,
+            part)
         info["rhs_evaluations"] += int(evals)
         if status == 3:
             raise _Diverged(f"integration of model '{model.name}' diverged near t = "
@@ -365,13 +466,13 @@ def _dopri(model, grid, x, pv, w, flags, rtol, atol, bound2, info):
     return y
 
 
-def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
+def _lsoda(model, grid, x, pv, inputs, ws, rtol, atol, bound2):
     """States on ``grid`` by LSODA (scipy.integrate.odeint keeps the output grid inside
     Fortran: about 7x faster than solve_ivp's LSODA), with the exact Jacobian."""
     from scipy.integrate import odeint
     n = model.n
-    if lin_system is not None:
-        A, Bm, q0, law, Minv = lin_system
+    if ws is not None:
+        A, Bm, q0, law, Minv = ws.A, ws.B, ws.x_eq, ws.law, ws.mass_inverse
         n_in = len(model.inputs)
 
         def fun(tk, y):
@@ -389,7 +490,6 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
             return A
     else:
         f = model.rhs_function(pv, inputs)
-        kern = model.kernels
         zero_in = model.input_vector(0.0, pv)
         J = np.empty((2 * n, 2 * n))
 
@@ -401,7 +501,7 @@ def _lsoda(model, grid, x, pv, inputs, lin_system, rtol, atol, bound2):
 
         def jac(tk, y):
             w = zero_in if not model.inputs else model.input_vector(tk, pv, inputs)
-            kern.rhs_jacobian(float(tk), np.ascontiguousarray(y, dtype=float), pv, w, J)
+            model.jacobian_into(tk, y, pv, w, J)
             return J
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -428,33 +528,35 @@ def _grid_step(t, n_inputs, w):
     return dt
 
 
-def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=1e-10):
-    """x(t_k) of the small-oscillation model with nonlinear joint laws, x' = A (x - q0) + B w
+EXPONENTIAL_SUBSTEPS = 2   # steps a sample interval: 4e-5 of the motion (bench_integrate.py)
+
+
+def _exponential_laws(model, t, x, pv, ws, w, tol=1e-10):
+    """x(t_k) of the small-oscillation model with nonlinear joint laws, x' = A (x - x_eq) + B w
     + [0; M0^-1 g(q, u)], g the laws' remainder (see CompiledModel.joint_law_remainder), on a
     uniform grid: an exponential integrator in C (kg_integrate_laws) -- the linear part exact
     (stiff joints cost nothing), inputs and g held first-order over each of ``substeps`` steps
     per sample interval, the end value of g by fixed-point iteration (a small correction).
     None when the grid or the inputs do not allow it, or the fixed point fails (then LSODA
     integrates the same system)."""
-    from scipy.linalg import expm
+    A, law = ws.A, ws.law
     n2 = A.shape[0]
     n = n2 // 2
     m = len(model.inputs)
     dt = _grid_step(t, m, w)
     if dt is None:
         return None
+    substeps = EXPONENTIAL_SUBSTEPS
     h = dt / substeps
     active = np.ascontiguousarray(law.active, dtype=np.intc)
-    na = len(active)
-    B = np.zeros((n2, m + na))
-    B[n:, :m] = Bm
-    B[n:, m:] = Minv[:, active]
-    mv = m + na
-    Maug = np.zeros((n2 + 2 * mv, n2 + 2 * mv))
-    Maug[:n2, :n2], Maug[:n2, n2:n2 + mv] = A, B
-    Maug[n2:n2 + mv, n2 + mv:] = np.eye(mv)
-    E = expm(Maug * h)
-    Phi, G0, G1 = E[:n2, :n2], E[:n2, n2:n2 + mv], E[:n2, n2 + mv:] / h
+    mv = m + len(active)
+
+    def exponentials():
+        B = np.zeros((n2, mv))
+        B[n:, :m] = ws.B
+        B[n:, m:] = ws.mass_inverse[:, active]
+        return _hold_exponentials(A, B, h)
+    Phi, G0, G1 = ws.exponential(("laws", h), exponentials)
 
     def block(M, cols):   # at least one column: the C side takes a pointer to [0, 0]
         out = np.zeros((n2, max(cols.stop - cols.start, 1)))
@@ -462,9 +564,9 @@ def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=
         return np.ascontiguousarray(out)
     n_alloc = max(m, 1)
     wv = np.zeros((len(t), n_alloc)) if w is None else np.ascontiguousarray(w[:, :n_alloc])
-    y0 = np.ascontiguousarray(np.asarray(x, dtype=float) - q0)
+    y0 = np.ascontiguousarray(np.asarray(x, dtype=float) - ws.x_eq)
     out = np.empty((len(t), n2))
-    status = model.kernels.integrate_laws(
+    status = model.joint_law_samples(
         substeps, y0, pv, wv, m, np.ascontiguousarray(Phi), block(G0, slice(0, m)),
         block(G1, slice(0, m)), active, block(G0, slice(m, mv)), block(G1, slice(m, mv)),
         np.ascontiguousarray(law.q0, dtype=float), np.ascontiguousarray(law.F0),
@@ -474,40 +576,49 @@ def _exponential_laws(model, t, x, pv, A, Bm, q0, w, law, Minv, substeps=2, tol=
         raise _Diverged(f"the model '{model.name}' diverges")
     if status != 0:
         return None
-    return out + q0
+    return out + ws.x_eq
 
 
-def _exact_linear(model, t, x, pv, inputs, A, Bm, q0, w):
-    """x(t_k) of x' = A (x - q0) + B w on a uniform grid, exactly: x_{k+1} - q0 = Phi (x_k - q0)
-    + G0 w_k + G1 (w_{k+1} - w_k) / dt from one matrix exponential of the system augmented
-    with a linearly varying input; None when the grid or the inputs do not allow it (inputs
-    from laws or callables: ``w`` the sampled inputs on t, or None)."""
+def _hold_exponentials(A, B, h):
+    """(Phi, G0, G1) of x' = A x + B w with w linear over a step h: x(h) = Phi x(0) + G0 w(0)
+    + G1 (w(h) - w(0)), from one matrix exponential of the system augmented with the input
+    and its slope."""
     from scipy.linalg import expm
-    n2 = A.shape[0]
+    n2, m = B.shape
+    M = np.zeros((n2 + 2 * m, n2 + 2 * m))
+    M[:n2, :n2], M[:n2, n2:n2 + m] = A, B
+    M[n2:n2 + m, n2 + m:] = np.eye(m)
+    E = expm(M * h)
+    return E[:n2, :n2], E[:n2, n2:n2 + m], E[:n2, n2 + m:] / h
+
+
+def exact_linear_response(model, t, x, ws, w):
+    """x(t_k) of x' = A (x - x_eq) + B w on a uniform grid, exactly: x_{k+1} - x_eq =
+    Phi (x_k - x_eq) + G0 w_k + G1 (w_{k+1} - w_k) from the exponentials of the grid step; None
+    when the grid or the inputs do not allow it (inputs from laws or callables: ``w`` the
+    sampled inputs on t, or None)."""
+    n2 = ws.A.shape[0]
     m = len(model.inputs)
     dt = _grid_step(t, m, w)
     if dt is None:
         return None
     out = np.empty((len(t), n2))
-    y = np.asarray(x, dtype=float) - q0
+    y = np.asarray(x, dtype=float) - ws.x_eq
     if not m:
-        Phi = expm(A * dt)
+        from scipy.linalg import expm
+        Phi = ws.exponential(("free", dt), lambda: expm(ws.A * dt))
         for k in range(len(t)):
             out[k] = y
             y = Phi @ y
     else:
-        B = np.vstack([np.zeros((n2 // 2, m)), Bm])
-        M = np.zeros((n2 + 2 * m, n2 + 2 * m))
-        M[:n2, :n2], M[:n2, n2:n2 + m] = A, B
-        M[n2:n2 + m, n2 + m:] = np.eye(m)
-        E = expm(M * dt)
-        Phi, G0, G1 = E[:n2, :n2], E[:n2, n2:n2 + m], E[:n2, n2 + m:]
+        B = np.vstack([np.zeros((n2 // 2, m)), ws.B])
+        Phi, G0, G1 = ws.exponential(("hold", dt), lambda: _hold_exponentials(ws.A, B, dt))
         w = w[:, :m]
-        dw = np.diff(w, axis=0) / dt
+        dw = np.diff(w, axis=0)
         for k in range(len(t)):
             out[k] = y
             if k < len(t) - 1:
                 y = Phi @ y + G0 @ w[k] + G1 @ dw[k]
     if not np.all(np.isfinite(out)):
         raise _Diverged(f"the linear model '{model.name}' diverges")
-    return out + q0
+    return out + ws.x_eq

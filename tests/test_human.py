@@ -129,11 +129,9 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     a_full = channels_from(m, head, pv, w, False, x0)[0]["head_acc"]
     assert np.max(np.abs(a_small - a_full)) < 1e-2 * np.max(np.abs(a_full))
     # and the laws matter here: the plain linearisation (laws dropped) is far off
-    from kanegen.simulation import _exact_linear
-    lin = m.linearize(p=pv)
-    Minv = np.linalg.inv(lin.M)
-    A = np.block([[np.zeros((m.n, m.n)), np.eye(m.n)], [-Minv @ lin.K, -Minv @ lin.C]])
-    dropped = _exact_linear(m, t, x0, pv, w, A, Minv @ lin.B, x0 * np.r_[np.ones(m.n),
-                                                                        np.zeros(m.n)],
-                            w.on_grid(m, t)[0])[:, :m.n]
+    import dataclasses
+
+    from kanegen.simulation import exact_linear_response, linear_workspace
+    plain = dataclasses.replace(linear_workspace(m, pv), law=None, exponentials={})
+    dropped = exact_linear_response(m, t, x0, plain, w.on_grid(m, t)[0])[:, :m.n]
     assert np.max(np.abs(dropped - full.q)) > 20 * np.max(np.abs(small.q - full.q))

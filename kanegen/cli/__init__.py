@@ -22,7 +22,8 @@ from .commands import (
 )
 from .common import JSON_HELP, ArgumentParser
 
-SOLVE_IVP_METHODS = ["LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF"]
+SIMULATION_METHODS = ["auto", "exact", "exponential", "dopri", "lsoda", "LSODA", "RK45", "RK23",
+                      "DOP853", "Radau", "BDF"]   # kanegen.simulation.METHODS + SCIPY_METHODS
 
 
 def build_parser():
@@ -47,9 +48,11 @@ def build_parser():
     s.add_argument("--x0", nargs="*", metavar="COORD=VALUE",
                    help="initial coordinates (others at equilibrium; COORD_rate for speeds)")
     s.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
-    s.add_argument("--method", default="LSODA", choices=SOLVE_IVP_METHODS,
-                   help="integration method (LSODA: stiff/non-stiff switching with the exact "
-                        "Jacobian; RK45, RK23, DOP853, Radau, BDF)")
+    s.add_argument("--method", default="auto", choices=SIMULATION_METHODS,
+                   help="integration method: auto (the fastest that applies), exact or "
+                        "exponential (small-motion models), dopri (the generated C "
+                        "integrator), lsoda (odeint with the exact Jacobian), or a solve_ivp "
+                        "method")
     s.add_argument("--linear", action="store_true", help="integrate the linearised model")
     s.add_argument("--csv", help="write t, q, u to this CSV file")
     s.add_argument("--plot", help="write a PNG plot of the coordinates")

@@ -1,19 +1,5 @@
-"""Stage 9: validation — compare a model with measurements, and say where it fails.
-
-Measurement files (fixed formats, SI units, angles in rad):
-
-* time domain: CSV with header ``t,<channel>,...``; t in s, uniformly sampled, increasing;
-* frequency domain: CSV with header ``f,<channel>.re,<channel>.im,...``; f in Hz; each channel
-  one complex transfer function, named ``OUTPUT/INPUT`` (or ``OUTPUT`` when the model has one
-  input).
-
-A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
-a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
-
-:func:`compare` simulates the model with the data's inputs and initial state and returns a
-:class:`Comparison`: per channel the normalised RMS error rms(model - data) / rms(data), the
-worst time windows (or frequency ranges), the error per octave band, and how the error depends
-on amplitude and time."""
+"""Inputs given as samples: :class:`SampledInputs`, measured input channels (a load, the ground
+acceleration) on a time grid, linear between samples (s; the channel's SI unit)."""
 from __future__ import annotations
 
 import numpy as np

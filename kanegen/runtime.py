@@ -1,9 +1,10 @@
-"""Stage 7: runtime — a thin, checked Python face on the compiled kernels.
+"""The runtime: a thin, checked Python face on the compiled kernels.
 
 :class:`CompiledModel` wraps a generated ``_kernels`` extension: names and defaults, the mass
 matrix and forcing (total and by kind), ``rhs`` in ``solve_ivp``'s argument order with its exact
-Jacobian (complex step through the same kernels), the linear matrices, body point kinematics and
-energies. :func:`simulate` integrates it. Units are SI; angles in rad."""
+Jacobian (complex step through the same kernels), the linear matrices, body point kinematics,
+energies, and every kernel entry point the simulation layer uses (nothing else touches the
+extension). :func:`kanegen.simulation.simulate` integrates it. Units are SI; angles in rad."""
 from __future__ import annotations
 
 import contextlib

@@ -29,7 +29,7 @@ def test_trunk_chain_matches_reference(trunk_chain):
 def test_full_tree_regression():
     """The 78-DOF tree with the bundled (documented, partly assumed) values. Regression only:
     its main vertical peak sits at 3.6 Hz, below the seed's 4.85 Hz, because the legs and arms
-    (37 kg) load the seat spring too (see the README's study)."""
+    (37 kg) load the seat spring too (see docs/studies.md)."""
     import kanegen
     model = kanegen.load("human13")
     lin = model.linearize()

@@ -1,15 +1,12 @@
-"""Stage 8: linear analysis — modes, frequency responses, responses to pulses, spectra.
+"""Where a linear analysis enters and reads the model: inputs and outputs of frequency responses.
 
-Everything here works on the small-oscillation model ``M x'' + C x' + K x = B w`` that
-:meth:`kanegen.runtime.CompiledModel.linearize` derives from the generated kernels. Frequencies
-in Hz unless a name says rad/s; SI units otherwise.
-
-Inputs of a frequency response: a model input channel (a load or ``ground_acceleration``), or
-an ad-hoc unit force or torque at a body point (``force:BODY[@X,Y,Z]:AXIS``,
-``torque:BODY:AXIS``). Outputs: a coordinate (``COORD``, ``COORD.velocity``,
-``COORD.acceleration``) or a body point (``BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS``;
-displacement and velocity relative to the base, acceleration absolute, so a ground-acceleration
-input to an acceleration output is the transmissibility)."""
+Inputs: a model input channel (a load or ``ground_acceleration``), or an ad-hoc unit force or
+torque at a body point (``force:BODY[@X,Y,Z]:AXIS``, ``torque:BODY:AXIS``). Outputs: a
+coordinate (``COORD``, ``COORD.velocity``, ``COORD.acceleration``) or a body point
+(``BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS``; displacement and velocity relative to
+the base, acceleration absolute, so a ground-acceleration input to an acceleration output is the
+transmissibility). Point Jacobians (m or rad per unit rate) come from the kernels' body-point
+kinematics."""
 from __future__ import annotations
 
 import re

@@ -1,4 +1,6 @@
-"""The ``kanegen`` command: generate, build, simulate, info.
+"""The ``kanegen`` command: its parser and ``main``; the subcommands are in
+:mod:`kanegen.cli.commands` (generate, build, simulate, info, modes, frf, compare, diagnose,
+add-effect, check) and :mod:`kanegen.cli.reduce`.
 
 A user error (bad model file, unknown name, failed build) prints one line ``kanegen: error: ...``
 and exits with status 1; ``--help`` on every subcommand.

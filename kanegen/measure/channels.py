@@ -1,19 +1,7 @@
-"""Stage 9: validation — compare a model with measurements, and say where it fails.
-
-Measurement files (fixed formats, SI units, angles in rad):
-
-* time domain: CSV with header ``t,<channel>,...``; t in s, uniformly sampled, increasing;
-* frequency domain: CSV with header ``f,<channel>.re,<channel>.im,...``; f in Hz; each channel
-  one complex transfer function, named ``OUTPUT/INPUT`` (or ``OUTPUT`` when the model has one
-  input).
-
-A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
-a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
-
-:func:`compare` simulates the model with the data's inputs and initial state and returns a
-:class:`Comparison`: per channel the normalised RMS error rms(model - data) / rms(data), the
-worst time windows (or frequency ranges), the error per octave band, and how the error depends
-on amplitude and time."""
+"""The model's channels on a record: the simulated counterparts of a measurement's columns
+(coordinates, rates, ``[[output]]`` body points) driven by its measured inputs, the initial
+state fitted to the record, model FRFs for frequency-domain data, stacked residuals for fits,
+and synthetic measurements (a model's response with noise) for tests and examples."""
 from __future__ import annotations
 
 import numpy as np

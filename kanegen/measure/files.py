@@ -1,6 +1,6 @@
-"""Stage 9: validation — compare a model with measurements, and say where it fails.
+"""Measurement files: reading and checking a record against the model it is compared with.
 
-Measurement files (fixed formats, SI units, angles in rad):
+Fixed formats, SI units, angles in rad:
 
 * time domain: CSV with header ``t,<channel>,...``; t in s, uniformly sampled, increasing;
 * frequency domain: CSV with header ``f,<channel>.re,<channel>.im,...``; f in Hz; each channel
@@ -9,11 +9,8 @@ Measurement files (fixed formats, SI units, angles in rad):
 
 A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
 a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
-
-:func:`compare` simulates the model with the data's inputs and initial state and returns a
-:class:`Comparison`: per channel the normalised RMS error rms(model - data) / rms(data), the
-worst time windows (or frequency ranges), the error per octave band, and how the error depends
-on amplitude and time."""
+Files stream through NumPy's parser; every problem is one error naming the file, line and
+column."""
 from __future__ import annotations
 
 import csv

@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import hashlib
+import tomllib
+from pathlib import Path
 
+from ..errors import ModelError
 from .description import ModelDescription, bodies_parent_first
 from .reader import model_from_dict
 
@@ -24,6 +27,40 @@ class Model:
                       "body": [], "rod": [], "load": []}
         if effects is not None:
             self._data["effects"] = list(effects)
+        self.source = "<python>"
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "<python>") -> "Model":
+        """A model from the structure a model file holds (as ``tomllib`` reads it); nothing is
+        checked until :meth:`describe`."""
+        if not isinstance(data, dict):
+            raise ModelError("a model is a table of keys (name, parameters, body, ...)", source)
+        model = cls.__new__(cls)
+        model._data = data
+        model.source = source
+        return model
+
+    @classmethod
+    def from_file(cls, path) -> "Model":
+        """A model file read (TOML) but not yet validated; errors name the file."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise ModelError(f"cannot read model file: {exc.strerror}", str(path)) from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ModelError(f"not valid TOML: {exc}", str(path)) from None
+        return cls.from_dict(data, str(path))
+
+    @property
+    def data(self) -> dict:
+        """The model-file structure (edit through :mod:`kanegen.model.edits`)."""
+        return self._data
+
+    def tables(self, kind: str) -> list:
+        """The ``[[kind]]`` tables (body, rod, load, output), [] when there are none."""
+        items = self._data.get(kind, [])
+        return items if isinstance(items, list) else []
 
     def add_body(self, name, parent, joint="fixed", **keys):
         """Add a body; keys as in the model file (axis, location, mass, mass_centre, inertia,
@@ -61,7 +98,7 @@ class Model:
     def describe(self) -> ModelDescription:
         import json
         text = json.dumps(self.to_dict(), sort_keys=True, default=str)
-        desc = model_from_dict(self.to_dict(), "<python>",
+        desc = model_from_dict(self.to_dict(), self.source,
                                hashlib.sha256(text.encode()).hexdigest())
         desc.bodies = bodies_parent_first(desc)
         return desc

@@ -1,6 +1,7 @@
 """Variants of the bundled 13-segment seated human (seed 002) for studies and tests.
 
-``variant_text(kind)`` returns model-file text derived from ``human13.toml``:
+``variant(kind)`` makes a variant of ``human13.toml`` by model edits
+(:mod:`kanegen.model.edits`), ``variant_text(kind)`` its model-file text:
 
 * ``human13`` -- the bundled model (the seed's tree: legs on the pelvis, arms on the upper torso);
 * ``legs_on_seat`` -- the thighs carried by the seat (ground) instead of the pelvis, the
@@ -17,10 +18,20 @@ instrument a seated subject.
 """
 from __future__ import annotations
 
-import re
+import tomllib
 
 import numpy as np
 
+from ..model import Model, to_toml
+from ..model.edits import (
+    add_output,
+    keep_bodies,
+    renamed,
+    reparent,
+    restrict_joint,
+    set_body,
+    set_dof,
+)
 from . import model_path
 
 TRUNK = ("lower_torso", "center_torso", "upper_torso", "neck", "head")
@@ -40,48 +51,46 @@ def seat_sweep(t):
 def stiff_lumbar(text: str, k3: float) -> str:
     """Model text with a cubic spring k3 (N/m^3) added to the lumbar joint's vertical spring
     (the 'nonlinear spine spring' of the hidden-effect studies)."""
-    return text.replace('damping = "c_lumbar_z" }',
-                        f'damping = "c_lumbar_z", cubic_stiffness = {k3} }}')
+    model = set_dof(Model.from_dict(tomllib.loads(text)), "center_torso", "center_torso_tz",
+                    cubic_stiffness=float(k3))
+    return to_toml(model.to_dict())
 
 
 def trunk_accelerometers(kind: str = "trunk_chain") -> str:
     """Model file text: a variant (default the trunk chain) with vertical accelerometers
     (absolute acceleration, m/s^2) on the trunk segments, named in ACCELEROMETERS."""
-    return variant_text(kind) + "".join(
-        f'\n[[output]]\nname = "{ch}"\nbody = "{body}"\nquantity = "acceleration"\n'
-        'axis = "z"\n' for ch, body in ACCELEROMETERS.items())
+    model = variant(kind)
+    for channel, body in ACCELEROMETERS.items():
+        model = add_output(model, channel, body, "acceleration", "z")
+    return to_toml(model.to_dict())
+
+
+def variant(kind: str) -> Model:
+    """A study variant of the bundled human13.toml (see the module docstring), as model edits."""
+    model = Model.from_file(model_path("human13"))
+    if kind == "human13":
+        return model
+    if kind not in VARIANTS:
+        raise ValueError(f"unknown human13 variant '{kind}'; expected one of "
+                         f"{', '.join(VARIANTS)}")
+    model = renamed(model, f"human13_{kind}")
+    if kind in ("legs_on_seat", "limbs_supported"):
+        carried = ["upper_leg_a", "upper_leg_b"]
+        if kind == "limbs_supported":
+            carried += ["upper_arm_a", "upper_arm_b"]
+        for body in carried:
+            model = reparent(model, body, "ground")
+        return model
+    # trunk_chain: the vertical chain of the reference, segments stacked on one vertical line
+    model = keep_bodies(model, TRUNK)
+    for body in TRUNK:
+        model = restrict_joint(model, body, ["tz"])
+        model = set_body(model, body, location=[0, 0, 0], mass_centre=[0, 0, 0])
+    return model
 
 
 def variant_text(kind: str) -> str:
-    """Model file text of a study variant, derived from the bundled human13.toml."""
-    text = model_path("human13").read_text()
+    """Model file text of a study variant (the bundled file itself for ``human13``)."""
     if kind == "human13":
-        return text
-    if kind in ("legs_on_seat", "limbs_supported"):
-        text = text.replace('name = "human13"', f'name = "human13_{kind}"')
-        for side in ("a", "b"):
-            text = text.replace(f'name = "upper_leg_{side}"\nparent = "lower_torso"',
-                                f'name = "upper_leg_{side}"\nparent = "ground"')
-            if kind == "limbs_supported":
-                text = text.replace(f'name = "upper_arm_{side}"\nparent = "upper_torso"',
-                                    f'name = "upper_arm_{side}"\nparent = "ground"')
-        return text
-    if kind == "trunk_chain":
-        text = text.replace('name = "human13"', 'name = "human13_trunk_chain"')
-        blocks = re.split(r"\n(?=\[\[body\]\]|\[\[load\]\]|\[ground_motion\])", text)
-        keep = []
-        for block in blocks:
-            if block.startswith("[[body]]"):
-                name = re.search(r'name = "(\w+)"', block).group(1)
-                if name not in TRUNK:
-                    continue
-                block = block.replace('joint = "free"\nsequence = "xyz"',
-                                      'joint = "dofs"\ndofs = ["tz"]')
-                block = "\n".join(line for line in block.splitlines()
-                                  if not re.match(rf"{name}_(tx|ty|rx|ry|rz) =", line))
-                # the vertical chain of the reference: segments stacked on one vertical line
-                block = re.sub(r"location = \[[^\]]*\]", "location = [0, 0, 0]", block)
-                block = re.sub(r"mass_centre = \[[^\]]*\]", "mass_centre = [0, 0, 0]", block)
-            keep.append(block)
-        return "\n".join(keep)
-    raise ValueError(f"unknown human13 variant '{kind}'; expected one of {', '.join(VARIANTS)}")
+        return model_path("human13").read_text()
+    return to_toml(variant(kind).to_dict())

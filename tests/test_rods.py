@@ -94,6 +94,7 @@ def models(tmp_path_factory):
 F = np.linspace(20.0, 1500.0, 60)
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(models):
     errors = {}
     for n in (6, 24):
@@ -118,6 +119,7 @@ def test_fixed_free_rod_frequencies_static_limit_and_tip_receptance(models):
     assert np.median(np.abs(Y - ex) / np.abs(ex)) < 1e-6
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_centrifugal_softening_of_the_longitudinal_field(models):
     spin = 300.0
     sine = models["cf_sine"]
@@ -135,6 +137,7 @@ def test_centrifugal_softening_of_the_longitudinal_field(models):
     assert np.allclose(2 * np.pi * f0, A_WAVE * kappa, rtol=1e-10)
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_coriolis_splits_each_mode_in_plane(models):
     spin, n = 400.0, 3
     model = models["ip_split"]
@@ -159,6 +162,7 @@ def test_coriolis_splits_each_mode_in_plane(models):
 
 @pytest.mark.parametrize("shape,base,family", [("seed", "attached", "sine"),
                                                ("cosine", "free", "cosine_free")])
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_seed_partial_flexibility_formula(models, shape, base, family):
     spin, beta = 300.0, 50.0
     model = models[f"eq37_{family}"]
@@ -182,6 +186,7 @@ def _Y(model, rr, xr, rf, xf, ar="axial", af="axial"):
     return fx.receptance(model, F, (rr, xr), (rf, xf), ar, af).response
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_pasek_substitute_flexibility_equals_the_assembled_chain(models):
     rod1, rod2, chain = models["pk_r1"], models["pk_r2"], models["pk_ch"]
     Yz = fx.pasek_substitute(_Y(rod2, "rod", 0, "rod", 0), _Y(rod2, "rod", 0.8, "rod", 0.8),
@@ -193,6 +198,7 @@ def test_pasek_substitute_flexibility_equals_the_assembled_chain(models):
     assert np.median(np.abs(Ych - exact) / np.abs(exact)) < 1e-6
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(models):
     rod1, rod2, chain = models["pkip_r1"], models["pkip_r2"], models["pkip_ch"]
 
@@ -210,6 +216,7 @@ def test_pasek_in_plane_rotating_damped_as_2x2_receptance_coupling(models):
     assert np.median(np.abs(Yz - Ych) / np.abs(Ych)) < 1e-4
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_seed_families_converge_in_the_chain(models):
     """The seed's families have zero strain at the junction (sin' = 0 at the tip of rod 1,
     cos' = 0 at the base of rod 2), so the chain converges only algebraically -- checked and
@@ -225,6 +232,7 @@ def test_seed_families_converge_in_the_chain(models):
     assert err[1] < err[0] / 2
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_spin_up_energy_balance_with_the_drive_torque(models):
     """Spin-up from rest with the large-motion terms: the change of kinetic + strain energy
     (kernels) equals the drive work int W dH_z, H_z the angular momentum about the hub computed
@@ -254,6 +262,7 @@ def test_spin_up_energy_balance_with_the_drive_torque(models):
     assert np.max(np.abs(energy - energy[0] - work)) < 1e-5 * energy[-1]
 
 
+@pytest.mark.slow   # the rods study: 20 rod models compiled up front
 def test_relative_rotation_has_no_receptance(models):
     compiled = models["relrot"]
     with pytest.raises(InputError, match="periodic"):

@@ -98,57 +98,12 @@ def _read_table(path: Path, src: str, progress=None):
     error that names the line and the column."""
     fh, encoding = _open_text(path, src)
     size = path.stat().st_size
+    sample = []        # the first lines, for the time column's printed precision
     with fh:
-        try:
-            first = fh.readline()
-            while first and not first.strip():
-                first = fh.readline()
-        except UnicodeDecodeError:
-            raise _undecodable(src, encoding) from None
-        if not first.strip():
-            raise measurement_error(src, "empty file; expected a header 't,<channel>,...' or "
-                             "'f,<ch>.re,<ch>.im'")
-        try:
-            header = [h.strip() for h in next(csv.reader([first]))]
-        except csv.Error as exc:
-            raise InputError(f"{src}: line 1: not a CSV header ({exc})") from None
-        sample, done = [], 0
-
-        def lines():
-            nonlocal done
-            count = 0
-            for line in fh:
-                if len(sample) < 2000:
-                    sample.append(line)
-                count += len(line)
-                if progress is not None and count - done >= PROGRESS_BYTES:
-                    done = count
-                    progress(min(count / max(size, 1), 1.0))
-                if line.strip():
-                    yield line
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")     # an empty body is reported below
-                arr = np.loadtxt(lines(), delimiter=",", dtype=float, ndmin=2, comments=None,
-                                 encoding=None)
-            if arr.size and arr.shape[1] != len(header):
-                raise ValueError("column count")
-            arr = arr.reshape(-1, len(header))
-        except UnicodeDecodeError:
-            raise _undecodable(src, encoding) from None
-        except ValueError:
-            arr = None
+        header = _read_header(fh, src, encoding)
+        arr = _stream_values(fh, header, src, encoding, size, progress, sample)
     if arr is None:          # locate the problem exactly
-        fh, _ = _open_text(path, src)
-        try:
-            with fh:
-                rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
-        except UnicodeDecodeError:
-            raise _undecodable(src, encoding) from None
-        except csv.Error as exc:
-            raise InputError(f"{src}: not a CSV file ({exc})") from None
-        _check_rows(src, header, rows[1:])
-        raise measurement_error(src, "cannot read the numbers (unexpected format)")
+        _locate_bad_cell(path, src, encoding, header)
     if progress is not None:
         progress(1.0)
     try:
@@ -157,6 +112,68 @@ def _read_table(path: Path, src: str, progress=None):
         rows = []
     digit = max((_last_digit(r[0]) for r in rows), default=0.0)
     return header, arr, digit
+
+
+def _read_header(fh, src, encoding) -> list:
+    """The column names of the first non-empty line."""
+    try:
+        first = fh.readline()
+        while first and not first.strip():
+            first = fh.readline()
+    except UnicodeDecodeError:
+        raise _undecodable(src, encoding) from None
+    if not first.strip():
+        raise measurement_error(src, "empty file; expected a header 't,<channel>,...' or "
+                                "'f,<ch>.re,<ch>.im'")
+    try:
+        return [h.strip() for h in next(csv.reader([first]))]
+    except csv.Error as exc:
+        raise InputError(f"{src}: line 1: not a CSV header ({exc})") from None
+
+
+def _stream_values(fh, header, src, encoding, size, progress, sample):
+    """The values (rows x columns) through NumPy's parser, reporting progress; None when the
+    text is not a clean table of numbers."""
+    done = 0
+
+    def lines():
+        nonlocal done
+        count = 0
+        for line in fh:
+            if len(sample) < 2000:
+                sample.append(line)
+            count += len(line)
+            if progress is not None and count - done >= PROGRESS_BYTES:
+                done = count
+                progress(min(count / max(size, 1), 1.0))
+            if line.strip():
+                yield line
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")     # an empty body is reported below
+            arr = np.loadtxt(lines(), delimiter=",", dtype=float, ndmin=2, comments=None,
+                             encoding=None)
+        if arr.size and arr.shape[1] != len(header):
+            return None
+        return arr.reshape(-1, len(header))
+    except UnicodeDecodeError:
+        raise _undecodable(src, encoding) from None
+    except ValueError:
+        return None
+
+
+def _locate_bad_cell(path, src, encoding, header):
+    """Read the file line by line and raise the error naming the first bad line and column."""
+    fh, _ = _open_text(path, src)
+    try:
+        with fh:
+            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError:
+        raise _undecodable(src, encoding) from None
+    except csv.Error as exc:
+        raise InputError(f"{src}: not a CSV file ({exc})") from None
+    _check_rows(src, header, rows[1:])
+    raise measurement_error(src, "cannot read the numbers (unexpected format)")
 
 
 def _undecodable(src, encoding):
@@ -189,10 +206,25 @@ def read_measurement(path, model, progress=None) -> Measurement:
     if path.is_dir():
         raise InputError(f"{src}: is a folder; expected a measurement CSV file")
     header, arr, t_digit = _read_table(path, src, progress)
+    _check_columns(src, header, arr)
+    kind = "time" if header[0] == "t" else "frequency"
+    x = _sample_axis(src, header[0], arr[:, 0], t_digit)
+    if kind == "time":
+        channels, inputs = _time_channels(src, model, header, arr)
+    else:
+        channels, inputs = _frequency_channels(src, model, header, arr), {}
+        if np.any(x < 0):
+            raise measurement_error(src, "frequencies must be >= 0 Hz", "f")
+    if not channels:
+        raise measurement_error(src, "no model channel among the columns (only inputs?)")
+    return Measurement(kind, x, channels, inputs, src)
+
+
+def _check_columns(src, header, arr):
+    """A first column t or f, no column twice, enough samples, every value a number."""
     if header[0] not in ("t", "f"):
         raise measurement_error(
-            src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0][:40]}'",
-                    line=1)
+            src, f"first column must be 't' (s) or 'f' (Hz), got '{header[0][:40]}'", line=1)
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise measurement_error(src, "column appears twice", dup, 1)
@@ -205,64 +237,72 @@ def read_measurement(path, model, progress=None) -> Measurement:
             raise measurement_error(src, "column is empty (no numeric values)", col)
         if len(bad):
             raise measurement_error(src, "NaN or empty value", col, int(bad[0]) + 2)
-    x = arr[:, 0]
+
+
+def _sample_axis(src, name, x, t_digit):
+    """The strictly increasing first column; a time column uniform within its printed
+    precision (``t_digit``, s) becomes the exact uniform grid."""
     d = np.diff(x)
     if np.any(d <= 0):
         k = int(np.argmax(d <= 0))
         raise measurement_error(
-            src, f"'{header[0]}' must increase strictly (value {x[k + 1]:g} after "
-                    f"{x[k]:g})", header[0], k + 3)
-    kind = "time" if header[0] == "t" else "frequency"
-    if kind == "time":
-        step = (x[-1] - x[0]) / (len(x) - 1)
-        # each printed time is rounded by up to half its last digit: steps differ by up to one
-        tol = 1e-6 * step + 1e-12 + min(1.01 * t_digit, 0.25 * step)
-        dev = np.abs(d - step)
-        if dev.max() > tol:
-            k = int(np.argmax(dev))
-            raise measurement_error(
-                src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, "
-                        f"mean step {step:g} s); resample to a uniform grid", "t", k + 3)
-        x = x[0] + step * np.arange(len(x))
+            src, f"'{name}' must increase strictly (value {x[k + 1]:g} after {x[k]:g})", name,
+            k + 3)
+    if name != "t":
+        return x
+    step = (x[-1] - x[0]) / (len(x) - 1)
+    # each printed time is rounded by up to half its last digit: steps differ by up to one
+    tol = 1e-6 * step + 1e-12 + min(1.01 * t_digit, 0.25 * step)
+    dev = np.abs(d - step)
+    if dev.max() > tol:
+        k = int(np.argmax(dev))
+        raise measurement_error(
+            src, f"time is not uniformly sampled (step {d[k]:g} s at line {k + 3}, mean step "
+                 f"{step:g} s); resample to a uniform grid", "t", k + 3)
+    return x[0] + step * np.arange(len(x))
+
+
+def _time_channels(src, model, header, arr) -> tuple:
+    """(channels, measured inputs) of a time record: every column a model channel or input."""
     known = channel_names(model)
     channels, inputs = {}, {}
-    cols = header[1:]
-    if kind == "time":
-        for j, col in enumerate(cols, start=1):
-            if col in model.inputs:
-                inputs[col] = arr[:, j]
-            elif col in known:
-                channels[col] = arr[:, j]
-                if col in model.coordinates and is_angle_coordinate(model, col) and \
-                        np.max(np.abs(arr[:, j])) > MAX_ANGLE_RAD:
-                    raise measurement_error(
-                        src, f"angle channel reaches {np.max(np.abs(arr[:, j])):.4g} rad; "
-                                "angles must be in rad (were degrees written?)", col)
-            else:
+    for j, col in enumerate(header[1:], start=1):
+        if col in model.inputs:
+            inputs[col] = arr[:, j]
+        elif col in known:
+            channels[col] = arr[:, j]
+            peak = np.max(np.abs(arr[:, j]))
+            if col in model.coordinates and is_angle_coordinate(model, col) \
+                    and peak > MAX_ANGLE_RAD:
                 raise measurement_error(
-                    src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
-                            f"channels of model '{model.name}': coordinates "
-                            f"{', '.join(model.coordinates[:12])}"
-                            f"{'...' if len(model.coordinates) > 12 else ''}"
-                            f"; outputs {', '.join(model.outputs) or 'none'}; inputs "
-                            f"{', '.join(model.inputs) or 'none'}", col, 1)
-    else:
-        names = {}
-        for j, col in enumerate(cols, start=1):
-            if not (col.endswith(".re") or col.endswith(".im")):
-                raise measurement_error(src, "frequency-domain columns are '<channel>.re' and "
-                            "'<channel>.im'", col, 1)
-            names.setdefault(col[:-3], {})[col[-2:]] = arr[:, j]
-        for name, parts in names.items():
-            if set(parts) != {"re", "im"}:
-                raise measurement_error(src, "needs both .re and .im columns", name, 1)
-            frf_channel(model, name, src)   # checks the output and input names
-            channels[name] = parts["re"] + 1j * parts["im"]
-        if np.any(x < 0):
-            raise measurement_error(src, "frequencies must be >= 0 Hz", "f")
-    if not channels:
-        raise measurement_error(src, "no model channel among the columns (only inputs?)")
-    return Measurement(kind, x, channels, inputs, src)
+                    src, f"angle channel reaches {peak:.4g} rad; angles must be in rad (were "
+                         "degrees written?)", col)
+        else:
+            raise measurement_error(
+                src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
+                     f"channels of model '{model.name}': coordinates "
+                     f"{', '.join(model.coordinates[:12])}"
+                     f"{'...' if len(model.coordinates) > 12 else ''}"
+                     f"; outputs {', '.join(model.outputs) or 'none'}; inputs "
+                     f"{', '.join(model.inputs) or 'none'}", col, 1)
+    return channels, inputs
+
+
+def _frequency_channels(src, model, header, arr) -> dict:
+    """The complex transfer functions of a frequency record, from '<channel>.re/.im' pairs."""
+    names = {}
+    for j, col in enumerate(header[1:], start=1):
+        if not (col.endswith(".re") or col.endswith(".im")):
+            raise measurement_error(src, "frequency-domain columns are '<channel>.re' and "
+                                    "'<channel>.im'", col, 1)
+        names.setdefault(col[:-3], {})[col[-2:]] = arr[:, j]
+    channels = {}
+    for name, parts in names.items():
+        if set(parts) != {"re", "im"}:
+            raise measurement_error(src, "needs both .re and .im columns", name, 1)
+        frf_channel(model, name, src)   # checks the output and input names
+        channels[name] = parts["re"] + 1j * parts["im"]
+    return channels
 
 
 def is_angle_coordinate(model, coordinate) -> bool:

@@ -9,7 +9,29 @@ from .description import GROUND, Body, ModelDescription, topological_order
 
 
 def validate(model: ModelDescription):
-    """Tree checks: unique names, known parents, no cycles; numeric mass properties."""
+    """Whole-model checks: a tree (unique names, known parents, no cycles), one namespace, loads
+    and outputs on known bodies, free coordinates, rods, physical mass properties, and inertia
+    behind every coordinate."""
+    _check_tree(model)
+    _check_namespace(model)
+    names = [b.name for b in model.bodies]
+    for kind, items in (("output", model.outputs), ("load", model.loads)):
+        for item in items:
+            if item.body not in names:
+                raise ModelError(f"{kind} '{item.name}' is on unknown body '{item.body}'"
+                                 f"{did_you_mean(item.body, names)}", model.source, None,
+                                 f"{kind}.body")
+    if not model.coordinates:
+        raise ModelError("the model has no free coordinates (all joints fixed or prescribed)",
+                         model.source)
+    _validate_rods(model)
+    for b in model.bodies:
+        check_inertia(model.source, b, model.parameters)
+    _check_subtree_mass(model)
+
+
+def _check_tree(model: ModelDescription):
+    """Unique body names, parents that exist, no body its own ancestor."""
     src = model.source
     names = [b.name for b in model.bodies]
     seen = set()
@@ -34,35 +56,21 @@ def validate(model: ModelDescription):
                                  src, b.name, "parent")
             path.append(node)
             node = parent[node]
-    _check_namespace(model)
-    bodies = set(names)
-    for od in model.outputs:
-        if od.body not in bodies:
-            raise ModelError(f"output '{od.name}' is on unknown body '{od.body}'"
-                             f"{did_you_mean(od.body, names)}", src, None, "output.body")
-    for ld in model.loads:
-        if ld.body not in bodies:
-            raise ModelError(f"load '{ld.name}' is on unknown body '{ld.body}'"
-                             f"{did_you_mean(ld.body, names)}", src, None, "load.body")
-    if not model.coordinates:
-        raise ModelError("the model has no free coordinates (all joints fixed or prescribed)", src)
-    _validate_rods(model)
-    for b in model.bodies:
-        check_inertia(src, b, model.parameters)
-    # a body with no mass anywhere below it makes the mass matrix singular
-    subtree_mass = {n: 0.0 for n in names}
+
+
+def _check_subtree_mass(model: ModelDescription):
+    """A body with no mass anywhere below it makes the mass matrix singular (kg)."""
+    parent = {b.name: b.parent for b in model.bodies}
     num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
-    masses = {b.name: float(b.mass.subs(num)) for b in model.bodies}
-    order = topological_order(model)
-    for n in reversed(order):
-        subtree_mass[n] += masses[n]
+    subtree_mass = {b.name: float(b.mass.subs(num)) for b in model.bodies}
+    for n in reversed(topological_order(model)):
         if parent[n] != GROUND:
             subtree_mass[parent[n]] += subtree_mass[n]
     for b in model.bodies:
         if b.dofs and subtree_mass[b.name] <= 0.0:
             raise ModelError("this body and all bodies it carries have zero mass, so its "
-                             "coordinates have no inertia (singular mass matrix)", src, b.name,
-                             "mass")
+                             "coordinates have no inertia (singular mass matrix)", model.source,
+                             b.name, "mass")
 
 
 def _check_namespace(model: ModelDescription):

@@ -94,24 +94,9 @@ class _Builder:
         if depth > MAX_EXPRESSION_DEPTH:
             raise self.fail(node, f"expression nested deeper than {MAX_EXPRESSION_DEPTH} levels")
         if isinstance(node, ast.Constant):
-            value = node.value
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise self.fail(node, f"only numbers are allowed as constants, not "
-                                      f"{type(value).__name__} {value!r}")
-            if isinstance(value, float) and not math.isfinite(value):
-                raise self.fail(node, "number out of range (not finite as a double)")
-            if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
-                raise self.fail(node, f"number out of range (|value| > {MAX_MAGNITUDE:g})")
-            return sp.Integer(value) if isinstance(value, int) else sp.Float(value)
+            return self.constant(node)
         if isinstance(node, ast.Name):
-            name = node.id
-            if name in self.symbols:
-                return self.symbols[name]
-            if name in CONSTANTS:
-                return CONSTANTS[name]
-            if name in FUNCTIONS or name in FUNCTION_ALIASES:
-                raise self.fail(node, f"'{name}' is a function: call it, e.g. {name}(x)")
-            raise UnknownName(name, self.fail(node, f"unknown parameter '{name}'"))
+            return self.name(node)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             operand = self.build(node.operand, depth + 1)
             return -operand if isinstance(node.op, ast.USub) else operand
@@ -152,6 +137,29 @@ class _Builder:
                 if b == 0 and e.real < 0:
                     raise self.fail(node, "division by zero")
         return sp.Pow(base, exponent)
+
+    def constant(self, node):
+        """A number literal, finite and within MAX_MAGNITUDE."""
+        value = node.value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(node, f"only numbers are allowed as constants, not "
+                                  f"{type(value).__name__} {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise self.fail(node, "number out of range (not finite as a double)")
+        if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
+            raise self.fail(node, f"number out of range (|value| > {MAX_MAGNITUDE:g})")
+        return sp.Integer(value) if isinstance(value, int) else sp.Float(value)
+
+    def name(self, node):
+        """A declared parameter or a constant (pi, E); a bare function name is refused."""
+        name = node.id
+        if name in self.symbols:
+            return self.symbols[name]
+        if name in CONSTANTS:
+            return CONSTANTS[name]
+        if name in FUNCTIONS or name in FUNCTION_ALIASES:
+            raise self.fail(node, f"'{name}' is a function: call it, e.g. {name}(x)")
+        raise UnknownName(name, self.fail(node, f"unknown parameter '{name}'"))
 
     def call(self, node, depth):
         func = node.func

@@ -290,16 +290,7 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
     if not isinstance(parent, str):
         raise ctx.error(f"expected the parent body's name or '{GROUND}'", "parent")
     prims = _primitives(ctx, spec)
-    coords = spec.get("coordinates")
-    if coords is None:
-        coords = [f"{name}_{suffix}" for _, _, suffix in prims]
-        if len(set(coords)) != len(coords):
-            coords = [f"{name}_q{i + 1}" for i in range(len(prims))]
-    if not isinstance(coords, list) or len(coords) != len(prims):
-        raise ctx.error(f"'coordinates' must list {len(prims)} names for a "
-                        f"{spec.get('joint', 'fixed')} joint", "coordinates")
-    for c in coords:
-        _check_name(ctx, c, "coordinate", "coordinates")
+    coords = _coordinate_names(ctx, spec, name, prims)
     dof_specs = spec.get("dof", {})
     if not isinstance(dof_specs, dict):
         raise ctx.error("'dof' must be a table of coordinate name -> settings", "dof")
@@ -307,22 +298,8 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
         if k not in coords:
             raise ctx.error(f"no coordinate '{k}' on this body{did_you_mean(k, coords)}; "
                             f"its coordinates are {', '.join(coords) or 'none'}", f"dof.{k}")
-    dofs = []
-    for (kind, axis, _), cname in zip(prims, coords, strict=False):
-        d = Dof(cname, kind, axis)
-        ds = dof_specs.get(cname, {})
-        if not isinstance(ds, dict):
-            raise ctx.error("expected a table of settings", f"dof.{cname}")
-        _check_keys(ctx, ds, DOF_KEYS, f"dof.{cname}")
-        for key in DOF_KEYS - {"prescribed"}:
-            if key in ds:
-                setattr(d, key, ctx.expr(ds[key], f"dof.{cname}.{key}"))
-        if "prescribed" in ds:
-            d.prescribed = ctx.law(ds["prescribed"], f"dof.{cname}.prescribed")
-            if d.prescribed.kind not in ("constant_rate", "spin_up", "harmonic", "constant"):
-                raise ctx.error("a prescribed coordinate needs a position law: constant, harmonic, "
-                                "constant_rate or spin_up", f"dof.{cname}.prescribed")
-        dofs.append(d)
+    dofs = [_read_dof(ctx, Dof(cname, kind, axis), dof_specs.get(cname, {}))
+            for (kind, axis, _), cname in zip(prims, coords, strict=False)]
     location = ctx.vector(spec.get("location", [0, 0, 0]), "location")
     if "mass" not in spec:
         raise ctx.error("missing 'mass' (kg); a massless body is written mass = 0", "mass")
@@ -336,16 +313,45 @@ def _read_body(ctx: _Ctx, spec: dict, index: int) -> Body:
                 inertia, orientation)
 
 
+def _coordinate_names(ctx: _Ctx, spec: dict, name: str, prims: list) -> list:
+    """The joint's coordinate names: given, or ``<body>_<primitive>`` (``<body>_q<i>`` when
+    primitives repeat)."""
+    coords = spec.get("coordinates")
+    if coords is None:
+        coords = [f"{name}_{suffix}" for _, _, suffix in prims]
+        if len(set(coords)) != len(coords):
+            coords = [f"{name}_q{i + 1}" for i in range(len(prims))]
+    if not isinstance(coords, list) or len(coords) != len(prims):
+        raise ctx.error(f"'coordinates' must list {len(prims)} names for a "
+                        f"{spec.get('joint', 'fixed')} joint", "coordinates")
+    for c in coords:
+        _check_name(ctx, c, "coordinate", "coordinates")
+    return coords
+
+
+def _read_dof(ctx: _Ctx, d: Dof, ds) -> Dof:
+    """A coordinate's joint law (``[body.dof] NAME = {...}``) read into ``d``."""
+    if not isinstance(ds, dict):
+        raise ctx.error("expected a table of settings", f"dof.{d.name}")
+    _check_keys(ctx, ds, DOF_KEYS, f"dof.{d.name}")
+    for key in DOF_KEYS - {"prescribed"}:
+        if key in ds:
+            setattr(d, key, ctx.expr(ds[key], f"dof.{d.name}.{key}"))
+    if "prescribed" in ds:
+        d.prescribed = ctx.law(ds["prescribed"], f"dof.{d.name}.prescribed")
+        if d.prescribed.kind not in POSITION_LAWS:
+            raise ctx.error("a prescribed coordinate needs a position law: constant, harmonic, "
+                            "constant_rate or spin_up", f"dof.{d.name}.prescribed")
+    return d
+
+
+POSITION_LAWS = ("constant_rate", "spin_up", "harmonic", "constant")
 ROD_KEYS = allowed("rod")
 
 
-def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
-    """A ``[[rod]]`` table -> a Body carrying its :class:`Rod` (prescribed rotation about z +
-    modal coordinates ``<name>_u1..`` and, in plane, ``<name>_v1..``)."""
-    name = _read_name(ctx, spec, index, "rod", ROD_KEYS)
-    parent = spec.get("parent", GROUND)
-    if not isinstance(parent, str):
-        raise ctx.error(f"expected the parent rod's name or '{GROUND}'", "parent")
+def _rod_section_values(ctx: _Ctx, spec: dict) -> dict:
+    """Length (m), density (kg/m^3), area (m^2), Young's modulus (N/m^2), damping (1/s),
+    offset (m) and transverse stiffness (N) of a rod, positive where they must be."""
     vals = {}
     for key in ("length", "density", "area", "young"):
         if key not in spec:
@@ -356,15 +362,17 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     vals["transverse_stiffness"] = ctx.expr(spec.get("transverse_stiffness",
                                                      vals["young"] * vals["area"]),
                                             "transverse_stiffness")
-    num = ctx.values
-    for key in ("length", "density", "area", "young"):
-        v = vals[key].subs(num)
-        if not v.is_number or float(v) <= 0:
-            raise ctx.error(f"'{key}' must be > 0 ({unit('rod', key)}), got {v}", key)
-    for key in ("damping", "offset"):
-        v = vals[key].subs(num)
-        if not v.is_number or float(v) < 0:
-            raise ctx.error(f"'{key}' must be >= 0 ({unit('rod', key)}), got {v}", key)
+    for key, strict in (("length", True), ("density", True), ("area", True), ("young", True),
+                        ("damping", False), ("offset", False)):
+        v = vals[key].subs(ctx.values)
+        if not v.is_number or (float(v) <= 0 if strict else float(v) < 0):
+            raise ctx.error(f"'{key}' must be {'>' if strict else '>='} 0 "
+                            f"({unit('rod', key)}), got {v}", key)
+    return vals
+
+
+def _rod_discretisation(ctx: _Ctx, spec: dict, parent: str) -> tuple:
+    """(modes, fields, shape, base) of a rod's assumed-mode discretisation, checked together."""
     modes = spec.get("modes", 4)
     if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 60:
         raise ctx.error(f"'modes' (assumed modes per field) must be an integer 1..60, got "
@@ -390,13 +398,25 @@ def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
     if base == "free" and shape == "sine":
         raise ctx.error("the sine family vanishes at x = 0, so it cannot describe a free base; "
                         "use shape = \"cosine\" or \"polynomial\"", "shape")
+    return modes, fields, shape, base
+
+
+def _read_rod(ctx: _Ctx, spec: dict, index: int) -> Body:
+    """A ``[[rod]]`` table -> a Body carrying its :class:`Rod` (prescribed rotation about z +
+    modal coordinates ``<name>_u1..`` and, in plane, ``<name>_v1..``)."""
+    name = _read_name(ctx, spec, index, "rod", ROD_KEYS)
+    parent = spec.get("parent", GROUND)
+    if not isinstance(parent, str):
+        raise ctx.error(f"expected the parent rod's name or '{GROUND}'", "parent")
+    vals = _rod_section_values(ctx, spec)
+    modes, fields, shape, base = _rod_discretisation(ctx, spec, parent)
     if "location" in spec and parent != GROUND:
         raise ctx.error("a rod on a rod turns about the parent's tip; 'location' is only for "
                         "a rod on the ground", "location")
     location = ctx.vector(spec.get("location", [0, 0, 0]), "location")
     rotation = spec.get("rotation", {"type": "constant", "value": 0})
     law = ctx.law(rotation, "rotation")
-    if law.kind not in ("constant_rate", "spin_up", "harmonic", "constant"):
+    if law.kind not in POSITION_LAWS:
         raise ctx.error("a rod's rotation needs a position law: constant, harmonic, "
                         "constant_rate or spin_up", "rotation")
     dofs = [Dof(f"{name}_angle", "r", (0, 0, 1), prescribed=law)]

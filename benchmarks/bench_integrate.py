@@ -96,6 +96,7 @@ def laws_table():
     motion, and how it falls with the steps per sample."""
     import kanegen
     import kanegen.inputs as V_inputs
+    import kanegen.integrators as V_integrators
     import kanegen.simulation as V
     from kanegen.models.human import variant_text
     text = variant_text("trunk_chain").replace(
@@ -118,11 +119,11 @@ def laws_table():
     print("| small-motion model with joint laws | steps a sample | time (ms) | C integrator, "
           "nonlinear kernels (ms) | max difference / motion |")
     print("|---|---|---|---|---|")
-    default_substeps = V.EXPONENTIAL_SUBSTEPS
+    default_substeps = V_integrators.EXPONENTIAL_SUBSTEPS
     for sub in (1, 2, 4, 8):
-        V.EXPONENTIAL_SUBSTEPS = sub
+        V_integrators.EXPONENTIAL_SUBSTEPS = sub
         t_small, small = best_of(lambda: V.integrate(m, t, x0, pv, w, linear=True))
-        V.EXPONENTIAL_SUBSTEPS = default_substeps
+        V_integrators.EXPONENTIAL_SUBSTEPS = default_substeps
         print(f"| trunk, cubic lumbar spring + neck friction, {len(t)} samples | {sub} | "
               f"{1e3 * t_small:.1f} | {1e3 * t_full:.1f} | "
               f"{np.max(np.abs(small.q - full.q)) / motion:.1e} |", flush=True)

@@ -6,10 +6,9 @@ model (description, file reader) -> derive (topology, kinematics, Kane's equatio
 -> simulate, linear (M0, C, K) -> analysis (modes, FRF, flexibility, reduction)
 -> measure (measurement files, compare, diagnose); cli on top.
 """
-__version__ = "0.1.0"
-
-from .errors import BuildError, InputError, KanegenError, ModelError  # noqa: E402
+from .errors import BuildError, InputError, KanegenError, ModelError
 from .model import Model, read_model
+from .version import __version__
 
 
 def load(name_or_path, **kwargs):
@@ -22,7 +21,7 @@ def load(name_or_path, **kwargs):
     >>> model.mass_matrix([0.0])          # m l^2 (kg m^2)
     array([[1.]])
     """
-    from .build import load as _load
+    from .runtime import load as _load
     return _load(name_or_path, **kwargs)
 
 

@@ -1,3 +1,4 @@
+"""``python3 -m kanegen``: the command line (:func:`kanegen.cli.main`)."""
 import sys
 
 from .cli import main

@@ -1,4 +1,4 @@
-"""Stage 6: build — compile a generated model folder into an importable extension.
+"""Stage 4: build — compile a generated model folder into an importable extension.
 
 Bundled models in the repo's ``generated/`` are compiled by ``pip install .`` (setup.py) and
 import as ``kanegen.generated.<name>``. A user's own model is generated and compiled on demand
@@ -20,13 +20,12 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
-import warnings
 from pathlib import Path
 
 from filelock import FileLock
 
-from . import __version__
 from .errors import BuildError, ModelError
+from .version import __version__
 
 # No -ffast-math: it changes results (a trap Pinocchio users hit).
 WARNING_ARGS = ["-Wno-unused-variable", "-Wno-unused-function", "-Wno-unused-but-set-variable"]
@@ -178,47 +177,6 @@ def bundled_names() -> list:
     from .codegen.files import installed_generated_dirs
     return sorted(p.name for folder in installed_generated_dirs() for p in folder.iterdir()
                   if p.is_dir() and (p / "__init__.py").is_file())
-
-
-def load(name_or_path, out_dir=None, rebuild=False):
-    """A :class:`~kanegen.runtime.CompiledModel` from a bundled model name, a model file
-    (.toml: generated into ``out_dir`` or the cache, then built) or a generated folder."""
-    from .runtime import CompiledModel
-    target = Path(str(name_or_path))
-    if target.suffix == ".toml" or target.is_file():
-        from .codegen.files import generate
-        from .model.reader import read_model
-        model = read_model(target)
-        # keyed on the model file's hash: two different files naming the same model never
-        # overwrite each other's sources
-        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
-        folder = generate(model, out)
-        return CompiledModel(import_extension(build_folder(folder), model.name))
-    if target.is_dir():
-        return CompiledModel(import_extension(build_folder(target), target.name))
-    name = str(name_or_path)
-    try:
-        mod = importlib.import_module(f"kanegen.generated.{name}")
-    except ImportError:
-        mod = None
-    if mod is not None:
-        folder = Path(mod.__file__).parent
-        from .codegen.files import sources_hash
-        if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(folder):
-            return mod.model
-        # the sources were regenerated after the installed extension was built: never run
-        # the stale build; compile the current sources into the cache instead
-        warnings.warn(f"bundled model '{name}': the generated sources in {folder} changed since "
-                      "its installed extension was built; using a fresh build of the sources "
-                      "(reinstall kanegen to update the installed one)", stacklevel=2)
-        return CompiledModel(import_extension(build_folder(folder), name))
-    # running from a checkout without an installed build: compile the committed sources
-    repo_generated = Path(__file__).resolve().parent.parent / "generated" / name
-    if repo_generated.is_dir():
-        return CompiledModel(import_extension(build_folder(repo_generated), name))
-    from .errors import did_you_mean
-    raise ModelError(f"no bundled model named '{name}'{did_you_mean(name, bundled_names())}; "
-                     f"bundled: {', '.join(bundled_names()) or 'none'} (or give a .toml path)")
 
 
 def python_include() -> str:

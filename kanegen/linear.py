@@ -1,4 +1,4 @@
-"""Stage 8 (first part): the linearised small-oscillation model M0 x'' + C x' + K x = B w(t).
+"""Stage 6 (with simulation): the linearised small-oscillation model M0 x'' + C x' + K x = B w(t).
 
 Produced by :meth:`kanegen.runtime.CompiledModel.linearize` from the same generated kernels as
 the nonlinear equations (exact complex-step derivatives), so both forms come from one

@@ -1,4 +1,4 @@
-"""The runtime: a thin, checked Python face on the compiled kernels.
+"""Stage 5, the runtime: a thin, checked Python face on the compiled kernels.
 
 :class:`CompiledModel` wraps a generated ``_kernels`` extension: names and defaults, the mass
 matrix and forcing (total and by kind), ``rhs`` in ``solve_ivp``'s argument order with its exact
@@ -8,11 +8,15 @@ extension). :func:`kanegen.simulation.simulate` integrates it. Units are SI; ang
 from __future__ import annotations
 
 import contextlib
+import importlib
+import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, did_you_mean
+from .build import build_folder, bundled_names, cache_root, import_extension
+from .errors import InputError, ModelError, did_you_mean
 
 
 class CompiledModel:
@@ -547,3 +551,43 @@ class single_blas_thread(contextlib.ContextDecorator):
             _BLAS["limited"] = False
             self.ctx.__exit__(*exc)
         return False
+
+
+def load(name_or_path, out_dir=None, rebuild=False):
+    """A :class:`CompiledModel` from a bundled model name, a model file (.toml: derived and
+    generated into ``out_dir`` or the cache, then built) or a generated folder: the pipeline
+    from a description to a running model, each stage called in turn."""
+    target = Path(str(name_or_path))
+    if target.suffix == ".toml" or target.is_file():
+        from .codegen import generate
+        from .model import read_model
+        model = read_model(target)
+        # keyed on the model file's hash: two different files naming the same model never
+        # overwrite each other's sources
+        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
+        folder = generate(model, out)
+        return CompiledModel(import_extension(build_folder(folder), model.name))
+    if target.is_dir():
+        return CompiledModel(import_extension(build_folder(target), target.name))
+    name = str(name_or_path)
+    try:
+        mod = importlib.import_module(f"kanegen.generated.{name}")
+    except ImportError:
+        mod = None
+    if mod is not None:
+        folder = Path(mod.__file__).parent
+        from .codegen import sources_hash
+        if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(folder):
+            return mod.model
+        # the sources were regenerated after the installed extension was built: never run
+        # the stale build; compile the current sources into the cache instead
+        warnings.warn(f"bundled model '{name}': the generated sources in {folder} changed since "
+                      "its installed extension was built; using a fresh build of the sources "
+                      "(reinstall kanegen to update the installed one)", stacklevel=2)
+        return CompiledModel(import_extension(build_folder(folder), name))
+    # running from a checkout without an installed build: compile the committed sources
+    repo_generated = Path(__file__).resolve().parent.parent / "generated" / name
+    if repo_generated.is_dir():
+        return CompiledModel(import_extension(build_folder(repo_generated), name))
+    raise ModelError(f"no bundled model named '{name}'{did_you_mean(name, bundled_names())}; "
+                     f"bundled: {', '.join(bundled_names()) or 'none'} (or give a .toml path)")

@@ -116,8 +116,8 @@ def test_installed_bundled_extensions_match_their_sources(name):
 
 def test_stale_bundled_extension_is_never_used(monkeypatch):
     """Sources regenerated after the install: load() builds the current sources instead."""
-    import kanegen.codegen.files
-    monkeypatch.setattr(kanegen.codegen.files, "sources_hash", lambda folder: "regenerated")
+    import kanegen.codegen
+    monkeypatch.setattr(kanegen.codegen, "sources_hash", lambda folder: "regenerated")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = kanegen.load("pendulum")

@@ -131,7 +131,8 @@ def test_small_motion_model_keeps_its_joint_laws(build_model):
     # and the laws matter here: the plain linearisation (laws dropped) is far off
     import dataclasses
 
-    from kanegen.simulation import exact_linear_response, linear_workspace
+    from kanegen.integrators import exact_linear_response
+    from kanegen.simulation import linear_workspace
     plain = dataclasses.replace(linear_workspace(m, pv), law=None, exponentials={})
     dropped = exact_linear_response(m, t, x0, plain, w.on_grid(m, t)[0])[:, :m.n]
     assert np.max(np.abs(dropped - full.q)) > 20 * np.max(np.abs(small.q - full.q))

@@ -1,4 +1,4 @@
-"""Stage 6, analysis of a compiled model: modes, frequency responses and their input/output
+"""Stage 7, analysis of a compiled model: modes, frequency responses and their input/output
 ports, dynamic flexibility, model reduction, ISO 2631 weighting, model updating, and the
 verification ladder (``kanegen check``). Frequencies in Hz unless a name says rad/s.
 """

@@ -239,7 +239,7 @@ def cmd_diagnose(args):
         out = out_folder(args.out, None) or Path.cwd() / (
             f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
         written = apply_candidate(d, out, overwrite=args.force)
-        from ..build import load
+        from ..runtime import load
         load(written)   # regenerate and rebuild it through the ordinary path
         if args.report:
             from ..measure.diagnose import write_report

@@ -8,10 +8,10 @@ from string import Template
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .. import __version__
 from ..derive.kane import KaneEquations
 from ..model.description import ModelDescription
 from ..model.expressions import c_comment, safe_file_label
+from ..version import __version__
 
 
 def template_dir() -> Path:

@@ -7,10 +7,10 @@ from string import Template
 
 import sympy as sp
 
-from .. import __version__
 from ..derive.kane import FORCE_KINDS, KaneEquations
 from ..derive.kinematics import coordinate_symbols
 from ..model.expressions import docstring_text, safe_file_label
+from ..version import __version__
 from .printer import (
     KanegenCPrinter,
     cse_block,

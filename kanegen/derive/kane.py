@@ -1,4 +1,4 @@
-"""Stage 4: Kane's equations of motion, in tree form.
+"""Stage 2 (derive): Kane's equations of motion, in tree form.
 
 With generalized speeds u = dq/dt, Kane's equations read ``F_r + F_r* = 0`` for every free
 coordinate r, i.e. ``M(q) du/dt = F(q, u, t)`` with

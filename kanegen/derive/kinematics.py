@@ -1,4 +1,4 @@
-"""Stage 3: kinematics — joint-local quantities derived with ``sympy.physics.mechanics``.
+"""Stage 2 (derive): kinematics — joint-local quantities derived with ``sympy.physics.mechanics``.
 
 This module is the one adapter between kanegen and SymPy's mechanics API. For each joint it
 builds the chain of primitive motions with ``ReferenceFrame.orient_axis`` and

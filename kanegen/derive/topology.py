@@ -1,4 +1,4 @@
-"""Stage 2: topology — the tree as integer arrays.
+"""Stage 2 (derive): topology — the tree as integer arrays.
 
 Bodies are numbered 1..N in an order where a parent precedes its children (0 is the ground),
 as in Huston's finite-segment papers. ``lower_body[k]`` is the seeds' L1(k) (the adjacent lower

@@ -1,4 +1,4 @@
-"""Stage 7, the model against measurements: measurement files (:mod:`~kanegen.measure.files`),
+"""Stage 8, the model against measurements: measurement files (:mod:`~kanegen.measure.files`),
 the model's channels on a record (:mod:`~kanegen.measure.channels`), where the model fails
 (:mod:`~kanegen.measure.compare`), and which effect it lacks (:mod:`kanegen.measure.diagnose`).
 """

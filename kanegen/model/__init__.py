@@ -18,6 +18,7 @@ from .description import (  # noqa: F401
     LAW_KINDS,
     LAW_RANGES,
     MAX_TABLE_SAMPLES,
+    POSITION_LAWS,
     ROD_FIELDS,
     ROD_SHAPES,
     Body,
@@ -35,7 +36,6 @@ from .description import (  # noqa: F401
 from .reader import (  # noqa: F401
     BODY_KEYS,
     DOF_KEYS,
-    ROD_KEYS,
     TOP_KEYS,
     model_from_dict,
     read_model,
@@ -51,5 +51,8 @@ from .schema import (  # noqa: F401
     unit,
 )
 from .writer import (  # noqa: F401
+    ARRAY_TABLES,
+    SECTION_TABLES,
     to_toml,
+    toml_value,
 )

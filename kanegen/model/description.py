@@ -41,6 +41,8 @@ LAW_KINDS = {
     "spin_up": {"rate": None, "duration": None, "initial": 0},
 }
 
+# the laws a prescribed coordinate (or a rod's rotation) may follow: positions, not forces
+POSITION_LAWS = ("constant_rate", "spin_up", "harmonic", "constant")
 
 _POSITIVE = (lambda v: v > 0, "> 0")
 _NONNEGATIVE = (lambda v: v >= 0, ">= 0")

@@ -1,0 +1,114 @@
+"""Writing what a diagnosis found into model files: a model dictionary with effects added and
+values set (:func:`with_effects`), written and checked (:func:`write_model`), the best candidate
+applied (:func:`apply_candidate`) and ``kanegen add-effect`` (:func:`add_effect_to_file`).
+Never overwrites the user's model file."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+from ...build import load
+from ...errors import InputError, did_you_mean
+from ...model.reader import read_model
+from ...model.writer import to_toml
+from .candidates import CANDIDATES, PER_DOF, add_effect, read_model_data
+from .report import Diagnosis
+
+
+def with_effects(data: dict, effects, values=None, coordinates=None) -> tuple:
+    """A model dictionary with ``effects`` added and parameter ``values`` set; returns
+    (data, names of the new parameters). ``coordinates``: effect -> coordinates it is limited
+    to (per-coordinate effects; default all). Friction and cubic springs added to a
+    small-motion model (no large_motion) keep it one: it is simulated with its joint laws in
+    full, as diagnose simulated it."""
+    data = copy.deepcopy(data)
+    new = []
+    for eff in effects:
+        data, added = add_effect(data, eff, coordinates=(coordinates or {}).get(eff))
+        new += list(added)
+    params = data.setdefault("parameters", {})
+    for k, v in (values or {}).items():
+        if k not in params:
+            known = list(new) + [n for n in params if n not in new]
+            raise InputError(f"--param {k}: not a parameter of the model with "
+                             f"{'+'.join(effects)}{did_you_mean(k, known)}; new parameters: "
+                             f"{', '.join(new) or 'none'}")
+        entry = params[k]
+        if isinstance(entry, dict):
+            entry["value"] = float(v)
+        else:
+            params[k] = float(v)
+    return data, new
+
+
+def write_model(data: dict, out_path, header="", overwrite=False, protect=()) -> Path:
+    """Write a model dictionary as a new TOML file and check it reads back as a valid model.
+    Refuses to overwrite an existing file (and always the files in ``protect``, the user's
+    own model, unless ``overwrite``)."""
+    out_path = Path(out_path)
+    for pth in protect:
+        if out_path.resolve() == Path(pth).resolve() and not overwrite:
+            raise InputError(f"{out_path}: refusing to overwrite the model file itself "
+                             "(choose another output, or pass --force)")
+    if out_path.exists() and not overwrite:
+        raise InputError(f"{out_path} exists; choose another name (-o/--out) or pass --force")
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    text = "".join(f"# {line}\n" for line in header.splitlines()) + to_toml(data)
+    tmp = out_path.with_name(out_path.name + ".tmp")
+    tmp.write_text(text)
+    try:
+        read_model(tmp)   # it must be a valid model
+    except Exception:
+        tmp.unlink()
+        raise
+    tmp.replace(out_path)
+    return out_path
+
+
+def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) -> Path:
+    """Write a new model file with candidate ``index`` (default: the best) added and its fitted
+    values (and the refitted uncertain parameters) as defaults. Never overwrites a file unless
+    ``overwrite``; the user's model file is only read."""
+    if not diagnosis.candidates:
+        raise InputError("no candidate to apply (" + ("the model is adequate: nothing was "
+                                                      "fitted" if diagnosis.adequate else
+                                                      "the model already has every candidate "
+                                                      "effect") + ")")
+    cand = diagnosis.candidates[index]
+    effects = cand.effect.split("+")
+    # a per-coordinate effect goes where it was fitted (screened to its telling coordinates)
+    where = {e: [n[len(PER_DOF[e]):] for n in cand.parameters if n.startswith(PER_DOF[e])]
+             for e in effects if e in PER_DOF}
+    data, _ = with_effects(diagnosis.model_data, effects, {**cand.refitted, **cand.parameters},
+                           coordinates=where)
+    header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
+              f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
+    return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])
+
+
+def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrite=False,
+                       build=True):
+    """``kanegen add-effect``: a new model file with ``effects`` (names, or one 'a+b') added and
+    parameter ``values`` set; built through the ordinary path when ``build``. Returns
+    (path, new parameter names, compiled model or None)."""
+    model_file = Path(model_file)
+    desc = read_model(model_file)
+    if isinstance(effects, str):
+        effects = effects.split("+")
+    for e in effects:
+        if e not in CANDIDATES:
+            raise InputError(f"unknown effect '{e}'{did_you_mean(e, CANDIDATES)}; effects: "
+                             f"{', '.join(CANDIDATES)}")
+        if e in desc.effects:
+            raise InputError(f"{model_file}: the model already has '{e}' (effects = "
+                             f"{list(desc.effects)})")
+    original = read_model_data(model_file)
+    data, new = with_effects(original, effects, values)
+    # by default beside the user (the current folder), never into the installed package
+    out = Path(out_path) if out_path else Path.cwd() / f"{model_file.stem}_{'_'.join(effects)}.toml"
+    header = f"{model_file.name} + {'+'.join(effects)} (kanegen add-effect)"
+    write_model(data, out, header, overwrite, protect=[model_file])
+    model = None
+    if build:
+        model = load(out)
+    return out, new, model

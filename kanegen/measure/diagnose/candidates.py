@@ -1,0 +1,271 @@
+"""The candidate effects: their catalogue, adding one to a model dictionary, which apply to a
+model, and the builds of the superset model (one per combination of compile-time effects)."""
+from __future__ import annotations
+
+import copy
+import hashlib
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...build import load
+from ...errors import InputError, ModelError, did_you_mean
+from ...model.description import EFFECTS, default_effects
+from ...model.reader import model_from_dict
+from ...model.writer import to_toml
+
+PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
+COMPILED = ("centrifugal", "coriolis")          # one build per combination
+# no linear part: invisible in a transfer function
+NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")
+CANDIDATES = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
+PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_"}
+
+
+@dataclass
+class Candidate:
+    """One fitted candidate (an effect, or a pair 'a+b'): its mean NRMSE ``error``, the
+    ``improvement`` factor over the baseline, its fitted ``parameters`` (SI units)."""
+    effect: str
+    error: float
+    improvement: float
+    parameters: dict
+    evidence: str
+    per_channel: dict = field(default_factory=dict)
+    refitted: dict = field(default_factory=dict)   # uncertain parameters refitted with it
+    shift: float = 0.0          # largest relative change of an uncertain parameter it needed
+    negligible: bool = False    # its own fitted parameters are ~0: it explains nothing itself
+    x0: object = field(default=None, repr=False)             # fitted initial state
+    model: dict = field(default_factory=dict, repr=False)   # channel -> fitted model samples
+
+    def to_dict(self):
+        return {"effect": self.effect, "error": self.error, "improvement": self.improvement,
+                "parameters": self.parameters, "evidence": self.evidence,
+                "per_channel": self.per_channel, "refitted": self.refitted,
+                "refit_shift": self.shift}
+
+
+# ----------------------------------------------------------------------------------------
+# model dictionaries and their transformations
+# ----------------------------------------------------------------------------------------
+def read_model_data(path) -> dict:
+    """A model file as its TOML dictionary (errors name the file)."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror}", str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"not valid TOML: {exc}", str(path)) from None
+
+
+def free_coordinates(data: dict) -> list:
+    """(body index, coordinate name) of every free coordinate of a ``[[body]]`` table, as the
+    model file names them (coordinates of other tables, e.g. rods, get no per-DOF candidate)."""
+    desc = model_from_dict(copy.deepcopy(data))
+    names = [bd.get("name") for bd in data.get("body", [])]
+    out = []
+    for b in desc.bodies:
+        if b.name not in names:
+            continue
+        idx = names.index(b.name)
+        out += [(idx, d.name) for d in b.dofs if d.prescribed is None]
+    return out
+
+
+def has_prescribed_rotation(data: dict) -> bool:
+    """Whether a model (dictionary) has a prescribed rotation: a moving frame for centrifugal
+    and Coriolis terms."""
+    desc = model_from_dict(copy.deepcopy(data))
+    return any(d.prescribed is not None and d.kind == "r" for b in desc.bodies for d in b.dofs)
+
+
+def _gravity_given(data: dict) -> bool:
+    return any(str(g).strip() not in ("0", "0.0", "-0.0") for g in data.get("gravity", [0, 0, 0]))
+
+
+def _add_gravity(data: dict) -> dict:
+    """``g_fit`` (m/s^2, along -z) or, when the file gives a gravity vector, ``g_scale`` (1)."""
+    params = data["parameters"]
+    if "g_fit" in params or "g_scale" in params:
+        return {}
+    if _gravity_given(data):
+        params["g_scale"] = {"value": 0.0, "unit": "1"}
+        data["gravity"] = [f"({g})*g_scale" for g in data["gravity"]]
+        return {"g_scale": 0.0}
+    params["g_fit"] = {"value": 0.0, "unit": "m/s^2"}
+    data["gravity"] = [0, 0, "-g_fit"]
+    return {"g_fit": 0.0}
+
+
+def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> dict:
+    """One new parameter at zero per free coordinate (or those in ``coordinates``)."""
+    key, prefix, unit = {"viscous_damping": ("damping", "c_", "damper"),
+                         "coulomb_friction": ("friction", "Fc_", "Coulomb level"),
+                         "cubic_stiffness": ("cubic_stiffness", "k3_", "cubic spring")}[effect]
+    params = data["parameters"]
+    free = free_coordinates(data)
+    if coordinates is not None:
+        names = [c for _, c in free]
+        for c in coordinates:
+            if c not in names:
+                raise InputError(f"'{c}' is not a free coordinate of the model"
+                                 f"{did_you_mean(c, names)}")
+        free = [(bi, c) for bi, c in free if c in coordinates]
+    new = {}
+    for bi, coord in free:
+        body = data["body"][bi]
+        dofs = body.setdefault("dof", {})
+        entry = dofs.setdefault(coord, {})
+        name = f"{prefix}{coord}"
+        if name in params:
+            continue
+        old = entry.get(key)
+        entry[key] = name if old in (None, 0, 0.0) else f"({old}) + {name}"
+        if effect == "coulomb_friction":
+            entry.setdefault("friction_velocity", friction_velocity)
+        params[name] = {"value": 0.0, "unit": unit}
+        new[name] = 0.0
+    return new
+
+
+def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None) -> tuple:
+    """A copy of a model dictionary with ``effect`` added; returns (data, {new param: start}).
+
+    Parametric effects get one new parameter per free coordinate (or ``g_fit`` / ``g_scale``)
+    at zero, so the result equals the original until they are fitted; ``coordinates`` limits
+    a per-coordinate effect to those coordinates. ``friction_velocity`` (m/s or rad/s): the
+    smoothing speed of an added Coulomb friction."""
+    if effect not in CANDIDATES:
+        raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
+                         f"candidates: {', '.join(CANDIDATES)}")
+    data = copy.deepcopy(data)
+    effects = list(data["effects"] if data.get("effects") is not None else
+                   default_effects(model_from_dict(copy.deepcopy(data))))
+    if effect not in effects:
+        effects.append(effect)
+    data["effects"] = [e for e in EFFECTS if e in effects]   # canonical order: stable builds
+    data.setdefault("parameters", {})
+    if effect in COMPILED:
+        if not has_prescribed_rotation(data):
+            raise InputError(f"effect '{effect}' needs a prescribed rotation (a DOF with "
+                             "'prescribed = {{ type = \"constant_rate\", ... }}'); the model "
+                             "has none")
+        return data, {}
+    if effect == "gravity":
+        return data, _add_gravity(data)
+    if effect == "large_motion":
+        return data, {}
+    return data, _add_per_dof(data, effect, friction_velocity, coordinates)
+
+
+def parameter_bounds(name):
+    """Bounds of a candidate parameter: a cubic spring (k3_) takes any sign, the others >= 0."""
+    return (-np.inf, np.inf) if name.startswith("k3_") else (0.0, np.inf)
+
+
+# ----------------------------------------------------------------------------------------
+# which candidates a diagnosis tries, and the one model that holds them all
+# ----------------------------------------------------------------------------------------
+def check_candidate_names(names):
+    """Refuse a requested candidate effect that is not in CANDIDATES."""
+    for c in names or []:
+        if c not in CANDIDATES:
+            raise InputError(f"unknown candidate effect '{c}'{did_you_mean(c, CANDIDATES)}; "
+                             f"candidates: {', '.join(CANDIDATES)}")
+
+
+def applicable_candidates(requested, original: dict, has, notes: list) -> list:
+    """The candidates to try: those ``requested`` (default every one in CANDIDATES) that the
+    model (dictionary ``original``, effects ``has``) lacks and that apply to it; a requested
+    one that does not apply gets a sentence in ``notes``."""
+    rotating = has_prescribed_rotation(original)
+    cands = []
+    for c in (requested or CANDIDATES):
+        if c in has:
+            continue
+        if c == "gravity" and "g_fit" in original.get("parameters", {}):
+            continue
+        if c in COMPILED and not rotating:
+            if requested:
+                notes.append(f"{c}: not applicable (the model has no prescribed rotation)")
+            continue
+        if c in PER_DOF and not free_coordinates(original):
+            continue
+        cands.append(c)
+    return cands
+
+
+def superset_model(original: dict, has, cands) -> tuple:
+    """One model dictionary with every parametric candidate of ``cands`` added at zero (where
+    it equals the original); returns (dictionary, effect -> {new parameter: 0})."""
+    superset, new_params = copy.deepcopy(original), {}
+    superset["effects"] = [e for e in EFFECTS if e in has]
+    for eff in cands:
+        if eff in PARAMETRIC:
+            superset, added = add_effect(superset, eff)
+            new_params[eff] = added
+    return superset, new_params
+
+
+class Variants:
+    """The superset model and its builds with the compile-time effects (centrifugal, coriolis)
+    switched on: one model file and one compilation each. Builds run in the background, two
+    at a time (each compilation is a subprocess), while the fits that need no rotation
+    variant go on; :meth:`get` waits for the one it needs."""
+
+    def __init__(self, superset: dict, folder: Path, name: str):
+        self.superset, self.folder, self.name = superset, Path(folder), name
+        self.futures, self.build_seconds = {}, 0.0   # seconds spent waiting for builds
+        self.pool = None
+
+    def text(self, extra):
+        """(model name, TOML text) of the superset with the compile-time effects ``extra``."""
+        data = copy.deepcopy(self.superset)
+        effects = set(data["effects"]) | set(extra)
+        data["effects"] = [e for e in EFFECTS if e in effects]
+        # named after its compile-time effects, so the same model reached from two files
+        # (one hiding centrifugal, one hiding both) is one build
+        data["name"] = self.name + "".join(f"_{e[:4]}" for e in COMPILED if e in effects)
+        return data["name"], to_toml(data)
+
+    def _build(self, path):
+        t0 = time.perf_counter()
+        model = load(path)
+        return model, time.perf_counter() - t0
+
+    def prepare(self, keys):
+        """Start building the variants not yet started (in the order given)."""
+        for key in keys:
+            key = frozenset(key)
+            if key in self.futures:
+                continue
+            name, text = self.text(key)
+            sub = self.folder / hashlib.sha256(text.encode()).hexdigest()[:16]
+            sub.mkdir(parents=True, exist_ok=True)
+            path = sub / f"{name}.toml"
+            if not path.is_file() or path.read_text() != text:
+                path.write_text(text)
+            if self.pool is None:
+                self.pool = ThreadPoolExecutor(max_workers=2)
+            self.futures[key] = self.pool.submit(self._build, path)
+
+    def get(self, extra=()):
+        """The compiled variant with the compile-time effects ``extra`` (waits for its build)."""
+        key = frozenset(extra)
+        self.prepare([key])
+        fut = self.futures[key]
+        t0 = time.perf_counter()
+        model, _ = fut.result()
+        self.build_seconds += time.perf_counter() - t0   # time spent waiting for builds
+        return model
+
+    def close(self):
+        """Cancel builds not started; one still compiling finishes into the cache (at
+        interpreter exit Python waits for it)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)

@@ -1,0 +1,311 @@
+"""Least-squares fits of candidate parameters to a measurement: one fitter (a scan for the start,
+then trust-region least squares) over a residual that is either the time-domain one (the
+simulated channels against the samples, with the measured coordinates' initial state fitted
+too) or the frequency-domain one (the model's transfer functions against the measured ones)."""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ...errors import InputError
+from ..channels import (
+    channels_from,
+    measured_inputs,
+    model_frfs,
+    simulate_channels,
+    stacked_residuals,
+)
+from .candidates import parameter_bounds
+
+FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
+
+
+def threaded_jacobian(fun, diff_step, lo, hi, pool):
+    """A forward-difference Jacobian of ``fun`` for scipy's least_squares, its columns
+    evaluated two at a time: the simulations run in C with the GIL released, so the two
+    cores work at once. Steps as least_squares' own 2-point scheme (relative, reversed at an
+    upper bound); f(x) is reused from the call least_squares made just before."""
+    last = {}
+
+    def f(z):
+        r = fun(z)
+        last["z"], last["r"] = z.copy(), r
+        return r
+
+    def jac(z):
+        r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else fun(z)
+        h = diff_step * np.where(z >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(z))
+        h = np.where(z + h > hi, -np.abs(h), h)
+
+        def column(j):
+            zj = z.copy()
+            zj[j] += h[j]
+            return (fun(zj) - r0) / h[j]
+        return np.column_stack(list(pool.map(column, range(len(z)))))
+    return f, jac
+
+
+def mean_error(r, data):
+    """Mean over channels of the NRMSE, from a stacked residual (time: one block a channel;
+    frequency: real then imaginary block a channel)."""
+    n = len(next(iter(data.channels.values())))
+    parts = r.reshape(len(data.channels), -1)
+    return float(np.mean(np.sqrt(np.sum(parts ** 2, axis=1) / n)))
+
+
+class TimeResidual:
+    """Time-domain data: the simulated channels minus the measured ones (each scaled by the
+    data's rms), from an initial state whose measured coordinates are fitted as well; the
+    Jacobian of a fit by forward differences of simulations, two at a time."""
+    staged = True    # new parameters first, then together with the uncertain ones
+    threaded = True
+    # relative finite-difference step of the (O(1)-scaled) fit variables: large enough that
+    # integration error does not swamp the difference (a measured input, interpolated
+    # linearly, kinks at every sample: with 1e-5 a cubic-spring fit stalled at 13x the noise)
+    diff_step = 1e-3
+
+    def __init__(self, data):
+        self.data = data
+        self.n_res = sum(len(v) for v in data.channels.values())
+        self.inputs = measured_inputs(data)
+        self.x_start = None      # initial state refined on the baseline
+        self.x_data = None       # initial state from the data alone: what the scans start from
+        self.motion = None       # the baseline's coordinates (samples x n)
+        self.simulations = 0
+
+    def indices(self, model):
+        """State indices of the measured coordinates and of their rates."""
+        measured = [model.coordinates.index(c) for c in self.data.channels
+                    if c in model.coordinates]
+        return measured + [model.n + i for i in measured]
+
+    def residual(self, model, params, linear, x0=None):
+        """(stacked residual, channel samples) from x0 (default: the refined start)."""
+        pv = model.param_vector(params)
+        x = self.x_start if x0 is None else x0
+        if len(self.indices(model)) < model.n * 2:   # unmeasured coordinates start at rest
+            eq = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
+            idx = self.indices(model)
+            eq[idx] = x[idx]
+            x = eq
+        self.simulations += 1   # (not a trial whose equilibrium failed)
+        sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x)
+        return stacked_residuals(sim, self.data), sim
+
+    def start(self, model, params, linear):
+        """The initial state from the data alone (a local quadratic through the first samples,
+        model-independent: what the scans start from) and refined on the baseline
+        (Gauss-Newton on the whole record, which a wrong model biases)."""
+        _, res = simulate_channels(model, self.data, params, linear, fit_initial=False)
+        self.x_data = np.concatenate([res.q[0], res.u[0]])
+        sim, res = simulate_channels(model, self.data, params, linear, fit_initial=True)
+        self.x_start = np.concatenate([res.q[0], res.u[0]])
+        self.motion = res.q
+        return sim
+
+    def scan_points(self, fresh):
+        """A parameter that shifts a frequency (cubic spring, gravity) has narrow basins:
+        17 points over four decades; a damper or friction level only changes the decay, whose
+        error is smooth in it: 9 points."""
+        return 17 if any(n.startswith(("k3_", "g_")) for n in fresh) else 9
+
+    def initial_state(self, model, params, linear, sq):
+        """The initial state, refined again at ``params`` (the scan's start): the baseline's (a
+        wrong model's) estimate can leave the least squares in a worse local minimum. The best
+        (by ``sq``) of the baseline's, the data's and the refined one."""
+        tries = [self.x_start, self.x_data]
+        try:
+            with np.errstate(all="ignore"):
+                _, res0 = simulate_channels(model, self.data, params, linear, fit_initial=True)
+            tries.append(np.concatenate([res0.q[0], res0.u[0]]))
+        except FAILURES:
+            pass
+        return min(tries, key=lambda x: sq(model, params, linear, x)).copy()
+
+    def state_scales(self, model, idx):
+        """Initial-state steps in units of the measured signal (positions) and of its rate: a
+        scale from the start value itself made the finite-difference step of a rate that
+        starts near zero fall below the integrator's tolerance (a useless Jacobian column)."""
+        data = self.data
+        dt = float(data.x[1] - data.x[0])
+        scale = []
+        for i in idx:
+            sig = np.real(data.channels[model.coordinates[i % model.n]])
+            scale.append(max(np.std(sig) if i < model.n else np.std(np.gradient(sig, dt)),
+                             1e-9))
+        return np.array(scale)
+
+
+class FrequencyResidual:
+    """Frequency-domain data: the model's transfer functions (from its linearisation about
+    the equilibrium) minus the measured ones, real and imaginary parts, each channel scaled by
+    its rms magnitude. There is no initial state to fit; the Jacobian is scipy's own."""
+    staged = False
+    threaded = False
+    diff_step = 1e-6
+
+    def __init__(self, data):
+        self.data = data
+        self.n_res = 2 * sum(len(v) for v in data.channels.values())
+        self.x_start = self.x_data = self.motion = None
+        self.simulations = 0
+
+    def residual(self, model, params, linear=True, x0=None):
+        """(stacked residual, channel transfer functions); ``linear`` and ``x0`` unused."""
+        self.simulations += 1
+        sim = model_frfs(model, self.data, params)
+        parts = []
+        for name, d in self.data.channels.items():
+            sc = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0
+            r = (sim[name] - d) / sc
+            parts += [r.real, r.imag]
+        return np.concatenate(parts), sim
+
+    def start(self, model, params, linear):
+        return None
+
+    def scan_points(self, fresh):
+        return 17   # a resonance-shifting parameter has narrow basins
+
+    def initial_state(self, model, params, linear, sq):
+        return None
+
+    def indices(self, model):
+        return []
+
+    def state_scales(self, model, idx):
+        return np.array([])
+
+
+class Fitter:
+    """Least-squares fits of parameters (and, for time-domain data, the measured coordinates'
+    initial state) to a measurement."""
+
+    def __init__(self, data, max_nfev):
+        self.data, self.max_nfev = data, max_nfev
+        self.kind = FrequencyResidual(data) if data.kind == "frequency" else TimeResidual(data)
+        self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
+
+    @property
+    def simulations(self):
+        """How many simulations (or transfer-function evaluations) the fits ran."""
+        return self.kind.simulations
+
+    @property
+    def x_start(self):
+        """The initial state refined on the baseline (None for frequency data)."""
+        return self.kind.x_start
+
+    @property
+    def motion(self):
+        """The baseline's coordinates, samples x n (None for frequency data)."""
+        return self.kind.motion
+
+    def start(self, model, params, linear):
+        """Initial states from the data and the baseline (time-domain data)."""
+        return self.kind.start(model, params, linear)
+
+    def residual(self, model, params, linear, x0=None):
+        """(stacked residual, channel samples) of the model at ``params`` from ``x0``."""
+        return self.kind.residual(model, params, linear, x0)
+
+    def close(self):
+        self.pool.shutdown(wait=False)
+
+    def sq(self, model, params, linear, x0=None):
+        """The sum of squares of the residual; inf for an unstable trial (e.g. a negative cubic
+        spring)."""
+        with np.errstate(all="ignore"):
+            try:
+                r = self.residual(model, params, linear, x0)[0]
+            except FAILURES:
+                return np.inf
+        e = float(np.sum(r ** 2))
+        return e if np.isfinite(e) else np.inf
+
+    def scan(self, model, fresh, fixed, linear, scales):
+        """The error is far from convex in a parameter that shifts a frequency: the best point
+        of a log-spaced scan of the new parameters ``fresh`` (all together, in units of their
+        probe scales; both signs for a cubic spring). Returns (start, whether they change the
+        residual at all)."""
+        x_scan = self.kind.x_data
+        best_p, best_e = fixed, self.sq(model, fixed, linear, x_scan)
+        e_start, changed = best_e, False
+        signs = (1.0, -1.0) if any(n.startswith("k3_") for n in fresh) else (1.0,)
+        for sign in signs:
+            for mult in np.logspace(-3, 1, self.kind.scan_points(fresh)):
+                trial = dict(fixed)
+                for n in fresh:
+                    trial[n] = sign * mult * scales[n]
+                e = self.sq(model, trial, linear, x_scan)
+                changed |= bool(abs(e - e_start) > 1e-9 * e_start)
+                if e < best_e:
+                    best_p, best_e = trial, e
+        return best_p, changed
+
+    def least_squares(self, fun, z0, lo, hi):
+        """scipy's trust-region least squares from ``z0`` within (lo, hi)."""
+        from scipy.optimize import least_squares
+        if self.kind.threaded:
+            f, j = threaded_jacobian(fun, self.kind.diff_step, lo, hi, self.pool)
+            return least_squares(f, z0, jac=j, bounds=(lo, hi), max_nfev=self.max_nfev,
+                                 method="trf", x_scale=1.0).x
+        return least_squares(fun, z0, bounds=(lo, hi), method="trf",
+                             diff_step=self.kind.diff_step, max_nfev=self.max_nfev).x
+
+    def run(self, model, names, fixed, linear, logs, scales):
+        """Fit ``names`` (log scale for the uncertain parameters in ``logs``, the others in
+        units of their probe scale ``scales``) and the measured initial state; returns (params,
+        residual, channel samples, x0)."""
+        fixed = dict(fixed)
+        fresh = [n for n in names if n not in logs]
+        if fresh:
+            fixed, changed = self.scan(model, fresh, fixed, linear, scales)
+            if not changed:   # the new parameters do not touch the measured channels
+                names = [n for n in names if n in logs]
+                fresh = []
+        x_start = self.kind.initial_state(model, fixed, linear, self.sq)
+        idx = self.kind.indices(model)
+        ic_scale = self.kind.state_scales(model, idx)
+        n_p = len(names)
+
+        def unpack(z):
+            p = dict(fixed)
+            for n, v in zip(names, z, strict=False):
+                p[n] = float(np.exp(min(v, 700.0))) if n in logs else float(v) * scales[n]
+            if x_start is None:
+                return p, None
+            x0 = x_start.copy()
+            x0[idx] = x_start[idx] + z[n_p:] * ic_scale
+            return p, x0
+
+        def res(z):
+            p, x0 = unpack(z)
+            with np.errstate(all="ignore"):
+                try:
+                    r = self.residual(model, p, linear, x0)[0]
+                except FAILURES:
+                    r = np.full(self.kind.n_res, 1e3)
+            return np.where(np.isfinite(r), r, 1e3)
+        z0 = np.array([np.log(fixed[n]) if n in logs else fixed[n] / scales[n] for n in names] +
+                      [0.0] * len(idx))
+        lo = np.array([-np.inf if n in logs else parameter_bounds(n)[0] for n in names] +
+                      [-np.inf] * len(idx))
+        hi = np.array([np.inf if n in logs else parameter_bounds(n)[1] for n in names] +
+                      [np.inf] * len(idx))
+        z0 = np.clip(z0, lo, hi)
+        if self.kind.staged and fresh and len(fresh) < len(names):
+            # stage 1: the new parameters (and the initial state) alone, so an uncertain
+            # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
+            sel = [names.index(n) for n in fresh] + list(range(n_p, len(z0)))
+
+            def res1(zs):
+                z = z0.copy()
+                z[sel] = zs
+                return res(z)
+            z0[sel] = self.least_squares(res1, z0[sel], lo[sel], hi[sel])
+        z = self.least_squares(res, z0, lo, hi) if len(z0) else z0
+        p, x0 = unpack(z)
+        r, sim = self.residual(model, p, linear, x0)
+        return p, r, sim, x0

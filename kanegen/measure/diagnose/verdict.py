@@ -1,0 +1,113 @@
+"""Judging the fits: the ranking of candidates (parsimony first), fitted parameters that count
+as zero, when and which pairs to try, and the verdict sentence. Errors are mean NRMSEs
+(dimensionless); ``floor`` is the error the noise allows."""
+from __future__ import annotations
+
+import itertools
+
+from .candidates import PER_DOF
+
+REFIT_SHIFT = 0.01
+NEGLIGIBLE = 2e-3     # a fitted parameter below this fraction of its probe scale counts as zero
+
+
+def relative_shift(p, base_p, uncertain):
+    """The largest relative change of an uncertain parameter from the model's own value."""
+    return max([abs(p[k] / base_p[k] - 1) for k in uncertain if base_p[k]] or [0.0])
+
+
+def is_negligible(effects, params, active, scales):
+    """Whether a parametric effect of ``effects`` was fitted to ~0 (all its parameters in
+    ``active`` below NEGLIGIBLE of their probe scale): it explains nothing itself (what it
+    gains comes from the refit)."""
+    return any(active.get(e) and all(abs(params[n]) < NEGLIGIBLE * scales[n]
+                                     for n in active[e])
+               for e in effects)
+
+
+def drop_negligible(cand, effect, scales):
+    """A per-coordinate effect's parameters fitted to ~0 (below NEGLIGIBLE of their probe
+    scale) explain nothing: they leave the candidate (its largest one always stays), so the
+    reported and applied effect sits only where it acts."""
+    own = [n for n in cand.parameters if n.startswith(PER_DOF[effect])]
+    if len(own) < 2:
+        return
+    big = max(own, key=lambda n: abs(cand.parameters[n]) / scales[n])
+    for n in own:
+        if n != big and abs(cand.parameters[n]) < NEGLIGIBLE * scales[n]:
+            del cand.parameters[n]
+
+
+def rank_key(c, floor):
+    """Sort key: candidates at the noise level first, among them those that keep the model's
+    own parameter values, then those with fewer fitted parameters of their own (a pendulum's
+    large motion needs none; a softening cubic spring, its leading term, needs one), then by
+    error."""
+    within = c.error <= floor
+    return (not within, within and c.shift > REFIT_SHIFT, c.negligible,
+            len(c.parameters) if within else 0, c.error)
+
+
+def needs_pairs(results, refit, floor):
+    """Whether to try pairs: the best single (``results`` ranked) does not reach the noise
+    level, or reaches it only by moving an uncertain parameter while a refit alone does not."""
+    best = results[0] if results else None
+    refit_closes = bool(refit) and refit["error"] <= floor
+    return bool(best) and len(results) >= 2 and (best.error > floor or (
+        best.shift > REFIT_SHIFT and not refit_closes))
+
+
+def pair_order(ranked):
+    """The pairs to try, from the effects ranked best first: the best single with every other
+    candidate -- its physical partner first (the second effect of a pair may do nothing alone:
+    centrifugal without Coriolis terms) -- then the next best among themselves."""
+    partner = {"centrifugal": "coriolis", "coriolis": "centrifugal"}
+    others = sorted(ranked[1:], key=lambda e: e != partner.get(ranked[0]))
+    combos = [(ranked[0], e) for e in others]
+    combos += [c for c in itertools.combinations(ranked[1:3], 2) if c not in combos]
+    return combos
+
+
+def closes_gap(cand, floor):
+    """A fit that reaches the noise level with the model's own values (and is not one whose
+    own parameters fitted to ~0)."""
+    return not cand.negligible and cand.error <= floor and cand.shift <= REFIT_SHIFT
+
+
+def _refit_suffices(refit, best, floor):
+    """The uncertain parameters alone reach the noise level, about as well as the best
+    candidate, which does not keep the model's own values where the refit moves them."""
+    return bool(refit) and refit["error"] <= floor and not (
+        best and best.error <= floor and best.shift <= REFIT_SHIFT < refit["shift"]) and \
+        (not best or refit["error"] <= 1.2 * best.error)
+
+
+def _missing_effect(best, results, refit, base_p, floor):
+    """The verdict sentence for a candidate (or pair) that explains the gap."""
+    verdict = f"missing effect: {best.effect}"
+    if "+" in best.effect:
+        singles = [c for c in results if "+" not in c.effect]
+        why = ("no single candidate closes the gap" if all(c.error > floor for c in singles)
+               else "no single candidate closes the gap with the model's own parameter "
+                    "values")
+        verdict += f" (a pair: {why}; pairs were tried)"
+    if refit and refit["error"] <= floor:
+        moved = ", ".join(f"{k} {100 * (v / base_p[k] - 1):+.1f} %"
+                          for k, v in refit["parameters"].items() if base_p[k])
+        verdict += (f"; a refit alone ({moved}) fits as well: the data cannot tell them "
+                    "apart, the effect keeps the model's own values")
+    return verdict
+
+
+def judge(e0, floor, refit, results, base_p, tried_pairs):
+    """(verdict sentence, adequate) from the baseline error ``e0``, the refit of the uncertain
+    parameters alone (``refit``, {} if none) and the candidates ranked best first."""
+    best = results[0] if results else None
+    if e0 <= floor:
+        return "adequate: the error is at the noise level", True
+    if _refit_suffices(refit, best, floor):
+        return "refit: parameters are off, no effect is missing", False
+    if best and best.error <= max(floor, 0.34 * e0):
+        return _missing_effect(best, results, refit, base_p, floor), False
+    return ("unexplained: no candidate" + (" or pair" if tried_pairs else "") +
+            " brings the error near the noise level"), False

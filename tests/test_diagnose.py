@@ -35,11 +35,17 @@ def workdir(tmp_path_factory):
     return d
 
 
-def measure(build_model, workdir, name, extra="", params=None):
-    """Free decay from 5 cm of a 'true' system, 0.5 % noise, fixed seed."""
-    text = BASE.replace('damping = "c" }', f'damping = "c"{extra} }}').replace(
-        'name = "osc"', f'name = "truth_{name}"')
-    model = build_model(text, f"truth_{name}")
+# the 'true' oscillator of every 1-DOF case: the hidden joint laws are parameters (zero by
+# default), so one compiled model serves every case
+TRUTH = BASE.replace('damping = "c" }', 'damping = "c", friction = "Fc", friction_velocity = '
+                     '0.05, cubic_stiffness = "k3" }').replace(
+    'name = "osc"', 'name = "truth_osc"').replace(
+    '[[body]]', 'Fc = { value = 0.0, unit = "N" }\nk3 = { value = 0.0, unit = "N/m^3" }\n[[body]]')
+
+
+def measure(build_model, workdir, name, params=None):
+    """Free decay from 5 cm of the 'true' system with ``params``, 0.5 % noise, fixed seed."""
+    model = build_model(TRUTH, "truth_osc")
     t = np.arange(0, 3, 1 / 200)
     res = kanegen.simulate(model, (0, t[-1]), x0={"cart_tx": 0.05}, t_eval=t, params=params)
     rng = np.random.default_rng(1)
@@ -50,7 +56,7 @@ def measure(build_model, workdir, name, extra="", params=None):
 
 
 def test_hidden_coulomb_friction(build_model, workdir):
-    data = measure(build_model, workdir, "friction", ", friction = 3.0, friction_velocity = 0.05")
+    data = measure(build_model, workdir, "friction", params={"Fc": 3.0})
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache")
     best = d.candidates[0]
     assert best.effect == "coulomb_friction" and d.verdict.startswith("missing effect")
@@ -70,7 +76,7 @@ def test_hidden_coulomb_friction(build_model, workdir):
 
 
 def test_hidden_cubic_stiffness(build_model, workdir):
-    data = measure(build_model, workdir, "cubic", ", cubic_stiffness = 1.0e5")
+    data = measure(build_model, workdir, "cubic", params={"k3": 1.0e5})
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
     best = d.candidates[0]
     assert best.effect == "cubic_stiffness"
@@ -94,7 +100,7 @@ def test_wrong_parameter_is_a_refit(build_model, workdir):
 
 def test_diagnose_cli_json(build_model, workdir, capsys):
     from kanegen.cli import main
-    data = measure(build_model, workdir, "friction2", ", friction = 3.0, friction_velocity = 0.05")
+    data = measure(build_model, workdir, "friction2", params={"Fc": 3.0})
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--candidates", "frict"]) == 1
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--report",
                  str(workdir / "r")]) == 1
@@ -126,8 +132,7 @@ def test_two_hidden_effects_found_one_after_the_other(build_model, workdir):
     of the written model finds the other; both values end near the truth."""
     (workdir / "osc_bare.toml").write_text(BASE.replace(', damping = "c"', "").replace(
         'name = "osc"', 'name = "osc_bare"'))
-    data = measure(build_model, workdir, "two", ", cubic_stiffness = 1.0e5",
-                   params={"c": 12.0})
+    data = measure(build_model, workdir, "two", params={"k3": 1.0e5, "c": 12.0})
     first = diagnose(workdir / "osc_bare.toml", data, cache_dir=workdir / "cache", pairs=False)
     one = first.best
     assert one.effect in ("viscous_damping", "cubic_stiffness")
@@ -170,6 +175,7 @@ def turntable_without(workdir, effects):
     return path
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_centrifugal_and_coriolis_need_the_pair(workdir, spin_data):
     d = diagnose(turntable_without(workdir, []), spin_data, cache_dir=workdir / "cache")
     best = d.candidates[0]
@@ -182,6 +188,7 @@ def test_hidden_centrifugal_and_coriolis_need_the_pair(workdir, spin_data):
     assert best.refitted["k"] == pytest.approx(800.0, rel=0.005)
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_coriolis(workdir, spin_data):
     from kanegen.measure.diagnose import spectral_peaks
     d = diagnose(turntable_without(workdir, ["centrifugal"]), spin_data,
@@ -201,6 +208,7 @@ def test_hidden_coriolis(workdir, spin_data):
     assert split == pytest.approx(2 * 5.0 / (2 * np.pi), rel=0.01)
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_centrifugal(workdir, spin_data):
     d = diagnose(turntable_without(workdir, ["coriolis"]), spin_data,
                  cache_dir=workdir / "cache", pairs=False)
@@ -244,6 +252,7 @@ def record(model, path, x0, channels, t_end, seed=3):
     return path
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_large_motion(build_model, workdir):
     """A pendulum swinging from 1.2 rad (lightly damped: 3 % amplitude loss over the record),
     given as a linear model (effects without large_motion): the period of the real swing is
@@ -299,6 +308,7 @@ lower_ry = { stiffness = "k2", damping = "c2" }
 """
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_gravity(build_model, workdir):
     """A sprung double pendulum measured hanging in gravity, modelled without it: refitting
     the two joint springs cannot make up gravity's coupling stiffness."""
@@ -350,7 +360,7 @@ def test_add_effect_cli_writes_a_new_file_and_builds_it(workdir, capsys):
 
 
 def test_report_and_python_api(build_model, workdir):
-    data = measure(build_model, workdir, "friction", ", friction = 3.0, friction_velocity = 0.05")
+    data = measure(build_model, workdir, "friction", params={"Fc": 3.0})
     cmp = kanegen.compare(workdir / "osc.toml", data)
     assert cmp.error == pytest.approx(0.70, abs=0.05)
     d = kanegen.diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
@@ -371,6 +381,7 @@ def test_report_and_python_api(build_model, workdir):
         kanegen.diagnose(kanegen.load(workdir / "osc.toml"), data)
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_frequency_domain_hidden_coriolis(build_model, workdir):
     """A measured FRF of the turntable (constant 3 rad/s, dampers, a force on the slider): the
     model without Coriolis terms has one resonance sqrt(k/m - W^2) where the data have two,
@@ -403,6 +414,7 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
                                (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
     """Seed 001's elastic rod turning at 150 rad/s (three assumed modes a field), its measured
     tip-force FRF near the first resonances; the model file leaves the centrifugal terms out."""
@@ -439,6 +451,7 @@ def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
 K3_LUMBAR = 2.0e9   # N/m^3: at the 3 mm peak deflection the cubic adds ~20 % to k_lumbar_z
 
 
+@pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
     from kanegen.measure import compare, synthetic_measurement
     from kanegen.models.human import ACCELEROMETERS, seat_sweep, stiff_lumbar, trunk_accelerometers

@@ -106,6 +106,7 @@ def test_rigid_body_modes_free_free(beam):
     assert np.abs(lin.K @ trans).max() < 1e-9 * np.abs(lin.K).max()
 
 
+@pytest.mark.slow   # a convergence study
 def test_free_free_converges_to_euler_bernoulli_monotonically(beam):
     errs = {}
     for n in (5, 10, 20):
@@ -144,6 +145,7 @@ def test_tip_pin_gives_free_pinned(beam):
     np.testing.assert_allclose(fam["bending_xz"][:4], eb_hz(BL_FREE_PINNED), rtol=1e-3)
 
 
+@pytest.mark.slow   # a convergence study
 def test_3d_beam_families(build_model):
     sec = circular_section(0.0127, 6.89e10, 2700.0)
     m = finite_segment_beam(3, L_ROD, plane=False, name="rod3d", **sec)

@@ -42,6 +42,7 @@ def test_full_tree_regression():
     assert md.frequencies_hz[0] == pytest.approx(0.97, abs=0.01)    # trunk pitch on the seat
 
 
+@pytest.mark.slow   # the 78-DOF study of seed 002's vertical peak
 def test_full_tree_with_supported_limbs_meets_the_seed_window(build_model):
     """78 DOF, thighs on the seat and arms on armrests (the Table 5 seat spring carries the
     trunk alone): main peak within 10 % of 4.85 Hz and between 1.5 and 2.5."""

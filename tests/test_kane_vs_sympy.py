@@ -5,6 +5,9 @@ import pytest
 from kanegen.derive.reference import lambdified
 from kanegen.model import read_model
 
+# SymPy's own Kane expansion takes a minute: a study .ci/run runs on -O2 builds, as users get them
+pytestmark = pytest.mark.slow
+
 # Every joint and force kind on a small tree: translation + rotation joint with all joint
 # forces, a prescribed spin, an oblique revolute axis, loads in ground and body axes,
 # oblique gravity and a vibrating base. Small enough for SymPy's own Kane expansion.

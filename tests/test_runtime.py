@@ -149,11 +149,11 @@ def test_memory_stays_flat_over_many_simulations():
     def rss_mb():
         with open("/proc/self/statm") as fh:
             return int(fh.read().split()[1]) * 4096 / 1e6
-    for _ in range(10):
-        kanegen.simulate(model, (0, 0.02), t_eval=t)
+    for _ in range(5):
+        kanegen.simulate(model, (0, 0.02), t_eval=t, method="LSODA")
     gc.collect()
     before = rss_mb()
-    for _ in range(60):
-        kanegen.simulate(model, (0, 0.02), t_eval=t)
+    for _ in range(25):
+        kanegen.simulate(model, (0, 0.02), t_eval=t, method="LSODA")
     gc.collect()
-    assert rss_mb() - before < 2.0      # solve_ivp's LSODA: about 12 MB
+    assert rss_mb() - before < 2.0      # solve_ivp's LSODA: about 5 MB

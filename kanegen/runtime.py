@@ -481,7 +481,7 @@ class CompiledModel:
     def section_shapes(self, rod, x, p=None) -> tuple:
         """Rows of d(section displacement)/dq at section x (m) of a rod, in the rod's axes:
         (axial row, transverse row), each an n-vector (the field is linear in q)."""
-        from .derive.elastic import ModeFamily
+        from .derive.modes import ModeFamily
         meta = self.rods[rod]
         length, _ = self.rod_length(rod, p)
         if not -1e-12 <= x <= length * (1 + 1e-12):

@@ -162,7 +162,7 @@ def seed_partial_flexibility(freqs_hz, x_response, x_load, length, young, area, 
     'cosine_free' (cos(eta pi x/l), the seed's rods 2..n; int phi^2 = l for eta = 0, where the
     seed prints l/2) or 'sine' (sin((2 eta+1) pi x/(2l)), its first rod).
     """
-    from ..derive.elastic import ModeFamily
+    from ..derive.modes import ModeFamily
     fam = ModeFamily(family, tuple(range(modes)))
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
     a2 = young / density

@@ -53,6 +53,108 @@ def elastic_frequencies(lin, count=None, rigid_rel_tol=1e-6):
     return f if count is None else f[:count]
 
 
+def _fitted_parameters(model, parameters, p) -> tuple:
+    """The fitted parameter names, their positions in the model's parameter vector, the full
+    starting vector and the fitted parameters' starting values (the model's units, all > 0)."""
+    names = list(model.parameters)
+    if not parameters:
+        raise InputError(f"name the parameters to fit; the model has {', '.join(names)}")
+    parameters = [parameters] if isinstance(parameters, str) else list(parameters)
+    for k in parameters:
+        if k not in model.parameters:
+            raise InputError(f"model '{model.name}' has no parameter '{k}'"
+                             f"{did_you_mean(k, names)}")
+    idx = [names.index(k) for k in parameters]
+    p_start = model.param_vector(p)
+    theta0 = p_start[idx].copy()
+    if np.any(theta0 <= 0):
+        bad = [k for k, v in zip(parameters, theta0, strict=False) if v <= 0]
+        raise InputError(f"parameters are fitted on a log scale and must start positive: "
+                         f"{', '.join(bad)}")
+    return parameters, idx, p_start, theta0
+
+
+def _measured_frf(model, frf) -> tuple:
+    """The measured receptance checked: frequencies (Hz), H (complex, output per input), the
+    input channel's index and the output as given."""
+    f_frf, H_meas, inp, out = frf
+    f_frf = np.asarray(f_frf, dtype=float).ravel()
+    H_meas = np.asarray(H_meas, dtype=complex).ravel()
+    if f_frf.shape != H_meas.shape:
+        raise InputError(f"frf: {f_frf.size} frequencies but {H_meas.size} values of H")
+    if isinstance(inp, str):
+        if inp not in model.inputs:
+            raise InputError(f"frf input '{inp}' is not an input of model '{model.name}'"
+                             f"{did_you_mean(inp, model.inputs)}; inputs: "
+                             f"{', '.join(model.inputs) or 'none'}")
+        inp = model.inputs.index(inp)
+    return f_frf, H_meas, inp, out
+
+
+def _output_row(model, out, pv, lin) -> np.ndarray:
+    """The FRF output as a row c over the linear model's coordinates (output = c . x)."""
+    if callable(out):
+        c = np.asarray(out(pv), dtype=float)
+    elif isinstance(out, str):
+        if out not in model.coordinates:
+            raise InputError(f"frf output '{out}' is not a coordinate"
+                             f"{did_you_mean(out, model.coordinates)}")
+        c = np.eye(model.n)[model.coordinates.index(out)]
+    elif np.isscalar(out):
+        c = np.eye(model.n)[int(out)]
+    else:
+        c = np.asarray(out, dtype=float)
+    T = getattr(lin, "T", None)      # a constrained model: q - q0 = T y
+    if T is not None and c.shape == (T.shape[0],):
+        c = c @ T
+    return c
+
+
+def _matched_frequencies(lin, count, select_modes, mode_indices) -> np.ndarray:
+    """The model's natural frequencies (Hz) matched to the first ``count`` measured ones."""
+    if select_modes is not None:
+        f = np.asarray(select_modes(lin), dtype=float)
+    elif mode_indices is not None:
+        f = lin.undamped_modes()[0][np.asarray(mode_indices)]
+    else:
+        f = elastic_frequencies(lin)
+    if f.size < count:
+        raise InputError(f"the model has {f.size} matching modes, fewer than the "
+                         f"{count} measured frequencies")
+    return f[:count]
+
+
+def _log_bounds(parameters, theta0, bounds) -> tuple:
+    """Bounds (low, high) of the unknowns x = log(theta / theta0) from bounds in the
+    parameters' units (a missing side unbounded)."""
+    lo, hi = np.full(len(parameters), -np.inf), np.full(len(parameters), np.inf)
+    for j, k in enumerate(parameters):
+        b = (bounds or {}).get(k)
+        if b is not None:
+            if b[0] is not None:
+                lo[j] = np.log(b[0] / theta0[j])
+            if b[1] is not None:
+                hi[j] = np.log(b[1] / theta0[j])
+    return lo, hi
+
+
+def _relative_std(sol, parameters) -> dict:
+    """Approximate relative one-standard-deviation uncertainty of each fitted parameter from
+    the Jacobian at the solution and the residual scatter (NaN without redundancy)."""
+    m, k = sol.fun.size, len(parameters)
+    rel_std = {name: float("nan") for name in parameters}
+    if m > k:
+        J = sol.jac
+        s2 = 2.0 * sol.cost / (m - k)
+        try:
+            cov = s2 * np.linalg.inv(J.T @ J)
+            rel_std = {name: float(np.sqrt(max(cov[j, j], 0.0)))
+                       for j, name in enumerate(parameters)}
+        except np.linalg.LinAlgError:
+            pass
+    return rel_std
+
+
 def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=None, frf=None,
                       p=None, bounds=None, q0=None, linearize=None, select_modes=None,
                       mode_indices=None, frequency_weight=1.0, frf_weight=1.0,
@@ -82,21 +184,7 @@ def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=No
     if frequencies_hz is None and frf is None:
         raise InputError("give measured natural frequencies (targets / frequencies_hz) or an "
                          "frf = (freqs_hz, H, input, output) to update to")
-    names = list(model.parameters)
-    if not parameters:
-        raise InputError(f"name the parameters to fit; the model has {', '.join(names)}")
-    parameters = [parameters] if isinstance(parameters, str) else list(parameters)
-    for k in parameters:
-        if k not in model.parameters:
-            raise InputError(f"model '{model.name}' has no parameter '{k}'"
-                             f"{did_you_mean(k, names)}")
-    idx = [names.index(k) for k in parameters]
-    p_start = model.param_vector(p)
-    theta0 = p_start[idx].copy()
-    if np.any(theta0 <= 0):
-        bad = [k for k, v in zip(parameters, theta0, strict=False) if v <= 0]
-        raise InputError(f"parameters are fitted on a log scale and must start positive: "
-                         f"{', '.join(bad)}")
+    parameters, idx, p_start, theta0 = _fitted_parameters(model, parameters, p)
 
     if linearize is None:
         def linearize(mdl, pv):
@@ -104,46 +192,7 @@ def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=No
 
     f_meas = None if frequencies_hz is None else np.asarray(frequencies_hz, dtype=float).ravel()
     if frf is not None:
-        f_frf, H_meas, inp, out = frf
-        f_frf = np.asarray(f_frf, dtype=float).ravel()
-        H_meas = np.asarray(H_meas, dtype=complex).ravel()
-        if f_frf.shape != H_meas.shape:
-            raise InputError(f"frf: {f_frf.size} frequencies but {H_meas.size} values of H")
-        if isinstance(inp, str):
-            if inp not in model.inputs:
-                raise InputError(f"frf input '{inp}' is not an input of model '{model.name}'"
-                                 f"{did_you_mean(inp, model.inputs)}; inputs: "
-                                 f"{', '.join(model.inputs) or 'none'}")
-            inp = model.inputs.index(inp)
-
-    def output_row(pv, lin):
-        if callable(out):
-            c = np.asarray(out(pv), dtype=float)
-        elif isinstance(out, str):
-            if out not in model.coordinates:
-                raise InputError(f"frf output '{out}' is not a coordinate"
-                                 f"{did_you_mean(out, model.coordinates)}")
-            c = np.eye(model.n)[model.coordinates.index(out)]
-        elif np.isscalar(out):
-            c = np.eye(model.n)[int(out)]
-        else:
-            c = np.asarray(out, dtype=float)
-        T = getattr(lin, "T", None)      # a constrained model: q - q0 = T y
-        if T is not None and c.shape == (T.shape[0],):
-            c = c @ T
-        return c
-
-    def model_frequencies(lin):
-        if select_modes is not None:
-            f = np.asarray(select_modes(lin), dtype=float)
-        elif mode_indices is not None:
-            f = lin.undamped_modes()[0][np.asarray(mode_indices)]
-        else:
-            f = elastic_frequencies(lin)
-        if f.size < f_meas.size:
-            raise InputError(f"the model has {f.size} matching modes, fewer than the "
-                             f"{f_meas.size} measured frequencies")
-        return f[:f_meas.size]
+        f_frf, H_meas, inp, out = _measured_frf(model, frf)
 
     def pvec(x):
         pv = p_start.copy()
@@ -155,38 +204,23 @@ def update_parameters(model, targets=None, parameters=None, *, frequencies_hz=No
         lin = linearize(model, pv)
         parts = []
         if f_meas is not None:
-            parts.append(frequency_weight * (model_frequencies(lin) / f_meas - 1.0))
+            f_model = _matched_frequencies(lin, f_meas.size, select_modes, mode_indices)
+            parts.append(frequency_weight * (f_model / f_meas - 1.0))
         if frf is not None:
-            H = lin.receptance(f_frf, inp) @ output_row(pv, lin)
+            H = lin.receptance(f_frf, inp) @ _output_row(model, out, pv, lin)
             r = np.log(H / H_meas)
             parts.append(frf_weight * np.concatenate([r.real, r.imag]))
         return np.concatenate(parts)
 
-    lo, hi = np.full(len(idx), -np.inf), np.full(len(idx), np.inf)
-    for j, k in enumerate(parameters):
-        b = (bounds or {}).get(k)
-        if b is not None:
-            if b[0] is not None:
-                lo[j] = np.log(b[0] / theta0[j])
-            if b[1] is not None:
-                hi[j] = np.log(b[1] / theta0[j])
+    lo, hi = _log_bounds(parameters, theta0, bounds)
     x0 = np.clip(np.zeros(len(idx)), lo + 1e-12, hi - 1e-12)
     from scipy.optimize import least_squares
     sol = least_squares(residual, x0, bounds=(lo, hi), method="trf", x_scale=1.0,
                         max_nfev=max_nfev, xtol=xtol, ftol=ftol)
     pv = pvec(sol.x)
-    m, k = sol.fun.size, len(idx)
-    rel_std = {name: float("nan") for name in parameters}
-    if m > k:
-        J = sol.jac
-        s2 = 2.0 * sol.cost / (m - k)
-        try:
-            cov = s2 * np.linalg.inv(J.T @ J)
-            rel_std = {name: float(np.sqrt(max(cov[j, j], 0.0)))
-                       for j, name in enumerate(parameters)}
-        except np.linalg.LinAlgError:
-            pass
-    f_fit = model_frequencies(linearize(model, pv)) if f_meas is not None else None
+    rel_std = _relative_std(sol, parameters)
+    f_fit = (_matched_frequencies(linearize(model, pv), f_meas.size, select_modes, mode_indices)
+             if f_meas is not None else None)
     return UpdateResult(parameters={n: float(v) for n, v in zip(parameters, pv[idx], strict=False)},
                         initial={n: float(v) for n, v in zip(parameters, theta0, strict=False)},
                         relative_std=rel_std, p=pv, frequencies_hz=f_fit, residuals=sol.fun,

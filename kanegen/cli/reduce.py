@@ -78,19 +78,96 @@ def _vary(text):
     return name, sorted(set([1.0] + factors))
 
 
-def cmd_reduce(args):
+def _reduced_model(meth, tf, args, f, cf_opts):
+    """The reduced model of one method (cf, bt or modal) of order ``args.order``."""
     import warnings
 
     from ..analysis.reduction import (
         balanced_truncation,
-        frequency_error,
         modal_truncation,
         reduce_cf,
         reduce_cf_search,
-        robustness,
-        transfer_function,
     )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if meth == "cf" and any(v is not None for v in cf_opts.values()):
+            return reduce_cf(tf, args.order, freqs_hz=f, **cf_opts)
+        if meth == "cf":
+            return reduce_cf_search(tf, args.order, f)
+        if meth == "bt":
+            return balanced_truncation(tf, args.order)
+        return modal_truncation(tf, args.order, select=args.select)
+
+
+def _result_row(meth, R, Gf, f, order) -> dict:
+    """One method's report: order, stability, frequency-response error over the band f (Hz),
+    poles (rad/s) and its details (the leading Hankel singular values for bt)."""
+    from ..analysis.reduction import frequency_error
+    err = frequency_error(Gf, R.frequency_response(f), f)
+    info = {k: v for k, v in R.info.items() if k not in ("hsv",)}
+    if meth == "bt":
+        info["hsv"] = R.info["hsv"][:min(len(R.info["hsv"]), 2 * order + 4)]
+    return {"method": meth, "order": R.order, "stable": R.stable,
+            "error": err, "poles": R.poles(), "info": info}
+
+
+def _bode_plot(args, model, tf, f, Gf, results, reduced):
+    """The PNG Bode plot of the full model and each reduced one."""
     from ..analysis.response import FrequencyResponse, plot_frf
+    Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+    resp = [FrequencyResponse(f, Gf, args.input, args.output, tf.input_unit,
+                              tf.output_unit, {"model": model.name})]
+    labels = [f"full ({tf.n_states} states)"]
+    for row in results:
+        R = reduced[row["method"]]
+        resp.append(FrequencyResponse(f, R.frequency_response(f), args.input, args.output,
+                                      tf.input_unit, tf.output_unit))
+        labels.append(f"{row['method']} (order {R.order}, max err "
+                      f"{100 * row['error']['rel_to_peak']:.2g} % of peak)")
+    plot_frf(resp, args.plot, labels=labels,
+             title=f"{model.name}: {args.output} / {args.input}, reduced to order "
+                   f"{args.order}")
+
+
+def _method_details(row) -> str:
+    """The details column of a method's row in the text report."""
+    inf = row["info"]
+    if row["method"] == "cf":
+        det = (f"i={inf['i']} j={inf['j']} m={inf['m']} matched at "
+               + (", ".join(f"{x:.4g}" for x in inf["match_hz"]) or "-") + " Hz")
+        if "search" in inf:
+            det += (f" (auto: best stable of {inf['search']['tried']} candidates; kinds "
+                    + ", ".join(inf["match_kinds"]) + ")")
+        return det
+    if row["method"] == "bt":
+        return f"bound 2*sum(discarded HSV) = {inf['bound']:.3g}"
+    return ("modes at " + ", ".join(f"{x:.3g}" for x in inf["kept_frequencies_hz"])
+            + f" Hz ({inf['select']})")
+
+
+def _print_robustness(rob):
+    """The text report of the robustness study: errors and gain margins per method and
+    factor of the varied parameter."""
+    print(f"robustness: {rob['parameter']} x {', '.join(f'{x:g}' for x in rob['factors'])}"
+          f" (nominal {rob['nominal_value']:g}); errors relative to the peak of the varied "
+          "full model")
+    print(f"loop: k = {rob['loop_gain']:.4g} (half the nominal full model's gain margin "
+          f"{rob['gm_nominal_full']:.4g} at {rob['fpc_nominal_full'] or float('nan'):.4g} Hz)")
+    print(f"{'method':<7} {'factor':>6} {'re-reduced':>11} {'fixed R0':>9} "
+          f"{'G0 itself':>9} {'GM full':>8} {'GM R_p':>8} {'loop ok':>7}")
+    for row in rob["rows"]:
+        if "error" in row:
+            print(f"{row['method']:<7} {row['factor']:>6g}  {row['error']}")
+            continue
+        ok = "yes" if row["cl_stable_rereduced"] == row["cl_stable_full"] else "NO"
+        print(f"{row['method']:<7} {row['factor']:>6g} {row['rereduced_rel_to_peak']:>11.3e} "
+              f"{row.get('fixed_rel_to_peak', float('nan')):>9.3e} "
+              f"{row['parameter_effect']:>9.3e} {row['gm_full']:>8.4g} "
+              f"{row['gm_rereduced']:>8.4g} {ok:>7}")
+
+
+def cmd_reduce(args):
+    from ..analysis.reduction import robustness, transfer_function
     from .common import load_model_arg, parse_params
     f = frequencies(args.f)       # every argument checked before any work
     match = _match_list(args.match)
@@ -106,23 +183,8 @@ def cmd_reduce(args):
     cf_opts = {"match_hz": match, "i": args.cf_i, "j": args.cf_j}
     results, reduced = [], {}
     for meth in methods:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if meth == "cf" and any(v is not None for v in cf_opts.values()):
-                R = reduce_cf(tf, args.order, freqs_hz=f, **cf_opts)
-            elif meth == "cf":
-                R = reduce_cf_search(tf, args.order, f)
-            elif meth == "bt":
-                R = balanced_truncation(tf, args.order)
-            else:
-                R = modal_truncation(tf, args.order, select=args.select)
-        reduced[meth] = R
-        err = frequency_error(Gf, R.frequency_response(f), f)
-        info = {k: v for k, v in R.info.items() if k not in ("hsv",)}
-        if meth == "bt":
-            info["hsv"] = R.info["hsv"][:min(len(R.info["hsv"]), 2 * args.order + 4)]
-        results.append({"method": meth, "order": R.order, "stable": R.stable,
-                        "error": err, "poles": R.poles(), "info": info})
+        reduced[meth] = R = _reduced_model(meth, tf, args, f, cf_opts)
+        results.append(_result_row(meth, R, Gf, f, args.order))
     rob = None
     if vary:
         name, factors = vary
@@ -131,19 +193,7 @@ def cmd_reduce(args):
                          methods=methods, freqs_hz=f, match_hz=match, p=params,
                          cf_options=cf_r)
     if args.plot:
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
-        resp = [FrequencyResponse(f, Gf, args.input, args.output, tf.input_unit,
-                                  tf.output_unit, {"model": model.name})]
-        labels = [f"full ({tf.n_states} states)"]
-        for row in results:
-            R = reduced[row["method"]]
-            resp.append(FrequencyResponse(f, R.frequency_response(f), args.input, args.output,
-                                          tf.input_unit, tf.output_unit))
-            labels.append(f"{row['method']} (order {R.order}, max err "
-                          f"{100 * row['error']['rel_to_peak']:.2g} % of peak)")
-        plot_frf(resp, args.plot, labels=labels,
-                 title=f"{model.name}: {args.output} / {args.input}, reduced to order "
-                       f"{args.order}")
+        _bode_plot(args, model, tf, f, Gf, results, reduced)
     out = {"model": model.name, "input": args.input, "output": args.output,
            "order": args.order, "full_states": tf.n_states,
            "band_hz": [float(f[0]), float(f[-1])], "results": results}
@@ -156,35 +206,8 @@ def cmd_reduce(args):
           f"{args.order}; error over {f[0]:g}-{f[-1]:g} Hz")
     print(f"{'method':<7} {'stable':<6} {'max|G-R|/max|G|':>16} {'max|G-R|/|G|':>13}  details")
     for row in results:
-        inf = row["info"]
-        if row["method"] == "cf":
-            det = (f"i={inf['i']} j={inf['j']} m={inf['m']} matched at "
-                   + (", ".join(f"{x:.4g}" for x in inf["match_hz"]) or "-") + " Hz")
-            if "search" in inf:
-                det += (f" (auto: best stable of {inf['search']['tried']} candidates; kinds "
-                        + ", ".join(inf["match_kinds"]) + ")")
-        elif row["method"] == "bt":
-            det = f"bound 2*sum(discarded HSV) = {inf['bound']:.3g}"
-        else:
-            det = ("modes at " + ", ".join(f"{x:.3g}" for x in inf["kept_frequencies_hz"])
-                   + f" Hz ({inf['select']})")
         e = row["error"]
         print(f"{row['method']:<7} {str(row['stable']):<6} {e['rel_to_peak']:>16.3e} "
-              f"{e['rel_pointwise']:>13.3e}  {det}")
+              f"{e['rel_pointwise']:>13.3e}  {_method_details(row)}")
     if rob is not None:
-        print(f"robustness: {rob['parameter']} x {', '.join(f'{x:g}' for x in rob['factors'])}"
-              f" (nominal {rob['nominal_value']:g}); errors relative to the peak of the varied "
-              "full model")
-        print(f"loop: k = {rob['loop_gain']:.4g} (half the nominal full model's gain margin "
-              f"{rob['gm_nominal_full']:.4g} at {rob['fpc_nominal_full'] or float('nan'):.4g} Hz)")
-        print(f"{'method':<7} {'factor':>6} {'re-reduced':>11} {'fixed R0':>9} "
-              f"{'G0 itself':>9} {'GM full':>8} {'GM R_p':>8} {'loop ok':>7}")
-        for row in rob["rows"]:
-            if "error" in row:
-                print(f"{row['method']:<7} {row['factor']:>6g}  {row['error']}")
-                continue
-            ok = "yes" if row["cl_stable_rereduced"] == row["cl_stable_full"] else "NO"
-            print(f"{row['method']:<7} {row['factor']:>6g} {row['rereduced_rel_to_peak']:>11.3e} "
-                  f"{row.get('fixed_rel_to_peak', float('nan')):>9.3e} "
-                  f"{row['parameter_effect']:>9.3e} {row['gm_full']:>8.4g} "
-                  f"{row['gm_rereduced']:>8.4g} {ok:>7}")
+        _print_robustness(rob)

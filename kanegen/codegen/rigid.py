@@ -81,23 +81,13 @@ def input_blocks(model, sn, pr_real):
     return tables, input_laws, bp_lines, n_break
 
 
-def render_rigid(eqs) -> dict:
-    """The generated files of a rigid-body model."""
+JOINT_FORCE_ROWS = ("spring", "damper", "friction", "cubic_spring")
+
+
+def _joint_kinematics_locals(eqs, sn, pr_real, free_index) -> tuple:
+    """C locals of the joint kinematics: the parameters they use, each prescribed coordinate
+    from its law (value, rate, acceleration) and the free coordinates and speeds they use."""
     model = eqs.model
-    name = model.name
-    sn = template_snippets()
-    params = list(model.parameters)
-    pr = KanegenCPrinter(params)
-    pr_real = KanegenCPrinter(params, real=True)
-    header = header_lines(model, eqs)
-    free_index = {c: i for i, c in enumerate(eqs.coordinates)}
-
-    used = used_symbols
-
-    def param_locals(names):
-        return parameter_locals(sn, model, names)
-
-    # --- joint kinematics ---------------------------------------------------------------
     all_joint = []
     for jk in eqs.joints:
         all_joint += list(jk.E) + list(jk.r) + list(jk.S) + list(jk.v_prescribed) + list(jk.c)
@@ -105,27 +95,31 @@ def render_rigid(eqs) -> dict:
         for d in b.dofs:
             if d.prescribed is not None:
                 all_joint += list(d.prescribed.args.values())
-    used_j = used(all_joint)
-    param_locals_j = param_locals(used_j)
+    used_j = used_symbols(all_joint)
+    param_locals_j = parameter_locals(sn, model, used_j)
     presc_lines = ""
     for b in model.bodies:
         for d in b.dofs:
             if d.prescribed is not None:
-                q, u, ud = coordinate_symbols(d.name)
                 call = law_call(d.prescribed, sn, pr_real, "t", f"u_{d.name}", f"ud_{d.name}",
-                                 table_name=d.name)
+                                table_name=d.name)
                 presc_lines += sn["prescribed_local"].substitute(name=d.name, call=call,
                                                                  law=law_text(d.prescribed))
     coord_lines = ""
-    coord_u_lines = ""
     for c in eqs.coordinates:
         q, u, _ = coordinate_symbols(c)
         if q.name in used_j:
             coord_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
         if u.name in used_j:
             coord_lines += sn["speed_local_masked"].substitute(name=c, index=free_index[c])
+    return param_locals_j, presc_lines, coord_lines
+
+
+def _body_kinematics_blocks(eqs, sn, pr) -> str:
+    """C text of each body's joint kinematics after CSE: rotation E, joint offset r (m),
+    motion subspace S (column by column), prescribed joint velocity and velocity-product c."""
     blocks = ""
-    for k, (b, jk) in enumerate(zip(model.bodies, eqs.joints, strict=False)):
+    for k, (b, jk) in enumerate(zip(eqs.model.bodies, eqs.joints, strict=False)):
         fields = [("E", list(jk.E)), ("r", list(jk.r)), ("vp", list(jk.v_prescribed)),
                   ("c", list(jk.c))]
         # S stored column by column: S[6*c + row]
@@ -133,8 +127,7 @@ def render_rigid(eqs) -> dict:
         fields.insert(2, ("S", S_flat))
         flat = [e for _, lst in fields for e in lst]
         lines, reduced, _ = cse_block(flat, pr, sn)
-        parent = b.parent
-        blocks += sn["body_open"].substitute(number=k + 1, name=b.name, parent=parent,
+        blocks += sn["body_open"].substitute(number=k + 1, name=b.name, parent=b.parent,
                                              joint=b.joint,
                                              dofs=" ".join(d.name for d in b.dofs) or "no DOF")
         blocks += "".join(lines)
@@ -145,13 +138,16 @@ def render_rigid(eqs) -> dict:
                                                        expr=pr.doprint(reduced[pos]))
                 pos += 1
         blocks += sn["body_close"].template
+    return blocks
 
-    # --- mass properties ----------------------------------------------------------------
+
+def _mass_property_lines(eqs, sn, pr) -> tuple:
+    """Parameter locals and assignments of each body's mass (kg), first moment h (kg m) and
+    inertia Io about the body origin (kg m^2)."""
     inertia_exprs = []
     for bi in eqs.inertia:
         inertia_exprs += [bi.mass] + bi.h + bi.Io
-    used_i = used(inertia_exprs)
-    param_locals_i = param_locals(used_i)
+    param_locals_i = parameter_locals(sn, eqs.model, used_symbols(inertia_exprs))
     inertia_lines = ""
     for k, bi in enumerate(eqs.inertia):
         inertia_lines += sn["assign"].substitute(lhs=f"mass[{k}]", expr=pr.doprint(bi.mass))
@@ -159,12 +155,15 @@ def render_rigid(eqs) -> dict:
             inertia_lines += sn["assign"].substitute(lhs=f"h[{k}][{a}]", expr=pr.doprint(bi.h[a]))
         for a in range(9):
             inertia_lines += sn["assign"].substitute(lhs=f"Io[{k}][{a}]", expr=pr.doprint(bi.Io[a]))
+    return param_locals_i, inertia_lines
 
-    # --- joint forces ---------------------------------------------------------------------
-    jf_rows = ("spring", "damper", "friction", "cubic_spring")
-    jf_exprs = [e for kind in jf_rows for e in eqs.joint_forces[kind]]
-    used_f = used(jf_exprs)
-    param_locals_f = param_locals(used_f)
+
+def _joint_force_lines(eqs, sn, pr, free_index) -> tuple:
+    """The joint forces by kind (N or N m per coordinate): the parameter, coordinate and speed
+    locals they use, their assignments, and the names they use."""
+    jf_exprs = [e for kind in JOINT_FORCE_ROWS for e in eqs.joint_forces[kind]]
+    used_f = used_symbols(jf_exprs)
+    param_locals_f = parameter_locals(sn, eqs.model, used_f)
     coord_u_lines = ""
     for c in eqs.coordinates:
         q, u, _ = coordinate_symbols(c)
@@ -173,11 +172,16 @@ def render_rigid(eqs) -> dict:
         if u.name in used_f:
             coord_u_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
     jf_lines = ""
-    for r_i, kind in enumerate(jf_rows):
+    for r_i, kind in enumerate(JOINT_FORCE_ROWS):
         for i, e in enumerate(eqs.joint_forces[kind]):
             jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][{i}]", expr=pr.doprint(e))
+    return param_locals_f, coord_u_lines, jf_lines, used_f
 
-    # --- spring energy and rest positions ---------------------------------------------
+
+def _spring_energy_and_rest(eqs, sn, pr, free_index, used_f) -> tuple:
+    """The joint springs' energy (J) with the coordinate locals it uses, and the rest
+    positions of the free coordinates with their parameter locals."""
+    model = eqs.model
     spring_energy = sp.Integer(0)
     rest_lines = ""
     rest_exprs = []
@@ -188,16 +192,19 @@ def render_rigid(eqs) -> dict:
             spring_energy += d.cubic_stiffness * (q - d.rest) ** 4 / 4
         rest_exprs.append(d.rest)
         rest_lines += sn["assign"].substitute(lhs=f"q[{i}]", expr=pr.doprint(d.rest))
-    used_r = used(rest_exprs)
-    param_locals_r = param_locals(used_r)
-    used_e = used([spring_energy])
+    param_locals_r = parameter_locals(sn, model, used_symbols(rest_exprs))
+    used_e = used_symbols([spring_energy])
     coord_q_lines = "".join(sn["coordinate_local"].substitute(name=c, index=free_index[c])
                             for c in eqs.coordinates
                             if coordinate_symbols(c)[0].name in used_e)
     if not used_e <= used_f | {coordinate_symbols(c)[0].name for c in eqs.coordinates}:
         raise AssertionError("spring energy uses parameters the joint forces do not")
+    return spring_energy, coord_q_lines, param_locals_r, rest_lines
 
-    # --- loads and base motion ----------------------------------------------------------
+
+def _load_and_base_lines(model, sn, pr, pr_real) -> tuple:
+    """C text of the loads (application point in m, direction, axes) with their parameter
+    locals, and of the base motion: base acceleration and gravity (m/s^2)."""
     body_index = {b.name: k for k, b in enumerate(model.bodies)}
     load_lines = ""
     if any(ld.frame == "ground" for ld in model.loads):
@@ -211,10 +218,8 @@ def render_rigid(eqs) -> dict:
             point=", ".join(pr.doprint(c) for c in ld.point), body_index=body_index[ld.body],
             rotation=f"R[{body_index[ld.body]}]" if ld.frame == "ground" else "0",
             is_torque=int(ld.kind == "torque"), index=i)
-    used_l = used(load_exprs)
-    load_lines = param_locals(used_l) + load_lines
+    load_lines = parameter_locals(sn, model, used_symbols(load_exprs)) + load_lines
     g = model.gravity if "gravity" in model.effects else (0, 0, 0)
-    base_exprs = list(g)
     base_lines = ""
     n_in = len(model.inputs)
     gm = model.ground_motion
@@ -224,9 +229,29 @@ def render_rigid(eqs) -> dict:
             lhs=f"a_base[{a}]", expr=pr.doprint(acc).replace("GROUND_ACC", f"inputs[{n_in - 1}]"))
     for a in range(3):
         base_lines += sn["assign"].substitute(lhs=f"g[{a}]", expr=pr.doprint(sp.sympify(g[a])))
-    used_b = used(base_exprs)
-    param_locals_b = param_locals(used_b)
+    param_locals_b = parameter_locals(sn, model, used_symbols(list(g)))
+    return load_lines, param_locals_b, base_lines
 
+
+def render_rigid(eqs) -> dict:
+    """The generated files of a rigid-body model."""
+    model = eqs.model
+    name = model.name
+    sn = template_snippets()
+    params = list(model.parameters)
+    pr = KanegenCPrinter(params)
+    pr_real = KanegenCPrinter(params, real=True)
+    header = header_lines(model, eqs)
+    free_index = {c: i for i, c in enumerate(eqs.coordinates)}
+
+    param_locals_j, presc_lines, coord_lines = _joint_kinematics_locals(eqs, sn, pr_real,
+                                                                        free_index)
+    blocks = _body_kinematics_blocks(eqs, sn, pr)
+    param_locals_i, inertia_lines = _mass_property_lines(eqs, sn, pr)
+    param_locals_f, coord_u_lines, jf_lines, used_f = _joint_force_lines(eqs, sn, pr, free_index)
+    spring_energy, coord_q_lines, param_locals_r, rest_lines = _spring_energy_and_rest(
+        eqs, sn, pr, free_index, used_f)
+    load_lines, param_locals_b, base_lines = _load_and_base_lines(model, sn, pr, pr_real)
     tables, input_laws, bp_lines, n_break = input_blocks(model, sn, pr_real)
 
     hdr_c = "\n".join(f" * {h}" for h in header)
@@ -350,8 +375,7 @@ def listing(eqs: KaneEquations) -> str:
         out.append(f"Io = {bi.Io}")
     out += ["", "[joint forces]"]
     for i, c in enumerate(eqs.coordinates):
-        terms = [f"{k}: {eqs.joint_forces[k][i]}" for k in ("spring", "damper", "friction",
-                                                          "cubic_spring")
+        terms = [f"{k}: {eqs.joint_forces[k][i]}" for k in JOINT_FORCE_ROWS
                  if eqs.joint_forces[k][i] != 0]
         out.append(f"{c}: " + ("; ".join(terms) or "none"))
     if model.loads:

@@ -28,29 +28,27 @@ ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h",
                       "kg_integrate.h")
 
 
-def render_rods(eqs: RodEquations) -> dict:
-    """Generated files of a rod model: the same driver, wrapper and package as a rigid model,
-    with the explicit model header ``rod_model.h.tmpl`` and ``kg_explicit.h``."""
-    model = eqs.model
-    name = model.name
-    sn = template_snippets()
-    params = list(model.parameters)
-    pr = KanegenCPrinter(params)
-    pr_real = KanegenCPrinter(params, real=True)
-    header = header_lines(model, eqs)
-    cidx = {c: i for i, c in enumerate(eqs.coordinates)}
-    n = eqs.n
+class _RodKernelWriter:
+    """Prints the C functions of a rod model's explicit equations: each function's locals and
+    its CSE'd assignments."""
 
-    def param_locals(names):
-        return parameter_locals(sn, model, names)
+    def __init__(self, eqs: RodEquations):
+        self.eqs = eqs
+        self.sn = template_snippets()
+        params = list(eqs.model.parameters)
+        self.pr = KanegenCPrinter(params)
+        self.pr_real = KanegenCPrinter(params, real=True)
+        self.cidx = {c: i for i, c in enumerate(eqs.coordinates)}
+        self.tip_names = {sym.name: (sym, e) for sym, e in eqs.intermediates.items()}
 
-    tip_names = {sym.name: (sym, e) for sym, e in eqs.intermediates.items()}
-
-    def locals_for(exprs, accelerations=False):
+    def function_locals(self, exprs, accelerations=False) -> str:
+        """C locals the expressions use: parameters, prescribed rotations from their laws,
+        coordinates, speeds (and accelerations), then the named tip and frame-rate values."""
+        eqs, sn, pr = self.eqs, self.sn, self.pr
         names = used_symbols(exprs)
         tips = ""
-        for tname in sorted(names & set(tip_names)):
-            sym, e = tip_names[tname]
+        for tname in sorted(names & set(self.tip_names)):
+            sym, e = self.tip_names[tname]
             names |= used_symbols([e])
             tips += sn["tip_local"].substitute(name=tname, expr=pr.doprint(e) if e != 0 else "0")
         presc = ""
@@ -58,32 +56,38 @@ def render_rods(eqs: RodEquations) -> dict:
             q, u, ud = coordinate_symbols(cname)
             if {q.name, u.name, ud.name} & names:
                 names |= used_symbols(law.args.values())
-                call = law_call(law, sn, pr_real, "t", f"u_{cname}", f"ud_{cname}")
+                call = law_call(law, sn, self.pr_real, "t", f"u_{cname}", f"ud_{cname}")
                 presc += sn["rod_prescribed_local"].substitute(name=cname, call=call,
                                                                law=law_text(law))
-        text = param_locals(names) + presc
+        text = parameter_locals(sn, eqs.model, names) + presc
         for c in eqs.coordinates:
             q, u, ud = coordinate_symbols(c)
             if q.name in names:
-                text += sn["coordinate_local"].substitute(name=c, index=cidx[c])
+                text += sn["coordinate_local"].substitute(name=c, index=self.cidx[c])
             if u.name in names:
-                text += sn["speed_local"].substitute(name=c, index=cidx[c])
+                text += sn["speed_local"].substitute(name=c, index=self.cidx[c])
             if accelerations and ud.name in names:
-                text += sn["acceleration_local"].substitute(name=c, index=cidx[c])
+                text += sn["acceleration_local"].substitute(name=c, index=self.cidx[c])
         return text + tips
 
-    def body(exprs, targets, accelerations=False):
+    def function_body(self, exprs, targets, accelerations=False) -> str:
         """Locals, CSE lines and assignments ``target = expr`` for one C function."""
         keep = [(t, e) for t, e in zip(targets, exprs, strict=False) if e != 0]
-        lines, reduced, _ = cse_block([e for _, e in keep], pr, sn)
-        text = locals_for([e for _, e in keep], accelerations) + "".join(lines)
+        lines, reduced, _ = cse_block([e for _, e in keep], self.pr, self.sn)
+        text = self.function_locals([e for _, e in keep], accelerations) + "".join(lines)
         for (t, _), e in zip(keep, reduced, strict=False):
-            text += sn["assign"].substitute(lhs=t, expr=pr.doprint(e))
+            text += self.sn["assign"].substitute(lhs=t, expr=self.pr.doprint(e))
         return text
 
+
+def _rod_kernel_bodies(eqs: RodEquations, w: _RodKernelWriter) -> dict:
+    """Bodies of the four model functions: the full mass matrix M (kg, the upper triangle
+    computed, mirrored), the generalized forces by kind (N), the body states of the rod frames
+    and the energies (J)."""
+    sn, n = w.sn, eqs.n
     mass_keys = sorted(eqs.mass_matrix)
-    mass_body = body([eqs.mass_matrix[k] for k in mass_keys],
-                     [f"M[{r * n + s}]" for r, s in mass_keys])
+    mass_body = w.function_body([eqs.mass_matrix[k] for k in mass_keys],
+                                [f"M[{r * n + s}]" for r, s in mass_keys])
     for r, s in mass_keys:
         if r != s:
             mass_body += sn["assign"].substitute(lhs=f"M[{s * n + r}]", expr=f"M[{r * n + s}]")
@@ -92,7 +96,7 @@ def render_rods(eqs: RodEquations) -> dict:
         for r, e in enumerate(eqs.forcing[kind]):
             f_exprs.append(e)
             f_targets.append(f"terms[{k * n + r}]")
-    forcing_body = body(f_exprs, f_targets)
+    forcing_body = w.function_body(f_exprs, f_targets)
     s_exprs, s_targets = [], []
     for i, (pos, R, vel, acc) in enumerate(eqs.body_states):
         for arr, vals in (("pos", pos), ("R", R), ("vel", vel), ("acc", acc)):
@@ -101,17 +105,28 @@ def render_rods(eqs: RodEquations) -> dict:
                 s_targets.append(f"{arr}[{i}][{a}]")
     states_zero = "".join(sn["assign"].substitute(lhs=t, expr="0")
                           for t, e in zip(s_targets, s_exprs, strict=False) if e == 0)
-    states_body = states_zero + body(s_exprs, s_targets, accelerations=True)
+    states_body = states_zero + w.function_body(s_exprs, s_targets, accelerations=True)
     energy_body = "".join(sn["assign"].substitute(lhs=f"out[{i}]", expr="0")
                           for i, e in enumerate(eqs.energy) if e == 0)
-    energy_body += body(list(eqs.energy), [f"out[{i}]" for i in range(3)])
+    energy_body += w.function_body(list(eqs.energy), [f"out[{i}]" for i in range(3)])
+    return dict(mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
+                energy_body=energy_body)
 
-    tables, input_laws, bp_lines, n_break = input_blocks(model, sn, pr_real)
+
+def render_rods(eqs: RodEquations) -> dict:
+    """Generated files of a rod model: the same driver, wrapper and package as a rigid model,
+    with the explicit model header ``rod_model.h.tmpl`` and ``kg_explicit.h``."""
+    model = eqs.model
+    name = model.name
+    w = _RodKernelWriter(eqs)
+    sn = w.sn
+    header = header_lines(model, eqs)
+    bodies = _rod_kernel_bodies(eqs, w)
+
+    tables, input_laws, bp_lines, n_break = input_blocks(model, sn, w.pr_real)
     hdr_c = "\n".join(f" * {h}" for h in header)
     subs = dict(name=name, header=hdr_c, source_name=safe_file_label(model.source))
     files = {}
-    bodies = dict(mass_body=mass_body, forcing_body=forcing_body, states_body=states_body,
-                  energy_body=energy_body)
     size = sum(len(v) for v in bodies.values())
     optimize = (sn["optimize_o1"].substitute(kb=size // 1000)
                 if size > LARGE_EXPLICIT_HEADER else "")
@@ -128,7 +143,8 @@ def render_rods(eqs: RodEquations) -> dict:
 def rod_listing(eqs: RodEquations) -> str:
     """Readable listing of a rod model: mode families with their integrals, then every
     non-zero mass-matrix entry and generalized force by coordinate and kind."""
-    from ..derive.elastic import FAMILY_DOC, section_kinematics
+    from ..derive.elastic import section_kinematics
+    from ..derive.modes import FAMILY_DOC
     model = eqs.model
     v_rel, a_rel = section_kinematics()
     out = ["[rods]"]

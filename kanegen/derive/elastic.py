@@ -25,11 +25,11 @@ stiffness pair; elimination is exact and keeps M symmetric positive definite.
 F*_r = -sum_k int rho_k A_k a_k(x) . v^r(x) dx. The section acceleration comes from SymPy
 mechanics once, for a generic section of a rotating rod (:func:`section_kinematics`);
 the base point's acceleration and partial velocities are the parent's tip values carried along
-the tree. Integrals over x reduce to the family's exact mode integrals (:class:`ModeFamily`),
-so the Galerkin projection is a substitution, not numerical quadrature. The result is explicit:
-each entry of M(q, t) and of each generalized-force kind as a SymPy expression
-(:class:`RodEquations`), printed by :mod:`kanegen.codegen` into the same C/Cython kernels the
-rigid-body models use.
+the tree. Integrals over x reduce to the family's exact mode integrals
+(:class:`~kanegen.derive.modes.ModeFamily`), so the Galerkin projection is a substitution, not
+numerical quadrature. The result is explicit: each entry of M(q, t) and of each
+generalized-force kind as a SymPy expression (:class:`RodEquations`), printed by
+:mod:`kanegen.codegen` into the same C/Cython kernels the rigid-body models use.
 
 Units: SI (m, kg, s, N); angles in rad; beta in 1/s.
 """
@@ -38,145 +38,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import lru_cache
 
-import numpy as np
 import sympy as sp
 from sympy.physics import mechanics as me
 
 from ..model.description import GROUND, ModelDescription
 from .kinematics import coordinate_symbols
+from .modes import ModeFamily, mode_family
 from .topology import Topology, build_topology
-
-# ----------------------------------------------------------------------------------------
-# Mode families: shapes phi_i(xi) on xi = x / l in [0, 1] with exact integrals
-# ----------------------------------------------------------------------------------------
-FAMILY_DOC = {
-    "sine": "sin((2i+1) pi xi / 2), i = 0..N-1: fixed-free eigenfunctions (seed, first rod)",
-    "cosine_free": "cos(i pi xi), i = 0..N-1: free-free eigenfunctions (seed, rods 2..n)",
-    "cosine_attached": "cos(i pi xi) - 1, i = 1..N: the free-free family with the base "
-                       "displacement eliminated by the continuity constraint",
-    "polynomial": "xi^i, i = 1..N: polynomials vanishing at the base",
-    "polynomial_free": "xi^i, i = 0..N-1: polynomials with a free base",
-}
-
-
-@dataclass(frozen=True)
-class ModeFamily:
-    """Assumed-mode shapes of one rod. ``indices`` are the family's mode numbers i.
-
-    Dimensionless integrals on [0, 1] (exact SymPy numbers): ``N[i][j] = int phi_i phi_j``,
-    ``P[i] = int phi_i``, ``X[i] = int xi phi_i``, ``D[i][j] = int phi_i' phi_j'``,
-    ``tip[i] = phi_i(1)``. On a rod of length l: int_0^l phi phi dx = l N, int phi dx = l P,
-    int x phi dx = l^2 X, int phi' phi' dx = D / l.
-    """
-    name: str
-    indices: tuple
-
-    @property
-    def n(self) -> int:
-        return len(self.indices)
-
-    def shape(self, i: int, xi) -> sp.Expr:
-        """phi of mode number i at xi (SymPy)."""
-        if self.name == "sine":
-            return sp.sin((2 * i + 1) * sp.pi * xi / 2)
-        if self.name == "cosine_free":
-            return sp.cos(i * sp.pi * xi)
-        if self.name == "cosine_attached":
-            return sp.cos(i * sp.pi * xi) - 1
-        return xi ** i
-
-    def values(self, xi) -> np.ndarray:
-        """phi_i(xi) for every mode (rows) at the points xi (numpy)."""
-        xi = np.atleast_1d(np.asarray(xi, dtype=float))
-        i = np.asarray(self.indices, dtype=float)[:, None]
-        if self.name == "sine":
-            return np.sin((2 * i + 1) * np.pi * xi / 2)
-        if self.name == "cosine_free":
-            return np.cos(i * np.pi * xi)
-        if self.name == "cosine_attached":
-            return np.cos(i * np.pi * xi) - 1
-        return xi ** i
-
-    def slopes(self, xi) -> np.ndarray:
-        """d phi_i / d xi at the points xi (numpy)."""
-        xi = np.atleast_1d(np.asarray(xi, dtype=float))
-        i = np.asarray(self.indices, dtype=float)[:, None]
-        if self.name == "sine":
-            k = (2 * i + 1) * np.pi / 2
-            return k * np.cos(k * xi)
-        if self.name in ("cosine_free", "cosine_attached"):
-            return -i * np.pi * np.sin(i * np.pi * xi)
-        return np.where(i > 0, i * xi ** np.maximum(i - 1, 0), 0.0)
-
-    @property
-    def N(self):
-        return _integrals(self.name, self.indices)[0]
-
-    @property
-    def P(self):
-        return _integrals(self.name, self.indices)[1]
-
-    @property
-    def X(self):
-        return _integrals(self.name, self.indices)[2]
-
-    @property
-    def D(self):
-        return _integrals(self.name, self.indices)[3]
-
-    @property
-    def tip(self):
-        return _integrals(self.name, self.indices)[4]
-
-
-@lru_cache(maxsize=None)
-def _integrals(name, indices):
-    """Closed forms of the mode integrals (derivations in the comments)."""
-    n = len(indices)
-    S = sp.S
-    N = [[S(0)] * n for _ in range(n)]
-    D = [[S(0)] * n for _ in range(n)]
-    P, X, tip = [S(0)] * n, [S(0)] * n, [S(0)] * n
-    for a, i in enumerate(indices):
-        if name == "sine":          # k = (2i+1) pi / 2: cos k = 0, sin k = (-1)^i
-            k = (2 * i + 1) * sp.pi / 2
-            N[a][a], D[a][a] = S.Half, k ** 2 / 2
-            P[a], X[a], tip[a] = 1 / k, (-1) ** i / k ** 2, S((-1) ** i)
-        elif name in ("cosine_free", "cosine_attached"):   # k = i pi
-            k = i * sp.pi
-            D[a][a] = k ** 2 / 2
-            c_int = S(1) if i == 0 else S(0)                       # int cos(k xi)
-            xc_int = S.Half if i == 0 else ((-1) ** i - 1) / k ** 2  # int xi cos(k xi)
-            if name == "cosine_free":
-                P[a], X[a], tip[a] = c_int, xc_int, S((-1) ** i)
-            else:                                                  # cos - 1, i >= 1
-                P[a], X[a], tip[a] = c_int - 1, xc_int - S.Half, S((-1) ** i - 1)
-            for b, j in enumerate(indices):
-                cc = (S(1) if i == j == 0 else S.Half if i == j else S(0))  # int cos cos
-                if name == "cosine_free":
-                    N[a][b] = cc
-                else:   # int (cos_i - 1)(cos_j - 1) = cc - 0 - 0 + 1 (i, j >= 1)
-                    N[a][b] = cc + 1
-        else:                                                      # xi^i
-            P[a], X[a], tip[a] = S(1) / (i + 1), S(1) / (i + 2), S(1)
-            for b, j in enumerate(indices):
-                N[a][b] = S(1) / (i + j + 1)
-                D[a][b] = S(i * j) / (i + j - 1) if i and j else S(0)
-    return N, P, X, D, tip
-
-
-def mode_family(body) -> ModeFamily:
-    """The mode family of a rod body from its ``shape`` and ``base`` settings."""
-    rod = body.elastic
-    on_ground = body.parent == GROUND
-    free = rod.base == "free"
-    name = {"seed": ("cosine_free" if free else "sine") if on_ground else "cosine_attached",
-            "sine": "sine",
-            "cosine": "cosine_free" if free else "cosine_attached",
-            "polynomial": "polynomial_free" if free else "polynomial"}[rod.shape]
-    start = 1 if name in ("cosine_attached", "polynomial") else 0
-    return ModeFamily(name, tuple(range(start, start + rod.modes)))
-
 
 # ----------------------------------------------------------------------------------------
 # Generic section kinematics of a rotating rod (SymPy mechanics, derived once)
@@ -297,6 +165,8 @@ class _Angles:
 # Kane's equations
 # ----------------------------------------------------------------------------------------
 ROD_KINDS = ("gravity", "centrifugal", "coriolis", "euler", "applied", "spring", "damper")
+# the kinds of a section acceleration (see _split_acceleration)
+ACC_KINDS = ("inertia", "centrifugal", "coriolis", "euler")
 
 
 @dataclass
@@ -340,6 +210,12 @@ def tip_symbol(rod: str, key: str) -> sp.Symbol:
     return sp.Symbol(f"tip_{key}_{rod}", real=True)
 
 
+def frame_rate_symbols(rod: str) -> tuple:
+    """Named locals for a rod frame's absolute rate W_<rod> (rad/s) and acceleration
+    Wd_<rod> (rad/s^2)."""
+    return sp.Symbol(f"W_{rod}", real=True), sp.Symbol(f"Wd_{rod}", real=True)
+
+
 def is_rod_model(model: ModelDescription) -> bool:
     return any(b.elastic is not None for b in model.bodies)
 
@@ -379,12 +255,8 @@ def _integrate(expr, rod: RodInfo, length, q_of):
     return out
 
 
-def derive_rods(model: ModelDescription) -> RodEquations:
-    """Kane's equations of a validated rod model (bodies in parent-first order)."""
-    topo = build_topology(model)
-    effects = set(model.effects)
-    v_rel, a_rel = section_kinematics()
-    a_parts = [_split_acceleration(c) for c in a_rel]
+def _rod_tree(model: ModelDescription) -> list:
+    """The rods in parent-first order with their mode families, coordinates and ancestors."""
     index = {b.name: k for k, b in enumerate(model.bodies)}
     rods = []
     for k, b in enumerate(model.bodies):
@@ -395,6 +267,273 @@ def derive_rods(model: ModelDescription) -> RodEquations:
                             [n for n, kd in zip(names, kinds, strict=False) if kd == "u"],
                             [n for n, kd in zip(names, kinds, strict=False) if kd == "v"],
                             names[0], anc))
+    return rods
+
+
+def _named_locals(rods: list, paths: list, sym: dict) -> dict:
+    """The frame rates W_<rod> (rad/s) and accelerations Wd_<rod> (rad/s^2) as sums of the
+    prescribed rates along the path from the ground, then the tip field values
+    tip_<U|Ud|Udd|V|Vd|Vdd>_<rod> = sum_a phi_a(1) q_a (m, m/s, m/s^2)."""
+    intermediates = {}
+    for r, path in zip(rods, paths, strict=False):
+        W_r, WD_r = frame_rate_symbols(r.body.name)
+        intermediates[W_r] = sum((coordinate_symbols(j.angle)[1] for j in path), sp.S(0))
+        intermediates[WD_r] = sum((coordinate_symbols(j.angle)[2] for j in path), sp.S(0))
+    for r in rods:
+        tip = r.family.tip
+        for key, names in (("U", r.u), ("V", r.v)):
+            for suffix, which in (("", 0), ("d", 1), ("dd", 2)):
+                intermediates[tip_symbol(r.body.name, key + suffix)] = sum(
+                    (tip[a] * sym[c][which] for a, c in enumerate(names)), sp.S(0))
+    return intermediates
+
+
+def _section_vector(r: RodInfo, comps, at_tip: bool) -> PlanarVector:
+    """Rod-axes components of a generic section's relative velocity or acceleration as a vector
+    of rod r's frame, at a generic section x or at the tip (x = l, fields = tip values)."""
+    rod = r.body.elastic
+    W_r, WD_r = frame_rate_symbols(r.body.name)
+    sub = {W: W_r, WD: WD_r, SOFF: rod.offset}
+    if at_tip:   # tip values as named locals: keeps every expression short
+        for key in FIELD:
+            sub[FIELD[key]] = tip_symbol(r.body.name, key)
+        sub[XS] = rod.length
+    return PlanarVector({(r.index, "x"): comps[0].xreplace(sub),
+                         (r.index, "y"): comps[1].xreplace(sub)})
+
+
+def _acceleration_kind(a_parts, kind: str) -> tuple:
+    """The rod-axes components of one kind of the relative section acceleration."""
+    return tuple(a_parts[i][kind] for i in range(2))
+
+
+@dataclass
+class _BasePoint:
+    """Kinematics of a rod's base point (its parent's deformed tip, or its ground location):
+    position (m), velocity (m/s), acceleration by kind (m/s^2) and the partial velocities of
+    the upstream coordinates (coordinate -> PlanarVector, dimensionless)."""
+    pos: PlanarVector
+    vel: PlanarVector
+    acc: dict
+    partials: dict
+
+
+def _base_point_kinematics(rods: list, v_rel, a_parts) -> list:
+    """Base-point kinematics of every rod, carried from the ground along the tree."""
+    base = []
+    for r in rods:
+        b = r.body
+        if b.parent == GROUND:
+            loc = b.location
+            base.append(_BasePoint(PlanarVector({(-1, "x"): loc[0], (-1, "y"): loc[1]}),
+                                   PlanarVector(), {kd: PlanarVector() for kd in ACC_KINDS}, {}))
+            continue
+        p = rods[r.ancestors[-1]]
+        prod, pb = p.body.elastic, base[p.index]
+        tipU, tipV = tip_symbol(p.body.name, "U"), tip_symbol(p.body.name, "V")
+        pos = pb.pos + PlanarVector(
+            {(p.index, "x"): prod.offset + prod.length + tipU, (p.index, "y"): tipV})
+        vel = pb.vel + _section_vector(p, v_rel, True)
+        acc = {kd: pb.acc[kd] + _section_vector(p, _acceleration_kind(a_parts, kd), True)
+               for kd in ACC_KINDS}
+        partials = dict(pb.partials)
+        for a, c in enumerate(p.u):
+            partials[c] = PlanarVector({(p.index, "x"): p.family.tip[a]})
+        for a, c in enumerate(p.v):
+            partials[c] = PlanarVector({(p.index, "y"): p.family.tip[a]})
+        base.append(_BasePoint(pos, vel, acc, partials))
+    return base
+
+
+@dataclass
+class _RodProjection:
+    """The Galerkin projection on one rod: its own modes (coordinate, axis, mode position), the
+    mode expansions of its field symbols, the partial velocities of a generic section and the
+    participating coordinates in equation order."""
+    info: RodInfo
+    own: list
+    q_of: dict
+    partials: dict
+    coordinates: list
+
+    def integrate(self, expr, tested=None):
+        """int_0^l expr dx, with Phi/Psi standing for the shape of the own mode ``tested``."""
+        qo = dict(self.q_of)
+        if tested is not None:
+            qo[PHI if tested[1] == "x" else PSI] = [(tested[2], sp.S(1))]
+        return _integrate(expr, self.info, self.info.body.elastic.length, qo)
+
+    def own_mode(self, c):
+        """The own-mode entry of coordinate c, None for an upstream coordinate."""
+        for item in self.own:
+            if item[0] == c:
+                return item
+        return None
+
+
+def _rod_projection(r: RodInfo, base: _BasePoint, sym: dict, cidx: dict) -> _RodProjection:
+    """Own modes, field expansions and section partial velocities of rod r."""
+    own = [(c, "x", a) for a, c in enumerate(r.u)] + [(c, "y", a) for a, c in enumerate(r.v)]
+    # coefficient expansions of the own field symbols
+    q_of = {FIELD["U"]: [(a, sym[c][0]) for a, c in enumerate(r.u)],
+            FIELD["Ud"]: [(a, sym[c][1]) for a, c in enumerate(r.u)],
+            FIELD["Udd"]: [(a, sym[c][2]) for a, c in enumerate(r.u)],
+            FIELD["V"]: [(a, sym[c][0]) for a, c in enumerate(r.v)],
+            FIELD["Vd"]: [(a, sym[c][1]) for a, c in enumerate(r.v)],
+            FIELD["Vdd"]: [(a, sym[c][2]) for a, c in enumerate(r.v)]}
+    # partial velocity of each participating coordinate at a generic section
+    partials = dict(base.partials)
+    for c, ax, _a in own:
+        partials[c] = PlanarVector({(r.index, ax): PHI if ax == "x" else PSI})
+    return _RodProjection(r, own, q_of, partials, sorted(partials, key=lambda c: cidx[c]))
+
+
+def _add_rod_mass_matrix(M: dict, proj: _RodProjection, angles: _Angles, cidx: dict):
+    """Add one rod's M_rs = int mu v^r . v^s dx (kg) to the upper triangle of M."""
+    r = proj.info
+    mu, length = r.body.elastic.mass_per_length, r.body.elastic.length
+    part_list = proj.coordinates
+    for i_r, cr in enumerate(part_list):
+        for cs in part_list[i_r:]:
+            mr, ms = proj.own_mode(cr), proj.own_mode(cs)
+            integrand = mu * angles.dot(proj.partials[cr], proj.partials[cs])
+            if integrand == 0:
+                continue
+            if mr and ms:
+                # both own: int mu phi_a phi_b = mu l N_ab (same axis), 0 across axes
+                val = mu * length * r.family.N[mr[2]][ms[2]] if mr[1] == ms[1] else sp.S(0)
+            elif mr or ms:
+                m_own = mr or ms
+                val = proj.integrate(integrand, m_own)
+            else:
+                val = integrand * length
+            if val != 0:
+                key = (cidx[cr], cidx[cs])
+                M[key] = M.get(key, sp.S(0)) + val
+
+
+def _section_motion(r: RodInfo, base: _BasePoint, v_rel, a_parts) -> tuple:
+    """Absolute acceleration of a generic section by velocity kind (centrifugal, coriolis,
+    euler; m/s^2, without q'') and its absolute velocity (m/s)."""
+    rel_parts = {kd: _section_vector(r, _acceleration_kind(a_parts, kd), False)
+                 for kd in ("centrifugal", "coriolis", "euler")}
+    acc_kind = {kd: base.acc[kd] + rel_parts[kd] for kd in rel_parts}
+    v_abs = base.vel + _section_vector(r, v_rel, False)
+    return acc_kind, v_abs
+
+
+def _force_densities(rod, acc_kind: dict, v_abs: PlanarVector, effects: set, g_vec) -> list:
+    """The distributed forces on the rod's sections by kind (N/m): inertia -mu a of the
+    velocity kinds, damping -mu beta v, gravity mu g (``g_vec`` None without gravity)."""
+    mu = rod.mass_per_length
+    active = []
+    for kd in ("centrifugal", "coriolis", "euler"):
+        if kd not in ("centrifugal", "coriolis") or kd in effects:
+            active.append((kd, acc_kind[kd].scale(-mu)))
+    if "viscous_damping" in effects and rod.damping != 0:
+        active.append(("damper", v_abs.scale(-mu * rod.damping)))
+    if g_vec is not None:
+        active.append(("gravity", g_vec.scale(mu)))
+    return active
+
+
+def _add_distributed_forces(forcing: dict, proj: _RodProjection, active: list,
+                            angles: _Angles, cidx: dict):
+    """Add the generalized forces int f . v^r dx (N) of one rod's force densities f."""
+    # Upstream coordinates move the whole rod rigidly (partial velocity T_a e^j, uniform
+    # over the rod): their forces are T_a times a resultant of this rod, computed once per
+    # direction e^j. Own coordinates are tested with their mode shape.
+    resultant = {}
+    for cr in proj.coordinates:
+        m_own = proj.own_mode(cr)
+        if m_own is None:
+            ((unit, coeff),) = proj.partials[cr].terms.items()
+            for kd, field_vec in active:
+                if (kd, unit) not in resultant:
+                    resultant[(kd, unit)] = proj.integrate(
+                        angles.dot(field_vec, PlanarVector({unit: 1})))
+                forcing[kd][cidx[cr]] += coeff * resultant[(kd, unit)]
+        else:
+            for kd, field_vec in active:
+                forcing[kd][cidx[cr]] += proj.integrate(angles.dot(field_vec, proj.partials[cr]),
+                                                        m_own)
+
+
+def _add_elastic_forces(spring: list, r: RodInfo, sym: dict, cidx: dict) -> sp.Expr:
+    """Add one rod's elastic forces -dU/dq (N) to ``spring``; returns its strain energy
+    U = 1/2 EA int u'^2 dx (+ transverse) (J), from the exact mode integrals."""
+    rod, length = r.body.elastic, r.body.elastic.length
+    strain = sp.S(0)
+    for names, stiff in ((r.u, rod.young * rod.area), (r.v, rod.transverse_stiffness)):
+        for a, ca in enumerate(names):
+            for b, cb in enumerate(names):
+                d = r.family.D[a][b]
+                if d != 0:
+                    spring[cidx[ca]] += -stiff * d / length * sym[cb][0]
+                    strain += stiff * d / length * sym[ca][0] * sym[cb][0] / 2
+    return strain
+
+
+def _gravity_potential(proj: _RodProjection, base: _BasePoint, angles: _Angles,
+                       g_vec: PlanarVector) -> sp.Expr:
+    """Gravity potential -int mu g . r dx (J) of one rod relative to the ground origin."""
+    r = proj.info
+    rod = r.body.elastic
+    pos = base.pos + PlanarVector({(r.index, "x"): SOFF + XS + FIELD["U"],
+                                   (r.index, "y"): FIELD["V"]}).map(
+        lambda e: e.xreplace({SOFF: rod.offset}))
+    return proj.integrate(-rod.mass_per_length * angles.dot(g_vec, pos))
+
+
+def _add_load_forces(applied: list, model: ModelDescription, rods: list, base: list,
+                     angles: _Angles, cidx: dict):
+    """Add the generalized forces F . v^r(section) (N) of the point loads, force w(t) times a
+    direction at a section."""
+    by_name = {r.body.name: r for r in rods}
+    for i_in, ld in enumerate(model.loads):
+        r = by_name[ld.body]
+        rod = r.body.elastic
+        w = sp.Symbol(f"inputs[{i_in}]", real=True)
+        frame = r.index if ld.frame == "body" else -1
+        F = PlanarVector({(frame, "x"): w * ld.direction[0], (frame, "y"): w * ld.direction[1]})
+        xi = sp.nsimplify(sp.sympify(ld.point[0]) / rod.length)
+        for c, vec in base[r.index].partials.items():
+            applied[cidx[c]] += angles.dot(F, vec)
+        for ax, names in (("x", r.u), ("y", r.v)):
+            for a, c in enumerate(names):
+                phi = r.family.shape(r.family.indices[a], xi)
+                applied[cidx[c]] += phi * angles.dot(F, PlanarVector({(r.index, ax): 1}))
+
+
+def _body_states(rods: list, base: list, angles: _Angles) -> list:
+    """Per rod frame, in ground axes: base position (m), rotation matrix R (row-major),
+    velocity (angular rad/s, linear m/s) and acceleration (rad/s^2, m/s^2)."""
+    states = []
+    for r in rods:
+        th = angles.theta(r.index)
+        pb = base[r.index]
+        px, py = angles.ground(pb.pos)
+        vx, vy = angles.ground(pb.vel)
+        acc_all = pb.acc["inertia"] + pb.acc["centrifugal"] + pb.acc["coriolis"] + pb.acc["euler"]
+        ax_, ay_ = angles.ground(acc_all)
+        c, s = sp.cos(th), sp.sin(th)
+        z = sp.S(0)
+        root = rods[(r.ancestors or [r.index])[0]].body       # the rod on the ground
+        W_r, WD_r = frame_rate_symbols(r.body.name)
+        states.append(([px, py, sp.sympify(root.location[2])],
+                       [c, -s, z, s, c, z, z, z, sp.S(1)],
+                       [z, z, W_r, vx, vy, z],
+                       [z, z, WD_r, ax_, ay_, z]))
+    return states
+
+
+def derive_rods(model: ModelDescription) -> RodEquations:
+    """Kane's equations of a validated rod model (bodies in parent-first order)."""
+    topo = build_topology(model)
+    effects = set(model.effects)
+    v_rel, a_rel = section_kinematics()
+    a_parts = [_split_acceleration(c) for c in a_rel]
+    rods = _rod_tree(model)
     # the rods from the ground to each rod, whose prescribed angles, rates and accelerations
     # add up to its frame's absolute angle, rate W_<rod> and acceleration Wd_<rod>
     paths = [[rods[j] for j in r.ancestors + [r.index]] for r in rods]
@@ -403,199 +542,29 @@ def derive_rods(model: ModelDescription) -> RodEquations:
     n = len(coords)
     cidx = {c: i for i, c in enumerate(coords)}
     sym = {c: coordinate_symbols(c) for c in coords}
-    # absolute rate and acceleration of each rod frame, as named locals W_<rod>, Wd_<rod>
-    W_of = [sp.Symbol(f"W_{r.body.name}", real=True) for r in rods]
-    WD_of = [sp.Symbol(f"Wd_{r.body.name}", real=True) for r in rods]
-    intermediates = {}
-    for r, path in zip(rods, paths, strict=False):
-        intermediates[W_of[r.index]] = sum((coordinate_symbols(j.angle)[1] for j in path), sp.S(0))
-        intermediates[WD_of[r.index]] = sum((coordinate_symbols(j.angle)[2] for j in path),
-                                            sp.S(0))
-
-    def rod_subs(r: RodInfo, at_tip: bool):
-        """Substitutions of the generic section symbols for rod r (tip: x = l, fields = tip
-        values)."""
-        rod = r.body.elastic
-        sub = {W: W_of[r.index], WD: WD_of[r.index], SOFF: rod.offset}
-        if at_tip:   # tip values as named locals: keeps every expression short
-            for key in FIELD:
-                sub[FIELD[key]] = tip_symbol(r.body.name, key)
-            sub[XS] = rod.length
-        return sub
-
-    for r in rods:
-        tip = r.family.tip
-        for key, names in (("U", r.u), ("V", r.v)):
-            for suffix, which in (("", 0), ("d", 1), ("dd", 2)):
-                intermediates[tip_symbol(r.body.name, key + suffix)] = sum(
-                    (tip[a] * sym[c][which] for a, c in enumerate(names)), sp.S(0))
-
-    def rel_vector(r, comps, at_tip):
-        sub = rod_subs(r, at_tip)
-        return PlanarVector({(r.index, "x"): comps[0].xreplace(sub),
-                             (r.index, "y"): comps[1].xreplace(sub)})
-
-    # base point of each rod: position, velocity, acceleration by kind, partial velocities
-    base_pos, base_vel, base_acc = [], [], []
-    base_partial = []            # per rod: {coordinate: PlanarVector}
-    kinds_acc = ("inertia", "centrifugal", "coriolis", "euler")
-    for r in rods:
-        b = r.body
-        if b.parent == GROUND:
-            loc = b.location
-            base_pos.append(PlanarVector({(-1, "x"): loc[0], (-1, "y"): loc[1]}))
-            base_vel.append(PlanarVector())
-            base_acc.append({kd: PlanarVector() for kd in kinds_acc})
-            base_partial.append({})
-            continue
-        p = rods[index[b.parent]]
-        prod = p.body.elastic
-        tipU, tipV = tip_symbol(p.body.name, "U"), tip_symbol(p.body.name, "V")
-        base_pos.append(base_pos[p.index] + PlanarVector(
-            {(p.index, "x"): prod.offset + prod.length + tipU, (p.index, "y"): tipV}))
-        base_vel.append(base_vel[p.index] + rel_vector(p, v_rel, True))
-        base_acc.append({kd: base_acc[p.index][kd] + rel_vector(
-            p, tuple(a_parts[i][kd] for i in range(2)), True) for kd in kinds_acc})
-        partial = dict(base_partial[p.index])
-        for a, c in enumerate(p.u):
-            partial[c] = PlanarVector({(p.index, "x"): p.family.tip[a]})
-        for a, c in enumerate(p.v):
-            partial[c] = PlanarVector({(p.index, "y"): p.family.tip[a]})
-        base_partial.append(partial)
+    intermediates = _named_locals(rods, paths, sym)
+    base = _base_point_kinematics(rods, v_rel, a_parts)
 
     M = {}
     forcing = {kd: [sp.S(0)] * n for kd in ROD_KINDS}
     kinetic = gravity_pot = strain = sp.S(0)
-    g_vec = PlanarVector({(-1, "x"): model.gravity[0], (-1, "y"): model.gravity[1]})
     use_gravity = "gravity" in effects and any(g != 0 for g in model.gravity[:2])
-
+    g_vec = (PlanarVector({(-1, "x"): model.gravity[0], (-1, "y"): model.gravity[1]})
+             if use_gravity else None)
     for r in rods:
-        rod = r.body.elastic
-        mu, length = rod.mass_per_length, rod.length
-        own = [(c, "x", a) for a, c in enumerate(r.u)] + [(c, "y", a) for a, c in enumerate(r.v)]
-        # coefficient expansions of the own field symbols
-        q_of = {FIELD["U"]: [(a, sym[c][0]) for a, c in enumerate(r.u)],
-                FIELD["Ud"]: [(a, sym[c][1]) for a, c in enumerate(r.u)],
-                FIELD["Udd"]: [(a, sym[c][2]) for a, c in enumerate(r.u)],
-                FIELD["V"]: [(a, sym[c][0]) for a, c in enumerate(r.v)],
-                FIELD["Vd"]: [(a, sym[c][1]) for a, c in enumerate(r.v)],
-                FIELD["Vdd"]: [(a, sym[c][2]) for a, c in enumerate(r.v)]}
-        # partial velocity of each participating coordinate at a generic section
-        partials = {c: vec for c, vec in base_partial[r.index].items()}
-        for c, ax, _a in own:
-            partials[c] = PlanarVector({(r.index, ax): PHI if ax == "x" else PSI})
-
-        # this rod's helpers, bound to this iteration's rod (used only within it)
-        def integrate(expr, tested=None, q_of=q_of, r=r, length=length):
-            qo = dict(q_of)
-            if tested is not None:
-                qo[PHI if tested[1] == "x" else PSI] = [(tested[2], sp.S(1))]
-            return _integrate(expr, r, length, qo)
-
-        def own_mode(c, own=own):
-            for item in own:
-                if item[0] == c:
-                    return item
-            return None
-
-        # --- mass matrix: M_rs += int mu v^r . v^s dx
-        part_list = sorted(partials, key=lambda c: cidx[c])
-        for i_r, cr in enumerate(part_list):
-            for cs in part_list[i_r:]:
-                mr, ms = own_mode(cr), own_mode(cs)
-                integrand = mu * angles.dot(partials[cr], partials[cs])
-                if integrand == 0:
-                    continue
-                if mr and ms:
-                    # both own: int mu phi_a phi_b = mu l N_ab (same axis), 0 across axes
-                    val = mu * length * r.family.N[mr[2]][ms[2]] if mr[1] == ms[1] else sp.S(0)
-                elif mr or ms:
-                    m_own = mr or ms
-                    val = integrate(integrand, m_own)
-                else:
-                    val = integrand * length
-                if val != 0:
-                    key = (cidx[cr], cidx[cs])
-                    M[key] = M.get(key, sp.S(0)) + val
-
-        # --- inertia forces by kind: -int mu a . v^r dx, a = a_base + a_rel (without q'')
-        rel_parts = {kd: rel_vector(r, tuple(a_parts[i][kd] for i in range(2)), False)
-                     for kd in ("centrifugal", "coriolis", "euler")}
-        acc_kind = {kd: base_acc[r.index][kd] + rel_parts[kd] for kd in rel_parts}
-        v_abs = base_vel[r.index] + rel_vector(r, v_rel, False)
-        # Upstream coordinates move the whole rod rigidly (partial velocity T_a e^j, uniform
-        # over the rod): their forces are T_a times a resultant of this rod, computed once per
-        # direction e^j. Own coordinates are tested with their mode shape.
-        active = []
-        for kd in ("centrifugal", "coriolis", "euler"):
-            if kd not in ("centrifugal", "coriolis") or kd in effects:
-                active.append((kd, acc_kind[kd].scale(-mu)))
-        if "viscous_damping" in effects and rod.damping != 0:
-            active.append(("damper", v_abs.scale(-mu * rod.damping)))
+        proj = _rod_projection(r, base[r.index], sym, cidx)
+        _add_rod_mass_matrix(M, proj, angles, cidx)
+        # inertia forces by kind: -int mu a . v^r dx, a = a_base + a_rel (without q'')
+        acc_kind, v_abs = _section_motion(r, base[r.index], v_rel, a_parts)
+        active = _force_densities(r.body.elastic, acc_kind, v_abs, effects, g_vec)
+        _add_distributed_forces(forcing, proj, active, angles, cidx)
+        strain += _add_elastic_forces(forcing["spring"], r, sym, cidx)
+        # energies relative to the ground
+        kinetic += proj.integrate(r.body.elastic.mass_per_length * angles.dot(v_abs, v_abs) / 2)
         if use_gravity:
-            active.append(("gravity", g_vec.scale(mu)))
-        resultant = {}
-        for cr in part_list:
-            m_own = own_mode(cr)
-            if m_own is None:
-                ((unit, coeff),) = partials[cr].terms.items()
-                for kd, field_vec in active:
-                    if (kd, unit) not in resultant:
-                        resultant[(kd, unit)] = integrate(
-                            angles.dot(field_vec, PlanarVector({unit: 1})))
-                    forcing[kd][cidx[cr]] += coeff * resultant[(kd, unit)]
-            else:
-                for kd, field_vec in active:
-                    forcing[kd][cidx[cr]] += integrate(angles.dot(field_vec, partials[cr]),
-                                                       m_own)
-        # --- elastic strain: U = 1/2 EA int u'^2 dx (+ transverse), exact mode integrals
-        for _fld, names, stiff in (("x", r.u, rod.young * rod.area), ("y", r.v,
-                                                                     rod.transverse_stiffness)):
-            for a, ca in enumerate(names):
-                for b, cb in enumerate(names):
-                    d = r.family.D[a][b]
-                    if d != 0:
-                        forcing["spring"][cidx[ca]] += -stiff * d / length * sym[cb][0]
-                        strain += stiff * d / length * sym[ca][0] * sym[cb][0] / 2
-        # --- energies relative to the ground
-        kinetic += integrate(mu * angles.dot(v_abs, v_abs) / 2)
-        if use_gravity:
-            pos = base_pos[r.index] + PlanarVector({(r.index, "x"): SOFF + XS + FIELD["U"],
-                                                    (r.index, "y"): FIELD["V"]}).map(
-                lambda e, rod=rod: e.xreplace({SOFF: rod.offset}))
-            gravity_pot += integrate(-mu * angles.dot(g_vec, pos))
-
-    # --- loads: force w(t) * direction at a section, generalized force F . v^r(section)
-    for i_in, ld in enumerate(model.loads):
-        r = rods[index[ld.body]]
-        rod = r.body.elastic
-        w = sp.Symbol(f"inputs[{i_in}]", real=True)
-        frame = r.index if ld.frame == "body" else -1
-        F = PlanarVector({(frame, "x"): w * ld.direction[0], (frame, "y"): w * ld.direction[1]})
-        xi = sp.nsimplify(sp.sympify(ld.point[0]) / rod.length)
-        for c, vec in base_partial[r.index].items():
-            forcing["applied"][cidx[c]] += angles.dot(F, vec)
-        for ax, names in (("x", r.u), ("y", r.v)):
-            for a, c in enumerate(names):
-                phi = r.family.shape(r.family.indices[a], xi)
-                forcing["applied"][cidx[c]] += phi * angles.dot(F, PlanarVector({(r.index, ax): 1}))
-
-    # --- body states of the rod frames (ground axes)
-    states = []
-    for r in rods:
-        th = angles.theta(r.index)
-        px, py = angles.ground(base_pos[r.index])
-        vx, vy = angles.ground(base_vel[r.index])
-        acc_all = base_acc[r.index]["inertia"] + base_acc[r.index]["centrifugal"] + \
-            base_acc[r.index]["coriolis"] + base_acc[r.index]["euler"]
-        ax_, ay_ = angles.ground(acc_all)
-        c, s = sp.cos(th), sp.sin(th)
-        z = sp.S(0)
-        root = rods[(r.ancestors or [r.index])[0]].body       # the rod on the ground
-        states.append(([px, py, sp.sympify(root.location[2])],
-                       [c, -s, z, s, c, z, z, z, sp.S(1)],
-                       [z, z, W_of[r.index], vx, vy, z],
-                       [z, z, WD_of[r.index], ax_, ay_, z]))
+            gravity_pot += _gravity_potential(proj, base[r.index], angles, g_vec)
+    _add_load_forces(forcing["applied"], model, rods, base, angles, cidx)
+    states = _body_states(rods, base, angles)
 
     kinds = tuple(kd for kd in ROD_KINDS if any(e != 0 for e in forcing[kd]))
     forcing = {kd: forcing[kd] for kd in kinds}

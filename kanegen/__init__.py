@@ -56,7 +56,17 @@ def compare(model, data, params=None, linear=None):
 def diagnose(model, data, **kwargs):
     """Which effect the model lacks: a :class:`kanegen.measure.diagnose.Diagnosis` (candidates
     best first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file
-    is what gets transformed); keyword arguments as :func:`kanegen.measure.diagnose.diagnose`."""
+    is what gets transformed); keyword arguments as :func:`kanegen.measure.diagnose.diagnose`.
+
+    A pendulum's own swing, with 0.5 % noise, needs nothing added:
+
+    >>> import numpy as np
+    >>> from kanegen.measure import synthetic_measurement
+    >>> data = synthetic_measurement(load("pendulum"), np.arange(0, 4, 0.01), ["bob_ry"],
+    ...                              x0=[0.3, 0.0], noise=0.005)
+    >>> diagnose("pendulum", data).verdict.split(":")[0]
+    'adequate'
+    """
     from .measure.diagnose import diagnose as _diagnose
     if not (isinstance(model, str) or hasattr(model, "__fspath__")):
         raise InputError("diagnose needs the model file (a .toml path or a bundled name), not "

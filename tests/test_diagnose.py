@@ -55,9 +55,15 @@ def measure(build_model, workdir, name, params=None):
     return path
 
 
-def test_hidden_coulomb_friction(build_model, workdir):
+@pytest.fixture(scope="module")
+def friction(build_model, workdir):
+    """The friction record and its diagnosis, shared by the tests that read them."""
     data = measure(build_model, workdir, "friction", params={"Fc": 3.0})
-    d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache")
+    return data, diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache")
+
+
+def test_hidden_coulomb_friction(workdir, friction):
+    data, d = friction
     best = d.candidates[0]
     assert best.effect == "coulomb_friction" and d.verdict.startswith("missing effect")
     assert best.parameters["Fc_cart_tx"] == pytest.approx(3.0, rel=0.05)
@@ -359,11 +365,10 @@ def test_add_effect_cli_writes_a_new_file_and_builds_it(workdir, capsys):
     assert "damping" not in src.read_text()
 
 
-def test_report_and_python_api(build_model, workdir):
-    data = measure(build_model, workdir, "friction", params={"Fc": 3.0})
+def test_report_and_python_api(workdir, friction):
+    data, d = friction
     cmp = kanegen.compare(workdir / "osc.toml", data)
     assert cmp.error == pytest.approx(0.70, abs=0.05)
-    d = kanegen.diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
     assert d.best.effect == "coulomb_friction"
     fig = d.plot()
     assert len(fig.axes) == 2

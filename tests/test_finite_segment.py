@@ -123,6 +123,7 @@ def test_free_free_converges_to_euler_bernoulli_monotonically(beam):
     assert np.all((p > 3.8) & (p < 5.2)), p         # error ~ N^-4
 
 
+@pytest.mark.slow   # a convergence study
 def test_cantilever_root_clamp_equals_tip_clamp_and_converges(beam):
     # clamped root (compiled) and clamped tip (linear constraint + 2EI/l spring) mirror each other
     f_root = bending(beam(5, "clamped-free"))

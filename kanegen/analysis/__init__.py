@@ -1,6 +1,7 @@
 """Stage 7, analysis of a compiled model: modes, frequency responses and their input/output
-ports, dynamic flexibility, model reduction, ISO 2631 weighting, model updating, and the
-verification ladder (``kanegen check``). Frequencies in Hz unless a name says rad/s.
+ports, the linear system (:class:`LinearSystem`, a MIMO state space of those ports), dynamic
+flexibility, model reduction, ISO 2631 weighting, model updating, and the verification ladder
+(``kanegen check``). Frequencies in Hz unless a name says rad/s.
 """
 from .modes import (  # noqa: F401
     Modes,
@@ -24,3 +25,4 @@ from .response import (  # noqa: F401
     spectrum_peaks,
     time_response,
 )
+from .system import LinearSystem, linear_system  # noqa: F401

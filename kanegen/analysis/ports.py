@@ -130,3 +130,16 @@ def ground_direction(model, lin):
     w[j] = 1.0
     acc = model.body_states(lin.q0, np.zeros(n), np.zeros(n), inputs=w)["acceleration"][0]
     return acc
+
+
+def resolve_ports(model, lin: LinearModel, inputs, outputs, p=None):
+    """Inputs and outputs resolved together, as every analysis of input -> output needs them:
+    (input Channels, output Channels, feed), ``feed[i, j]`` the direct term of output i per
+    unit of input j (an absolute acceleration output of a ``ground_acceleration`` input gets
+    the ground acceleration itself; zero otherwise). ``inputs``/``outputs``: lists of specs."""
+    ins = [resolve_input(model, lin, spec, p) for spec in inputs]
+    gd = ground_direction(model, lin) if any(c.is_ground_input for c in ins) else None
+    outs = [resolve_output(model, lin, spec, p, gd) for spec in outputs]
+    feed = np.array([[o.ground_feedthrough if c.is_ground_input else 0.0 for c in ins]
+                     for o in outs], dtype=float).reshape(len(outs), len(ins))
+    return ins, outs, feed

@@ -9,7 +9,8 @@ import scipy.linalg as sla
 
 from ..errors import InputError
 from ..linear import LinearModel
-from .ports import ground_direction, resolve_input, resolve_output
+from .ports import resolve_ports
+from .system import linear_system
 
 
 # ----------------------------------------------------------------------------------------
@@ -66,13 +67,11 @@ def frf(model, freqs_hz, input, output, lin: LinearModel | None = None, p=None, 
     -0.10194 rad/N
     """
     lin = lin or model.linearize(q0=q0, p=p)
-    ground_dir = ground_direction(model, lin)
-    inp = resolve_input(model, lin, input, p)
-    out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
+    (inp,), (out,), feed = resolve_ports(model, lin, [input], [output], p)
     f = np.asarray(freqs_hz, dtype=float)
     H = receptance_vector(lin, f, inp.vector) @ out.vector
     w = 2 * np.pi * f
-    H = H * (1j * w) ** out.order + out.ground_feedthrough
+    H = H * (1j * w) ** out.order + feed[0, 0]
     return FrequencyResponse(f, H, input, output, inp.unit, out.unit,
                              {"model": model.name, "q0": lin.q0.tolist()})
 
@@ -95,32 +94,12 @@ def time_response(model, t, input, output, kind="step", lin: LinearModel | None 
 
     Exact for the linear model: the state-space solution by the matrix exponential
     (scipy.signal), not a numerical integration."""
-    from scipy import signal
     if kind not in ("step", "impulse"):
         raise InputError(f"kind must be 'step' or 'impulse', got {kind!r}")
-    lin = lin or model.linearize(p=p)
-    ground_dir = ground_direction(model, lin)
-    inp = resolve_input(model, lin, input, p)
-    out = resolve_output(model, lin, output, p, ground_dir if inp.is_ground_input else None)
-    n = lin.n
-    A, _ = lin.state_matrices()
-    B = np.concatenate([np.zeros(n), lin.mass_inverse @ inp.vector])[:, None]
-    if out.order == 0:
-        C, D = np.concatenate([out.vector, np.zeros(n)]), 0.0
-    elif out.order == 1:
-        C, D = np.concatenate([np.zeros(n), out.vector]), 0.0
-    else:  # acceleration: c . qdd = c . (A x + B w)[n:]
-        C, D = (out.vector @ A[n:]), float(out.vector @ B[n:, 0]) + out.ground_feedthrough
-    sys = signal.StateSpace(A, B, C[None, :], np.array([[D]]))
+    sys = linear_system(model, [input], [output], lin=lin, p=p)
     t = np.asarray(t, dtype=float)
-    if kind == "step":
-        _, y = signal.step(sys, T=t)
-    else:
-        if D != 0.0:
-            raise InputError("the impulse response of an output with direct feedthrough "
-                             "contains a Dirac impulse; use a displacement or velocity output")
-        _, y = signal.impulse(sys, T=t)
-    return np.asarray(y, dtype=float)
+    y = sys.step(t) if kind == "step" else sys.impulse(t)
+    return y[:, 0, 0]
 
 
 def spectrum(t, y, window=None):

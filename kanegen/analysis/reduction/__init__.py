@@ -7,6 +7,12 @@ built by :func:`transfer_function` with the same input/output resolution as
 balanced state space, time moments and Markov parameters, and num/den where the order allows
 (exact up to 12 DOF, float with measured accuracy up to 40 states, else refused).
 
+Every method (and :func:`reduce`) takes a :class:`TransferFunction` or a SISO
+:class:`~kanegen.analysis.system.LinearSystem` with a second-order form (from
+:func:`~kanegen.analysis.system.linear_system` or :meth:`TransferFunction.system`), converted by
+:func:`as_transfer_function`, and returns a :class:`ReducedModel` - itself a LinearSystem
+named after the full model's input and output.
+
 Reduction methods (all return a :class:`ReducedModel` with the same interface):
 
 ``cf``  :func:`reduce_cf` -- the seed's method: Cauer continued fraction about s = 0 for i terms
@@ -66,10 +72,16 @@ from .polynomials import series_quotient  # noqa: F401
 from .rational import MAX_EXACT_DOF, MAX_FLOAT_STATES, RATIONAL_RTOL, Rational  # noqa: F401
 from .reduced import ReducedModel
 from .robustness import closed_loop_poles, robustness
-from .transfer import ZERO_TOL, TransferFunction, transfer_function  # noqa: F401
+from .transfer import (  # noqa: F401
+    ZERO_TOL,
+    TransferFunction,
+    accepts_system,
+    as_transfer_function,
+    transfer_function,
+)
 from .truncation import balanced_truncation, hankel_singular_values, modal_truncation
 
-__all__ = ["TransferFunction", "Rational", "ReducedModel", "ReductionError",
+__all__ = ["TransferFunction", "as_transfer_function", "Rational", "ReducedModel", "ReductionError",
            "transfer_function", "reduce", "reduce_cf", "balanced_truncation",
            "modal_truncation", "hankel_singular_values", "reduce_cf_search", "cauer_routh",
            "cauer_series",

@@ -21,9 +21,10 @@ from .frequency import (
     phase_crossovers,
     resonance_peaks,
 )
-from .transfer import TransferFunction
+from .transfer import TransferFunction, accepts_system
 
 
+@accepts_system
 @single_blas_thread()
 def reduce_cf_search(tf: TransferFunction, order, freqs_hz=None, route="auto", max_fill=4,
                      max_m=None):

@@ -37,7 +37,7 @@ from .polynomials import (
 )
 from .rational import MAX_EXACT_DOF
 from .reduced import ReducedModel, realize
-from .transfer import TransferFunction
+from .transfer import TransferFunction, accepts_system
 
 
 def default_cf_terms(order, m, j_min=0):
@@ -97,6 +97,7 @@ def resolve_route(tf, route):
     return route
 
 
+@accepts_system
 @single_blas_thread()
 def reduce_cf(tf: TransferFunction, order=None, i=None, j=None, match_hz=None, m=None,
               freqs_hz=None, route="auto", scale=None) -> ReducedModel:

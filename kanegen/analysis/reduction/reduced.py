@@ -1,5 +1,6 @@
-"""The result of every reduction method: a reduced SISO model R(s) (:class:`ReducedModel`), and
-the controllable canonical realization of a num/den (:func:`realize`).
+"""The result of every reduction method: a reduced SISO model R(s) (:class:`ReducedModel`, a
+:class:`~kanegen.analysis.system.LinearSystem`), and the controllable canonical realization of a
+num/den (:func:`realize`).
 
 s in rad/s; ``frequency_response`` takes Hz. A continued-fraction model keeps its exact
 num/den in the scaled variable p = s / ``scale`` (``scale`` in rad/s).
@@ -11,14 +12,21 @@ from fractions import Fraction
 
 import numpy as np
 
+from ..system import LinearSystem, ratio_unit
+from .errors import ReductionError
 from .polynomials import series_quotient, trim
 
 
 @dataclass
-class ReducedModel:
+class ReducedModel(LinearSystem):
     """A reduced SISO model R(s). ``num``/``den``: highest power first, in s;
     (A, B, C, D): a real state space of order ``order``; ``info``: method-specific data
-    (continued-fraction coefficients, Hankel singular values, kept modes, timings)."""
+    (continued-fraction coefficients, Hankel singular values, kept modes, timings).
+
+    A :class:`LinearSystem` (one input, one output, named after the full model's channel by
+    the reduction methods): ``poles``, ``step``, ``impulse``, ``to_scipy``, ``siso``,
+    ``n_states`` as there. Only :meth:`frequency_response` keeps its SISO shape (len(f),)
+    of before; ``LinearSystem.frequency_response(R, f)`` gives the (len(f), 1, 1) form."""
     method: str
     order: int
     A: np.ndarray
@@ -29,6 +37,25 @@ class ReducedModel:
     num_p: np.ndarray = None      # CF: exact representation in p = s / scale
     den_p: np.ndarray = None
     scale: float = 1.0
+    inputs: list = None
+    outputs: list = None
+    units: list = None
+    states: list = None
+    name: str = ""
+    second_order: dict = None
+
+    def __post_init__(self):
+        self.validate()
+        if self.n_inputs != 1 or self.n_outputs != 1:
+            raise ReductionError("a ReducedModel is SISO (one input, one output)")
+
+    def label(self, tf):
+        """Name the input, output and units after the full model ``tf`` (a TransferFunction);
+        returns self."""
+        self.inputs, self.outputs = [tf.input or "u0"], [tf.output or "y0"]
+        self.units = [[ratio_unit(tf.output_unit, tf.input_unit)]]
+        self.name = tf.name
+        return self
 
     def __call__(self, s):
         """R at complex s (rad/s), a scalar or an array."""
@@ -45,7 +72,7 @@ class ReducedModel:
         return out if np.ndim(s) else out[0]
 
     def frequency_response(self, freqs_hz):
-        """R(j 2 pi f) at frequencies f in Hz."""
+        """R(j 2 pi f) at frequencies f in Hz (shape of f: the SISO form)."""
         return self(2j * np.pi * np.asarray(freqs_hz, dtype=float))
 
     def poles(self):

@@ -29,6 +29,7 @@ degree and the zero multiplicity at s = 0 so found.
 """
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -37,7 +38,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from ...runtime import single_blas_thread
-from ..ports import ground_direction, resolve_input, resolve_output
+from ..ports import resolve_ports
+from ..system import LinearSystem, ratio_unit
 from .errors import ReductionError
 from .rational import MAX_EXACT_DOF, MAX_FLOAT_STATES, rational_form
 
@@ -157,6 +159,17 @@ class TransferFunction:
         Cr = Cr * sc[None, :]
         self._cache["ss"] = (A, B, Cr, np.array([[self.D]]))
         return self._cache["ss"]
+
+    def system(self) -> LinearSystem:
+        """G as a SISO :class:`LinearSystem`: the balanced (A, B, C, D) of
+        :meth:`state_space` (states unnamed), with this second-order form kept."""
+        A, B, C, D = self.state_space()
+        second = {"M": self.M, "C": self.C, "K": self.K, "b": self.b, "c": self.c,
+                  "order": self.order, "feed": self.feed, "input_unit": self.input_unit,
+                  "output_unit": self.output_unit}
+        return LinearSystem(A, B, C, D, [self.input or "u0"], [self.output or "y0"],
+                            [[ratio_unit(self.output_unit, self.input_unit)]], None, self.name,
+                            second)
 
     @single_blas_thread()
     def poles(self) -> np.ndarray:
@@ -318,6 +331,40 @@ class TransferFunction:
         return self._cache[key]
 
 
+def as_transfer_function(system) -> TransferFunction:
+    """A TransferFunction as given, or the one of a SISO :class:`LinearSystem` from its
+    second-order form (ReductionError when it is not SISO or has none)."""
+    if isinstance(system, TransferFunction):
+        return system
+    if not isinstance(system, LinearSystem):
+        raise ReductionError(f"reduction takes a TransferFunction or a LinearSystem, got "
+                             f"{type(system).__name__}")
+    if (system.n_outputs, system.n_inputs) != (1, 1):
+        raise ReductionError(f"reduction is SISO; the system has {system.n_outputs} outputs "
+                             f"and {system.n_inputs} inputs - take one channel with "
+                             "system.siso(i_out, i_in)")
+    if system.second_order is None:
+        raise ReductionError("this LinearSystem has no second-order form (M, C, K, b, c) to "
+                             "reduce; build it with linear_system() or "
+                             "TransferFunction.system()")
+    return TransferFunction.from_matrices(**system.second_order, name=system.name,
+                                          input=system.inputs[0], output=system.outputs[0])
+
+
+def accepts_system(method):
+    """Decorate a reduction method ``method(tf, ...)``: its first argument may also be a SISO
+    LinearSystem (see :func:`as_transfer_function`); a returned ReducedModel is named after
+    the full model's channel."""
+    @functools.wraps(method)
+    def wrapper(system, *args, **kwargs):
+        tf = as_transfer_function(system)
+        out = method(tf, *args, **kwargs)
+        if hasattr(out, "label"):
+            out.label(tf)
+        return out
+    return wrapper
+
+
 def _rounded_sum(pairs, n):
     """sum of Mat @ x over (Mat, x) pairs, length n, with entries below their rounding scale
     (ZERO_TOL times the sum of the terms' magnitudes) set to zero."""
@@ -337,10 +384,8 @@ def transfer_function(model, input, output, lin=None, p=None, q0=None) -> Transf
     ``torque:BODY:AXIS``; ``COORD[.velocity|.acceleration]`` or
     ``BODY[@X,Y,Z].displacement|velocity|acceleration.AXIS``)."""
     lin = lin or model.linearize(q0=q0, p=p)
-    inp = resolve_input(model, lin, input, p)
-    gd = ground_direction(model, lin) if inp.is_ground_input else None
-    out = resolve_output(model, lin, output, p, gd)
+    (inp,), (out,), feed = resolve_ports(model, lin, [input], [output], p)
     return TransferFunction.from_matrices(
-        lin.M, lin.C, lin.K, inp.vector, out.vector, out.order, out.ground_feedthrough,
+        lin.M, lin.C, lin.K, inp.vector, out.vector, out.order, feed[0, 0],
         name=model.name, input=input, output=output, input_unit=inp.unit,
         output_unit=out.unit)

@@ -15,7 +15,7 @@ import scipy.linalg as sla
 from ...runtime import single_blas_thread
 from .errors import ReductionError
 from .reduced import ReducedModel
-from .transfer import TransferFunction
+from .transfer import TransferFunction, accepts_system
 
 
 # ----------------------------------------------------------------------------------------
@@ -30,6 +30,7 @@ def _sqrt_factor(P):
     return V * np.sqrt(w)[None, :]
 
 
+@accepts_system
 @single_blas_thread()
 def hankel_singular_values(tf):
     """The Hankel singular values of G, largest first."""
@@ -51,6 +52,7 @@ def _gramian_svd(tf):
     return (As, Bs, Cs, D, w0), (Lp, Lq, U, Vt), s
 
 
+@accepts_system
 @single_blas_thread()
 def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
     """Square-root balanced truncation. Gramians P, Q from A P + P A^T + B B^T = 0 and
@@ -82,6 +84,7 @@ def balanced_truncation(tf: TransferFunction, order) -> ReducedModel:
 # ----------------------------------------------------------------------------------------
 # modal truncation
 # ----------------------------------------------------------------------------------------
+@accepts_system
 @single_blas_thread()
 def modal_truncation(tf: TransferFunction, order, select="dominance",
                      dc_correction=False) -> ReducedModel:

@@ -8,6 +8,8 @@ import copy
 from pathlib import Path
 
 from ...errors import InputError, did_you_mean
+from ...model import Model
+from ...model.edits import set_parameter
 from ...model.reader import read_model
 from ...model.writer import to_toml
 from ...runtime import load
@@ -33,11 +35,7 @@ def with_effects(data: dict, effects, values=None, coordinates=None) -> tuple:
             raise InputError(f"--param {k}: not a parameter of the model with "
                              f"{'+'.join(effects)}{did_you_mean(k, known)}; new parameters: "
                              f"{', '.join(new) or 'none'}")
-        entry = params[k]
-        if isinstance(entry, dict):
-            entry["value"] = float(v)
-        else:
-            params[k] = float(v)
+        data = set_parameter(Model.from_dict(data), k, float(v)).data
     return data, new
 
 

@@ -13,7 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError, ModelError, did_you_mean
+from ...model import Model
 from ...model.description import EFFECTS, default_effects
+from ...model.edits import renamed, set_dof, set_effects, set_parameter
 from ...model.reader import model_from_dict
 from ...model.writer import to_toml
 from ...runtime import load
@@ -63,18 +65,19 @@ def read_model_data(path) -> dict:
         raise ModelError(f"not valid TOML: {exc}", str(path)) from None
 
 
-def free_coordinates(data: dict) -> list:
-    """(body index, coordinate name) of every free coordinate of a ``[[body]]`` table, as the
-    model file names them (coordinates of other tables, e.g. rods, get no per-DOF candidate)."""
+def free_dofs(data: dict) -> list:
+    """(body name, coordinate name, 't' or 'r') of every free coordinate of a ``[[body]]``
+    table, as the model file names them (rod coordinates get no per-DOF candidate)."""
     desc = model_from_dict(copy.deepcopy(data))
     names = [bd.get("name") for bd in data.get("body", [])]
-    out = []
-    for b in desc.bodies:
-        if b.name not in names:
-            continue
-        idx = names.index(b.name)
-        out += [(idx, d.name) for d in b.dofs if d.prescribed is None]
-    return out
+    return [(b.name, d.name, d.kind) for b in desc.bodies if b.name in names
+            for d in b.dofs if d.prescribed is None]
+
+
+def free_coordinates(data: dict) -> list:
+    """(body index, coordinate name) of every free coordinate of a ``[[body]]`` table."""
+    names = [bd.get("name") for bd in data.get("body", [])]
+    return [(names.index(body), coord) for body, coord, _ in free_dofs(data)]
 
 
 def has_prescribed_rotation(data: dict) -> bool:
@@ -102,35 +105,40 @@ def _add_gravity(data: dict) -> dict:
     return {"g_fit": 0.0}
 
 
-def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> dict:
-    """One new parameter at zero per free coordinate (or those in ``coordinates``)."""
-    key, prefix, unit = {"viscous_damping": ("damping", "c_", "damper"),
-                         "coulomb_friction": ("friction", "Fc_", "Coulomb level"),
-                         "cubic_stiffness": ("cubic_stiffness", "k3_", "cubic spring")}[effect]
-    params = data["parameters"]
-    free = free_coordinates(data)
+# per-coordinate candidates: the joint-law key, the parameter prefix and the parameter's unit
+# on a translation and on a rotation
+PER_DOF_LAWS = {"viscous_damping": ("damping", "c_", ("N s/m", "N m s/rad")),
+                "coulomb_friction": ("friction", "Fc_", ("N", "N m")),
+                "cubic_stiffness": ("cubic_stiffness", "k3_", ("N/m^3", "N m/rad^3"))}
+
+
+def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> tuple:
+    """(model dictionary, {new parameter: 0}) with one new parameter at zero per free
+    coordinate (or those in ``coordinates``), added by model edits."""
+    key, prefix, units = PER_DOF_LAWS[effect]
+    free = free_dofs(data)
     if coordinates is not None:
-        names = [c for _, c in free]
+        names = [c for _, c, _ in free]
         for c in coordinates:
             if c not in names:
                 raise InputError(f"'{c}' is not a free coordinate of the model"
                                  f"{did_you_mean(c, names)}")
-        free = [(bi, c) for bi, c in free if c in coordinates]
-    new = {}
-    for bi, coord in free:
-        body = data["body"][bi]
-        dofs = body.setdefault("dof", {})
-        entry = dofs.setdefault(coord, {})
+        free = [f for f in free if f[1] in coordinates]
+    model, new = Model.from_dict(data), {}
+    for body, coord, kind in free:
         name = f"{prefix}{coord}"
-        if name in params:
+        if name in model.data.get("parameters", {}):
             continue
+        table = next(b for b in model.tables("body") if b.get("name") == body)
+        entry = table.get("dof", {}).get(coord, {})
         old = entry.get(key)
-        entry[key] = name if old in (None, 0, 0.0) else f"({old}) + {name}"
-        if effect == "coulomb_friction":
-            entry.setdefault("friction_velocity", friction_velocity)
-        params[name] = {"value": 0.0, "unit": unit}
+        law = {key: name if old in (None, 0, 0.0) else f"({old}) + {name}"}
+        if effect == "coulomb_friction" and "friction_velocity" not in entry:
+            law["friction_velocity"] = friction_velocity
+        model = set_parameter(set_dof(model, body, coord, **law), name, 0.0,
+                              unit=units[kind == "r"])
         new[name] = 0.0
-    return new
+    return model.data, new
 
 
 def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None) -> tuple:
@@ -160,7 +168,7 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
         return data, _add_gravity(data)
     if effect == "large_motion":
         return data, {}
-    return data, _add_per_dof(data, effect, friction_velocity, coordinates)
+    return _add_per_dof(data, effect, friction_velocity, coordinates)
 
 
 def parameter_bounds(name):
@@ -225,13 +233,12 @@ class Variants:
 
     def text(self, extra):
         """(model name, TOML text) of the superset with the compile-time effects ``extra``."""
-        data = copy.deepcopy(self.superset)
-        effects = set(data["effects"]) | set(extra)
-        data["effects"] = [e for e in EFFECTS if e in effects]
+        effects = set(self.superset["effects"]) | set(extra)
         # named after its compile-time effects, so the same model reached from two files
         # (one hiding centrifugal, one hiding both) is one build
-        data["name"] = self.name + "".join(f"_{e[:4]}" for e in COMPILED if e in effects)
-        return data["name"], to_toml(data)
+        name = self.name + "".join(f"_{e[:4]}" for e in COMPILED if e in effects)
+        model = renamed(set_effects(Model.from_dict(self.superset), effects), name)
+        return name, to_toml(model.to_dict())
 
     def _build(self, path):
         t0 = time.perf_counter()

@@ -7,6 +7,7 @@ import pytest
 
 import kanegen
 from kanegen.errors import InputError
+from kanegen.measure import synthetic_measurement
 from kanegen.measure.diagnose import apply_candidate, diagnose
 from kanegen.models import turntable
 
@@ -46,12 +47,9 @@ TRUTH = BASE.replace('damping = "c" }', 'damping = "c", friction = "Fc", frictio
 def measure(build_model, workdir, name, params=None):
     """Free decay from 5 cm of the 'true' system with ``params``, 0.5 % noise, fixed seed."""
     model = build_model(TRUTH, "truth_osc")
-    t = np.arange(0, 3, 1 / 200)
-    res = kanegen.simulate(model, (0, t[-1]), x0={"cart_tx": 0.05}, t_eval=t, params=params)
-    rng = np.random.default_rng(1)
-    x = res["cart_tx"] + NOISE * np.std(res["cart_tx"]) * rng.normal(size=len(t))
     path = workdir / f"{name}.csv"
-    np.savetxt(path, np.column_stack([t, x]), delimiter=",", header="t,cart_tx", comments="")
+    synthetic_measurement(model, np.arange(0, 3, 1 / 200), ["cart_tx"], x0={"cart_tx": 0.05},
+                          params=params, noise=NOISE, seed=1, path=path)
     return path
 
 
@@ -164,14 +162,9 @@ def test_two_hidden_effects_found_one_after_the_other(build_model, workdir):
 def spin_data(build_model, workdir):
     """6 s from a 5 cm offset while the table spins up to 5 rad/s in 2 s; 0.5 % noise."""
     model = build_model(turntable(5.0, spin_up=2.0, name="truth_turntable"), "truth_turntable")
-    t = np.arange(0, 6, 1 / 200)
-    res = kanegen.simulate(model, (0, t[-1]), x0={"slider_tx": 0.05}, t_eval=t)
-    rng = np.random.default_rng(2)
-    cols = [t] + [res[c] + NOISE * np.std(res[c]) * rng.normal(size=len(t))
-                  for c in ("slider_tx", "slider_ty")]
     path = workdir / "spin.csv"
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header="t,slider_tx,slider_ty",
-               comments="")
+    synthetic_measurement(model, np.arange(0, 6, 1 / 200), ["slider_tx", "slider_ty"],
+                          x0={"slider_tx": 0.05}, noise=NOISE, seed=2, path=path)
     return path
 
 
@@ -249,12 +242,8 @@ arm_ry = { damping = "c" }
 
 
 def record(model, path, x0, channels, t_end, seed=3):
-    t = np.arange(0, t_end, 1 / 200)
-    res = kanegen.simulate(model, (0, t[-1]), x0=x0, t_eval=t)
-    rng = np.random.default_rng(seed)
-    cols = [t] + [res[c] + NOISE * np.std(res[c]) * rng.normal(size=len(t)) for c in channels]
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(["t"] + channels),
-               comments="")
+    synthetic_measurement(model, np.arange(0, t_end, 1 / 200), channels, x0=x0, noise=NOISE,
+                          seed=seed, path=path)
     return path
 
 

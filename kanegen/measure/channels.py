@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import InputError, did_you_mean
 from ..inputs import SampledInputs
-from ..simulation import integrate
+from ..simulation import initial_state, integrate
 from .files import Measurement, channel_names, frf_channel
 
 
@@ -123,7 +123,8 @@ def channels_from(model, data, pv, inputs, linear, x0):
 def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None, noise=0.0,
                           seed=0, linear=None, path=None) -> Measurement:
     """A measurement made with a model: its ``channels`` (coordinates or ``[[output]]`` names)
-    simulated on the uniform grid ``t`` (s) from ``x0`` (default: rest at the equilibrium),
+    simulated on the uniform grid ``t`` (s) from ``x0`` (a state array, a dict of coordinates
+    and ``<coordinate>_rate`` speeds with the others at the equilibrium, or None: rest there),
     driven by ``inputs`` (name -> samples on t, kept as measured input columns), plus white
     noise of ``noise`` times each channel's standard deviation (fixed ``seed``). Written as a
     time-domain CSV when ``path`` is given. For testing a model-vs-measurement workflow on data
@@ -135,8 +136,7 @@ def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None,
             raise InputError(f"synthetic_measurement: model '{model.name}' has no channel "
                              f"'{c}'{did_you_mean(c, known)}")
     pv = model.param_vector(params)
-    x = np.concatenate([model.equilibrium(pv), np.zeros(model.n)]) if x0 is None else \
-        model._vec(x0, 2 * model.n, "x0")
+    x = initial_state(model, x0, pv)
     inputs = {k: np.asarray(v, dtype=float) for k, v in (inputs or {}).items()}
     blank = Measurement("time", t, {c: t for c in channels}, inputs, "synthetic")
     clean, _ = channels_from(model, blank, pv, measured_inputs(blank), linear, x)

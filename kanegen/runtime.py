@@ -111,7 +111,9 @@ class CompiledModel:
                              "mass or inertia, or values are negative)") from None
         return pv
 
-    def _vec(self, x, n, what) -> np.ndarray:
+    def checked(self, x, n, what) -> np.ndarray:
+        """``x`` as a float array of ``n`` values (a dict: coordinate name -> value, the rest
+        0), or one InputError naming ``what``."""
         if isinstance(x, dict):
             names = self.coordinates
             out = np.zeros(n)
@@ -160,23 +162,23 @@ class CompiledModel:
     def mass_matrix(self, q, p=None, t=0.0) -> np.ndarray:
         """Generalized mass matrix M(q) (n x n; kg, kg m, kg m^2)."""
         out = np.empty((self.n, self.n))
-        self.kernels.mass_matrix(self._vec(q, self.n, "q"), self.param_vector(p), float(t), out)
+        self.kernels.mass_matrix(self.checked(q, self.n, "q"), self.param_vector(p), float(t), out)
         return out
 
     def forcing(self, q, u, t=0.0, p=None, inputs=None) -> np.ndarray:
         """Generalized force F(q, u, t) of M du/dt = F (n; N or N m)."""
         pv = self.param_vector(p)
         out = np.empty(self.n)
-        self.kernels.forcing(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t), pv,
-                             self.input_vector(t, pv, inputs), out)
+        self.kernels.forcing(self.checked(q, self.n, "q"), self.checked(u, self.n, "u"),
+                             float(t), pv, self.input_vector(t, pv, inputs), out)
         return out
 
     def forcing_terms(self, q, u, t=0.0, p=None, inputs=None) -> dict:
         """F split by kind (gravity, velocity, base_motion, applied, spring, damper, ...)."""
         pv = self.param_vector(p)
         out = np.empty((len(self.kinds), self.n))
-        self.kernels.forcing_terms(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t),
-                                   pv, self.input_vector(t, pv, inputs), out)
+        self.kernels.forcing_terms(self.checked(q, self.n, "q"), self.checked(u, self.n, "u"),
+                                   float(t), pv, self.input_vector(t, pv, inputs), out)
         return {k: out[i].copy() for i, k in enumerate(self.kinds)}
 
     def joint_law_remainder(self, p=None, q0=None):
@@ -218,7 +220,7 @@ class CompiledModel:
         """dx/dt for x = (q, u): (u, M^-1 F)."""
         pv = self.param_vector(p)
         out = np.empty(2 * self.n)
-        self.kernels.rhs_inputs(float(t), self._vec(x, 2 * self.n, "x"), pv,
+        self.kernels.rhs_inputs(float(t), self.checked(x, 2 * self.n, "x"), pv,
                                 self.input_vector(t, pv, inputs), out)
         return out
 
@@ -241,7 +243,7 @@ class CompiledModel:
         """d(rhs)/dx (2n x 2n), exact to rounding, by complex step through the kernels."""
         pv = self.param_vector(p)
         J = np.empty((2 * self.n, 2 * self.n))
-        self.kernels.rhs_jacobian(float(t), self._vec(x, 2 * self.n, "x"), pv,
+        self.kernels.rhs_jacobian(float(t), self.checked(x, 2 * self.n, "x"), pv,
                                   self.input_vector(t, pv, inputs), J)
         return J
 
@@ -299,7 +301,7 @@ class CompiledModel:
             key = ("linearize", pv.tobytes(), float(t))
             if key in self._per_parameters:
                 return self._remember(key)
-        q0 = self.equilibrium(p=pv, t=t) if q0 is None else self._vec(q0, self.n, "q0")
+        q0 = self.equilibrium(p=pv, t=t) if q0 is None else self.checked(q0, self.n, "q0")
         n = self.n
         K, C, B = np.empty((n, n)), np.empty((n, n)), np.empty((n, self._n_in))
         self.kernels.linear_matrices(np.ascontiguousarray(q0, dtype=float), float(t), pv, K, C, B)
@@ -339,7 +341,7 @@ class CompiledModel:
 
     def _equilibrium(self, pv, t, q_guess):
         from scipy.optimize import root
-        q_start = self.rest_position(pv) if q_guess is None else self._vec(q_guess, self.n, "q")
+        q_start = self.rest_position(pv) if q_guess is None else self.checked(q_guess, self.n, "q")
         zero_in = np.zeros(self._n_in)
         out = np.empty(self.n)
         u0 = np.zeros(self.n)
@@ -385,9 +387,9 @@ class CompiledModel:
         ground's acceleration, not gravity)."""
         nb = len(self.bodies)
         pv = self.param_vector(p)
-        q = self._vec(q, self.n, "q")
-        u = np.zeros(self.n) if u is None else self._vec(u, self.n, "u")
-        qdd = np.zeros(self.n) if qdd is None else self._vec(qdd, self.n, "qdd")
+        q = self.checked(q, self.n, "q")
+        u = np.zeros(self.n) if u is None else self.checked(u, self.n, "u")
+        qdd = np.zeros(self.n) if qdd is None else self.checked(qdd, self.n, "qdd")
         pos, R = np.empty((nb, 3)), np.empty((nb, 9))
         vel, acc = np.empty((nb, 6)), np.empty((nb, 6))
         self.kernels.body_states(q, u, qdd, float(t), pv, self.input_vector(t, pv, inputs), pos,
@@ -400,9 +402,9 @@ class CompiledModel:
         """Position, velocity (relative to the base) and absolute acceleration of a point fixed
         in a body (point in body axes, m; on a rod the section (x, 0, 0), deformed), in ground
         axes: one sample of :meth:`point_trajectory`."""
-        q = self._vec(q, self.n, "q")
-        u = np.zeros(self.n) if u is None else self._vec(u, self.n, "u")
-        qdd = np.zeros(self.n) if qdd is None else self._vec(qdd, self.n, "qdd")
+        q = self.checked(q, self.n, "q")
+        u = np.zeros(self.n) if u is None else self.checked(u, self.n, "u")
+        qdd = np.zeros(self.n) if qdd is None else self.checked(qdd, self.n, "qdd")
         s = self.point_trajectory(body, point, [float(t)], q[None], u[None], qdd[None], p,
                                   inputs)
         return {k: v[0] for k, v in s.items()}
@@ -500,7 +502,7 @@ class CompiledModel:
     def energy(self, q, u, p=None, t=0.0) -> dict:
         """'kinetic' (relative to the base), 'gravity' and 'spring' potential energies (J)."""
         out = np.empty(3)
-        self.kernels.energy(self._vec(q, self.n, "q"), self._vec(u, self.n, "u"), float(t),
+        self.kernels.energy(self.checked(q, self.n, "q"), self.checked(u, self.n, "u"), float(t),
                             self.param_vector(p), out)
         return {"kinetic": float(out[0]), "gravity": float(out[1]), "spring": float(out[2]),
                 "total": float(out.sum())}

@@ -12,7 +12,9 @@ vector, on the samples of a record). The method:
 * ``"dopri"``: the generated Dormand-Prince 5(4) integrator in C, every step ending on a sample;
 * ``"lsoda"``: LSODA (``scipy.integrate.odeint``) with the kernels' exact Jacobian, for inputs
   given as Python callables and as the fallback when "dopri" meets a stiff system;
-* ``"auto"`` (default): the first of these that applies;
+* ``"auto"`` (default): for a small-motion model the first of these that applies; for large
+  motion, :func:`simulate` takes LSODA (stiff joints are common) and :func:`integrate` "dopri"
+  with the LSODA hand-off (the faster one on records with measured inputs);
 * a ``scipy.integrate.solve_ivp`` method name (``"RK45"``, ``"Radau"``, ``"BDF"``, ...).
 
 Every integration restarts at the edges of the model's own input laws (pulse edges, sweep ends),
@@ -121,7 +123,9 @@ def simulate(model: CompiledModel, t, x0=None, inputs=None, params=None, method=
             jac0 = (linear_workspace(model, pv).A if linear else
                     model.jacobian(t_span[0], x, p=pv, inputs=inputs))
             check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
-        if method in SCIPY_METHODS or np.isfinite(max_step):
+        # "auto" for large motion is LSODA: the explicit C integrator is the fits' choice on
+        # records with measured inputs (integrate), but 2.8x slower on the stiff 78-DOF human
+        if method in SCIPY_METHODS or np.isfinite(max_step) or (method == "auto" and not linear):
             return _solve_ivp(model, t_span, x, pv, t_out, inputs,
                               "LSODA" if method in METHODS else method, rtol, atol, linear,
                               max_step)
@@ -164,7 +168,7 @@ def initial_state(model, x0, pv) -> np.ndarray:
     if x0 is None:
         return np.concatenate([model.equilibrium(pv), np.zeros(n)])
     if not isinstance(x0, dict):
-        return model._vec(x0, 2 * n, "x0")
+        return model.checked(x0, 2 * n, "x0")
     # the equilibrium only fills coordinates x0 does not give (a model in free fall has none,
     # and needs none when every coordinate is given)
     given = all(c in x0 for c in model.coordinates)

@@ -122,6 +122,30 @@ def test_no_import_cycles():
             visit(node, [node])
 
 
+# private attributes reached from outside their object: SymPy's documented time symbol, a
+# generated package's extension module (named _kernels), a classmethod building its instance
+OUTSIDE_PRIVATE_OK = {"me.dynamicsymbols._t", "mod._kernels", "model._data"}
+
+
+def test_no_private_attributes_of_other_objects():
+    """``obj._name`` only on self, cls or super(): no module reaches into another's insides."""
+    found = []
+    for _, _, path in MODULES:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):
+                continue
+            base = node.value
+            if isinstance(base, ast.Name) and base.id in ("self", "cls"):
+                continue
+            if isinstance(base, ast.Call) and ast.unparse(base.func) == "super":
+                continue
+            if ast.unparse(node) not in OUTSIDE_PRIVATE_OK:
+                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno} "
+                             f"{ast.unparse(node)}")
+    assert not found, "\n".join(found)
+
+
 def test_modules_stay_small():
     big = [f"{path.relative_to(PACKAGE.parent)}: {n} lines"
            for _, _, path in MODULES if (n := len(path.read_text().splitlines())) > MAX_LINES]

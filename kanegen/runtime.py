@@ -294,21 +294,20 @@ class CompiledModel:
         >>> print(f"{lin.undamped_modes()[0][0]:.4f} Hz")   # sqrt(g/l) / (2 pi)
         0.4985 Hz
         """
-        from .linear import LinearModel
         pv = self.param_vector(p)
-        key = None
         if q0 is None:   # about the equilibrium: one linearisation per parameter vector
-            key = ("linearize", pv.tobytes(), float(t))
-            if key in self._per_parameters:
-                return self._remember(key)
-        q0 = self.equilibrium(p=pv, t=t) if q0 is None else self.checked(q0, self.n, "q0")
+            return self.per_parameters(("linearize", float(t)), pv, lambda: self._linearize_at(
+                self.equilibrium(p=pv, t=t), pv, t))
+        return self._linearize_at(self.checked(q0, self.n, "q0"), pv, t)
+
+    def _linearize_at(self, q0, pv, t):
+        from .linear import LinearModel
         n = self.n
         K, C, B = np.empty((n, n)), np.empty((n, n)), np.empty((n, self._n_in))
         self.kernels.linear_matrices(np.ascontiguousarray(q0, dtype=float), float(t), pv, K, C, B)
         B = B[:, :len(self.inputs)].copy()
         M0 = self.mass_matrix(q0, pv, t)
-        lin = LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
-        return self._remember(key, lin) if key else lin
+        return LinearModel(M0, C, K, B, q0, list(self.coordinates), list(self.inputs), self.name)
 
     PER_PARAMETER_CACHE = 32   # parameter vectors whose equilibrium and linearisation are kept
 
@@ -333,10 +332,8 @@ class CompiledModel:
         """Static equilibrium F(q, 0, t) = 0 with zero inputs, from the rest position."""
         pv = self.param_vector(p)
         if q_guess is None:
-            key = ("equilibrium", pv.tobytes(), float(t))
-            if key not in self._per_parameters:
-                self._remember(key, self._equilibrium(pv, t, None))
-            return self._remember(key).copy()
+            return self.per_parameters(("equilibrium", float(t)), pv,
+                                       lambda: self._equilibrium(pv, t, None)).copy()
         return self._equilibrium(pv, t, q_guess)
 
     def _equilibrium(self, pv, t, q_guess):

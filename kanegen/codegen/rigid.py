@@ -105,14 +105,21 @@ def _joint_kinematics_locals(eqs, sn, pr_real, free_index) -> tuple:
                                 table_name=d.name)
                 presc_lines += sn["prescribed_local"].substitute(name=d.name, call=call,
                                                                  law=law_text(d.prescribed))
-    coord_lines = ""
+    coord_lines = _coordinate_locals(eqs, sn, used_j, free_index, "speed_local_masked")
+    return param_locals_j, presc_lines, coord_lines
+
+
+def _coordinate_locals(eqs, sn, used, free_index, speed_snippet) -> str:
+    """Locals for the coordinates and speeds a block of code uses (``speed_snippet``: how a
+    speed is read, masked for the joint kinematics or plain for the joint forces)."""
+    lines = ""
     for c in eqs.coordinates:
         q, u, _ = coordinate_symbols(c)
-        if q.name in used_j:
-            coord_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
-        if u.name in used_j:
-            coord_lines += sn["speed_local_masked"].substitute(name=c, index=free_index[c])
-    return param_locals_j, presc_lines, coord_lines
+        if q.name in used:
+            lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
+        if u.name in used:
+            lines += sn[speed_snippet].substitute(name=c, index=free_index[c])
+    return lines
 
 
 def _body_kinematics_blocks(eqs, sn, pr) -> str:
@@ -164,13 +171,7 @@ def _joint_force_lines(eqs, sn, pr, free_index) -> tuple:
     jf_exprs = [e for kind in JOINT_FORCE_ROWS for e in eqs.joint_forces[kind]]
     used_f = used_symbols(jf_exprs)
     param_locals_f = parameter_locals(sn, eqs.model, used_f)
-    coord_u_lines = ""
-    for c in eqs.coordinates:
-        q, u, _ = coordinate_symbols(c)
-        if q.name in used_f:
-            coord_u_lines += sn["coordinate_local"].substitute(name=c, index=free_index[c])
-        if u.name in used_f:
-            coord_u_lines += sn["speed_local"].substitute(name=c, index=free_index[c])
+    coord_u_lines = _coordinate_locals(eqs, sn, used_f, free_index, "speed_local")
     jf_lines = ""
     for r_i, kind in enumerate(JOINT_FORCE_ROWS):
         for i, e in enumerate(eqs.joint_forces[kind]):

@@ -45,16 +45,23 @@ def set_parameter(model: Model, name: str, value: float, unit: str | None = None
                   doc: str | None = None) -> Model:
     """A parameter added or its default changed (value in its unit; unit and doc kept unless
     given)."""
+    return set_parameters(model, {name: (value, unit, doc)})
+
+
+def set_parameters(model: Model, values: dict) -> Model:
+    """Several parameters added or changed at once (one copy of the model): name ->
+    (value, unit or None, doc or None), as :func:`set_parameter`."""
     out = _copy(model)
     params = out.data.setdefault("parameters", {})
-    old = params.get(name)
-    entry = dict(old) if isinstance(old, dict) else {}
-    entry["value"] = float(value)
-    if unit is not None:
-        entry["unit"] = unit
-    if doc is not None:
-        entry["doc"] = doc
-    params[name] = entry if set(entry) != {"value"} else float(value)
+    for name, (value, unit, doc) in values.items():
+        old = params.get(name)
+        entry = dict(old) if isinstance(old, dict) else {}
+        entry["value"] = float(value)
+        if unit is not None:
+            entry["unit"] = unit
+        if doc is not None:
+            entry["doc"] = doc
+        params[name] = entry if set(entry) != {"value"} else float(value)
     return out
 
 
@@ -90,14 +97,22 @@ def set_dof(model: Model, body: str, coordinate: str, **law) -> Model:
     """Joint-law keys of one coordinate set (stiffness, damping, rest, cubic_stiffness,
     friction, friction_velocity, prescribed; numbers or parameter expressions), the others
     kept."""
-    bad = [k for k in law if k not in allowed("dof")]
-    if bad:
-        raise ModelError(f"unknown joint-law key '{bad[0]}'"
-                         f"{did_you_mean(bad[0], allowed('dof'))}", model.source, body,
-                         f"dof.{coordinate}")
+    return set_dofs(model, {(body, coordinate): law})
+
+
+def set_dofs(model: Model, laws: dict) -> Model:
+    """Joint laws of several coordinates set at once (one copy of the model): (body,
+    coordinate) -> joint-law keys, as :func:`set_dof`."""
+    for (body, coordinate), law in laws.items():
+        bad = [k for k in law if k not in allowed("dof")]
+        if bad:
+            raise ModelError(f"unknown joint-law key '{bad[0]}'"
+                             f"{did_you_mean(bad[0], allowed('dof'))}", model.source, body,
+                             f"dof.{coordinate}")
     out = _copy(model)
-    table = _body(out, body).setdefault("dof", {})
-    table[coordinate] = {**table.get(coordinate, {}), **law}
+    for (body, coordinate), law in laws.items():
+        table = _body(out, body).setdefault("dof", {})
+        table[coordinate] = {**table.get(coordinate, {}), **law}
     return out
 
 

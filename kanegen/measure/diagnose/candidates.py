@@ -15,7 +15,7 @@ import numpy as np
 from ...errors import InputError, ModelError, did_you_mean
 from ...model import Model
 from ...model.description import EFFECTS, default_effects
-from ...model.edits import renamed, set_dof, set_effects, set_parameter
+from ...model.edits import renamed, set_dofs, set_effects, set_parameters
 from ...model.reader import model_from_dict
 from ...model.writer import to_toml
 from ...runtime import load
@@ -124,21 +124,23 @@ def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> tup
                 raise InputError(f"'{c}' is not a free coordinate of the model"
                                  f"{did_you_mean(c, names)}")
         free = [f for f in free if f[1] in coordinates]
-    model, new = Model.from_dict(data), {}
+    model = Model.from_dict(data)
+    tables = {b.get("name"): b for b in model.tables("body")}
+    params = model.data.get("parameters", {})
+    laws, new_params = {}, {}
     for body, coord, kind in free:
         name = f"{prefix}{coord}"
-        if name in model.data.get("parameters", {}):
+        if name in params:
             continue
-        table = next(b for b in model.tables("body") if b.get("name") == body)
-        entry = table.get("dof", {}).get(coord, {})
+        entry = tables[body].get("dof", {}).get(coord, {})
         old = entry.get(key)
         law = {key: name if old in (None, 0, 0.0) else f"({old}) + {name}"}
         if effect == "coulomb_friction" and "friction_velocity" not in entry:
             law["friction_velocity"] = friction_velocity
-        model = set_parameter(set_dof(model, body, coord, **law), name, 0.0,
-                              unit=units[kind == "r"])
-        new[name] = 0.0
-    return model.data, new
+        laws[(body, coord)] = law
+        new_params[name] = (0.0, units[kind == "r"], None)
+    model = set_parameters(set_dofs(model, laws), new_params)
+    return model.data, {name: 0.0 for name in new_params}
 
 
 def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None) -> tuple:

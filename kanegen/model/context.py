@@ -207,6 +207,7 @@ def checked_choice(ctx: ReadContext, table: dict, section: str, key: str, where:
     spec = section_keys(section)[key]
     value = table.get(key, spec.default)
     if not isinstance(value, str) or value not in spec.choices:
-        raise ctx.error(f"{key} must be {' or '.join(map(repr, spec.choices))}, got {value!r}"
+        names = [repr(c) for c in spec.choices]
+        raise ctx.error(f"{key} must be {', '.join(names[:-1])} or {names[-1]}, got {value!r}"
                         f"{did_you_mean(str(value), spec.choices)}", where)
     return value

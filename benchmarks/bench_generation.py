@@ -1,5 +1,10 @@
 """Generation benchmark: derive + generate + compile time and peak memory against DOF.
 
+The compile is split into its two parts: the real kernels (what loading and simulating a model
+compiles) and the complex-step copy (compiled when a derivative is first asked for); each with
+its compiler CPU time (the compiler's own processes) beside wall time. "cold build CPU" is
+derive + generate + the real part, the CPU time of a model's first load.
+
 Models: n-link 3D chains (spherical joints, 3n DOF) and the 78-DOF seated human. Baseline, in
 the same run: plain SymPy ``KanesMethod.kanes_equations`` + ``lambdify`` of M and F on the same
 model (kanegen.derive.reference), stopped after a timeout. Each measurement runs in a fresh process so
@@ -38,10 +43,18 @@ if mode == "kanegen":
     from kanegen.derive.kane import derive
     from kanegen.codegen import generate
     from kanegen.build import build_folder
-    t1 = time.perf_counter(); eqs = derive(desc); out["derive_s"] = time.perf_counter() - t1
-    t1 = time.perf_counter(); folder = generate(desc, tmp / "gen", eqs)
-    out["generate_s"] = time.perf_counter() - t1
-    t1 = time.perf_counter(); build_folder(folder); out["compile_s"] = time.perf_counter() - t1
+    def children_cpu():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+    t1, c1 = time.perf_counter(), time.process_time(); eqs = derive(desc)
+    out["derive_s"], out["derive_cpu"] = time.perf_counter() - t1, time.process_time() - c1
+    t1, c1 = time.perf_counter(), time.process_time(); folder = generate(desc, tmp / "gen", eqs)
+    out["generate_s"], out["generate_cpu"] = time.perf_counter() - t1, time.process_time() - c1
+    for part in ("real", "complex"):
+        t1, c1 = time.perf_counter(), children_cpu(); build_folder(folder, part)
+        out[f"{part}_s"], out[f"{part}_cpu"] = time.perf_counter() - t1, children_cpu() - c1
+    out["compile_s"] = out["real_s"] + out["complex_s"]
+    out["cold_cpu"] = out["derive_cpu"] + out["generate_cpu"] + out["real_cpu"]
 else:
     import sympy as sp
     from kanegen.derive.reference import kanes_method
@@ -103,9 +116,10 @@ def main():
     print(f"# generation benchmark — {time.strftime('%Y-%m-%d')}, {cpu_name()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}")
     print()
-    print("| model | DOF | kanegen derive s | generate s | compile s | total s | peak MiB "
+    print("| model | DOF | kanegen derive s | generate s | compile real s (CPU) "
+          "| compile complex s (CPU) | cold build CPU s | total s | peak MiB "
           "| SymPy Kane+lambdify total s | peak MiB | speed-up |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     cases = [("chain", n) for n in args.chains] + ([] if args.no_human else [("human", 13)])
     for kind, n in cases:
         k = run(kind, n, "kanegen", 3600)
@@ -126,8 +140,10 @@ def main():
                          else f"{b['total_s'] / k['total_s']:.1f}x")
             else:
                 speed = "-"
-        print(f"| {label} | {dof} | {fmt(k, 'derive_s')} | {fmt(k, 'generate_s')} | "
-              f"{fmt(k, 'compile_s')} | {fmt(k, 'total_s')} | {fmt(k, 'peak_MiB')} | {base} | "
+        parts = " | ".join(f"{fmt(k, f'{part}_s')} ({fmt(k, f'{part}_cpu')})"
+                           for part in ("real", "complex"))
+        print(f"| {label} | {dof} | {fmt(k, 'derive_s')} | {fmt(k, 'generate_s')} | {parts} | "
+              f"{fmt(k, 'cold_cpu')} | {fmt(k, 'total_s')} | {fmt(k, 'peak_MiB')} | {base} | "
               f"{bmem} | {speed} |", flush=True)
 
 

@@ -21,12 +21,12 @@ from threadpoolctl import threadpool_limits
 
 from kanegen import codegen
 from kanegen.analysis import flexibility as fx
-from kanegen.build import build_folder, import_extension
+from kanegen.build import build_folder
 from kanegen.codegen import generate
 from kanegen.derive.kane import derive
+from kanegen.loader import compiled_from_folder
 from kanegen.model import model_from_dict
 from kanegen.models.rods import rod_chain
-from kanegen.runtime import CompiledModel
 
 
 def main():
@@ -56,8 +56,8 @@ def main():
     compiled = {}
     for key in picks:
         t0 = time.perf_counter()
-        so = build_folder(folders[key])
-        compiled[key] = CompiledModel(import_extension(so, folders[key].name))
+        build_folder(folders[key], "complex")      # both parts, timed together
+        compiled[key] = compiled_from_folder(folders[key])
         print(f"{key[0]} rods x {key[1]} modes ({compiled[key].n} DOF): {time.perf_counter() - t0:.1f}")
     print("\nTable 3: 1000-point receptance sweep")
     print(f"{'model':>18} {'DOF':>5} {'sweep s':>8} {'baseline s':>11} {'ratio':>6}")
@@ -87,7 +87,8 @@ def main():
     for label, limit in (("-O2", codegen.LARGE_EXPLICIT_HEADER), ("-O1", 1000)):
         codegen.LARGE_EXPLICIT_HEADER = limit
         folder = generate(model, tmp / label.strip("-"), eqs)
-        compiled = CompiledModel(import_extension(build_folder(folder), "rod_chain3"))
+        build_folder(folder, "complex")
+        compiled = compiled_from_folder(folder)
         x, pv = np.zeros(2 * compiled.n), compiled.param_vector()
         inp, out = np.zeros(1), np.empty(2 * compiled.n)
         k = compiled.kernels

@@ -21,7 +21,7 @@ def load(name_or_path, **kwargs):
     >>> model.mass_matrix([0.0])          # m l^2 (kg m^2)
     array([[1.]])
     """
-    from .runtime import load as _load
+    from .loader import load as _load
     return _load(name_or_path, **kwargs)
 
 

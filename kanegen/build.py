@@ -1,11 +1,15 @@
-"""Stage 4: build — compile a generated model folder into an importable extension.
+"""Stage 4: build — compile a generated model folder into importable extensions.
 
-Bundled models in the repo's ``generated/`` are compiled by ``pip install .`` (setup.py) and
-import as ``kanegen.generated.<name>``. A user's own model is generated and compiled on demand
-into a cache folder keyed by the sha256 of the generated code
-(``$KANEGEN_CACHE`` or ``~/.cache/kanegen``), so a changed model never reuses a stale build and
-an unchanged one is not rebuilt. Compiler failures raise :class:`BuildError` carrying the
-compiler's own output.
+A model is two plain C extensions, ``_kernels`` (the real kernels and integrators) and
+``_kernels_cs`` (the complex-step copy for exact derivatives), each a table of entry points
+that the one generic wrapper ``kanegen.kernel_wrapper`` (compiled once with kanegen) calls: no
+Cython per model. Bundled models in the repo's ``generated/`` are compiled by ``pip install .``
+(setup.py) and import as ``kanegen.generated.<name>``. A user's own model is compiled on demand
+by one compiler call per part into a cache folder keyed by the sha256 of its C sources and
+kanegen's headers (``$KANEGEN_CACHE`` or ``~/.cache/kanegen``), the complex part only when a
+derivative is first asked for; a changed model never reuses a stale build and an unchanged
+one is not rebuilt. Compiler failures raise :class:`BuildError` carrying the compiler's own
+output.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ import importlib.machinery
 import importlib.util
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -33,14 +38,18 @@ EXTRA_COMPILE_ARGS = ["-O2"] + WARNING_ARGS
 OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 
 
-def compile_args() -> list:
+def compile_args(part="real") -> list:
     """The C compiler flags of on-demand builds: -O2, or the level in ``$KANEGEN_OPT``
     (-O0 .. -O3, -Os). The test suite builds at -O0 (gcc several times faster; without
     -ffast-math and FMA contraction the numbers are the same); the level is part of the
-    cache key."""
+    cache key. The complex-step copy (``part="complex"``) is compiled at -O1 at most: its
+    Jacobians and linear matrices run as fast as at -O2 (human13: 32 ms and 3.8 ms either
+    way, benchmarks/bench_generation.py) for 40 % of the compile time."""
     level = os.environ.get("KANEGEN_OPT", "").strip() or "-O2"
     if level not in OPT_LEVELS:
         raise BuildError(f"KANEGEN_OPT must be one of {', '.join(OPT_LEVELS)}, got {level!r}")
+    if part == "complex" and level != "-O0":
+        level = "-O1"
     return [level] + WARNING_ARGS
 
 
@@ -67,13 +76,9 @@ def extension_suffix() -> str:
     return importlib.machinery.EXTENSION_SUFFIXES[0]
 
 
-def _setup_script(name: str) -> str:
-    from .codegen.printer import load_template
-    return load_template("build_setup.py.tmpl").replace("${name}", name).replace(
-        "${compile_args}", repr(compile_args()))
-
-
 MANIFEST = "kg_build.json"
+PARTS = {"real": "_kernels", "complex": "_kernels_cs"}   # part -> extension module name
+_PART_SOURCE = {"real": "{name}.c", "complex": "{name}_cs.c"}
 
 
 def _file_sha256(path: Path) -> str:
@@ -84,78 +89,129 @@ def _file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def _entry_ok(target: Path, so: Path, code: str) -> bool:
-    """A cache entry is whole when its manifest names these sources and the extension's
-    bytes still hash to what was recorded when it was built."""
+def _manifest(target: Path) -> dict:
     try:
-        manifest = json.loads((target / MANIFEST).read_text())
-        return (manifest.get("code_hash") == code and so.is_file()
-                and _file_sha256(so) == manifest.get("extension_sha256"))
-    except (OSError, ValueError, AttributeError):
-        return False
+        data = json.loads((target / MANIFEST).read_text())
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
 
 
-def build_folder(folder, quiet=True) -> Path:
-    """Compile ``folder/_kernels.pyx`` (a generated model folder) into the build cache, keyed
-    by the hash of the generated code; returns the path of the compiled extension.
+def _part_ok(target: Path, so: Path, key: str) -> bool:
+    """A built part is whole when the entry's manifest names this key and the extension's
+    bytes still hash to what was recorded when it was built."""
+    manifest = _manifest(target)
+    return (manifest.get("key") == key and so.is_file()
+            and _file_sha256(so) == manifest.get("extensions", {}).get(so.name))
 
-    Safe under concurrency and interruption: one lock per cache key (a second process waits
-    and reuses the first one's build), the build runs in a temporary folder published by an
-    atomic rename, and an entry whose extension no longer matches the hash recorded at build
-    time (truncated, damaged, replaced) is rebuilt.
-    """
+
+def build_key(folder, name=None) -> str:
+    """The cache key of a model folder: its sources hash (C sources and kanegen's headers) and
+    the optimisation level."""
     from .codegen.files import code_hash
-    folder = Path(folder)
-    if not (folder / "_kernels.pyx").is_file():
-        raise ModelError("not a generated model folder (no _kernels.pyx)", str(folder))
-    name = folder.name
-    code = code_hash(folder)
+    key = code_hash(folder, name)
     args = compile_args()
     if args != EXTRA_COMPILE_ARGS:    # another optimisation level is another build
-        code = hashlib.sha256((code + " ".join(args)).encode()).hexdigest()
-    target = cache_root() / f"{name}-{code[:20]}"
-    so = target / f"_kernels{extension_suffix()}"
-    if _entry_ok(target, so, code):
+        key = hashlib.sha256((key + " ".join(args)).encode()).hexdigest()
+    return key
+
+
+def build_folder(folder, part="real", name=None) -> Path:
+    """Compile one part of a generated model folder into the build cache and return the path
+    of its extension: ``"real"`` (``_kernels``, the kernels and integrators) or ``"complex"``
+    (``_kernels_cs``, the complex-step copy for exact derivatives, asked for separately so a
+    model that is only simulated never pays for it). ``name``: the model's name, when the
+    folder is not named after it (a cache entry). Keyed by :func:`build_key`: a changed model
+    never reuses a stale build, an unchanged one is not rebuilt.
+
+    Safe under concurrency and interruption: one lock per cache key (a second process waits
+    and reuses the first one's build); each part is compiled in a temporary folder, the first
+    one published with the sources by an atomic rename of that folder, a later one by an
+    atomic rename of its file; and an extension that no longer matches the hash recorded at
+    build time (truncated, damaged, replaced) is rebuilt.
+    """
+    from .codegen.files import code_file_names, is_model_folder
+    folder = Path(folder)
+    if part not in PARTS:
+        raise ValueError(f"part must be one of {', '.join(PARTS)}, got {part!r}")
+    name = name or folder.name
+    if not is_model_folder(folder, name):
+        raise ModelError("not a generated model folder (expected <model>.h, <model>.c, "
+                         "<model>_cs.c and metadata.json; regenerate it with kanegen generate)",
+                         str(folder))
+    key = build_key(folder, name)
+    target = cache_root() / f"{name}-{key[:20]}"
+    so = target / f"{PARTS[part]}{extension_suffix()}"
+    if _part_ok(target, so, key):
         return so
     root = _writable_cache()
     with FileLock(str(root / f".{target.name}.lock")):
-        if _entry_ok(target, so, code):      # built by another process while we waited
+        if _part_ok(target, so, key):        # built by another process while we waited
             return so
-        if target.exists():                  # a damaged or half-written entry
-            shutil.rmtree(target, ignore_errors=True)
         for orphan in root.glob(f".{target.name}.tmp*"):   # left by a killed build
             shutil.rmtree(orphan, ignore_errors=True)
+        manifest = _manifest(target)
+        if manifest.get("key") != key:       # a damaged or half-written entry
+            shutil.rmtree(target, ignore_errors=True)
+            manifest = {"model": name, "key": key, "kanegen_version": __version__,
+                        "python": sys.version.split()[0], "extensions": {}}
+        sources = target if target.is_dir() else folder
         tmp = Path(tempfile.mkdtemp(dir=root, prefix=f".{target.name}.tmp"))
         try:
-            _compile(folder, tmp, name)
-            built = tmp / so.name
-            (tmp / MANIFEST).write_text(json.dumps(
-                {"model": name, "code_hash": code, "extension_sha256": _file_sha256(built),
-                 "kanegen_version": __version__, "python": sys.version.split()[0]}, indent=1))
-            tmp.rename(target)
-        except BaseException:   # Ctrl-C included: leave no half-written entry behind
+            for fname in code_file_names(name) + ("metadata.json",):
+                shutil.copy2(sources / fname, tmp / fname)
+            _compile(tmp / _PART_SOURCE[part].format(name=name), tmp / so.name, name, part)
+            manifest.setdefault("extensions", {})[so.name] = _file_sha256(tmp / so.name)
+            if target.is_dir():              # a second part joins a published entry
+                (tmp / so.name).replace(so)
+                _write_manifest(target, manifest)
+            else:                            # the first part publishes the entry
+                _write_manifest(tmp, manifest)
+                tmp.rename(target)
+        finally:   # Ctrl-C included: leave no half-written entry behind
             shutil.rmtree(tmp, ignore_errors=True)
-            raise
     return so
 
 
-def _compile(folder: Path, tmp: Path, name: str):
-    shutil.copytree(folder, tmp, dirs_exist_ok=True,
-                    ignore=shutil.ignore_patterns("*.so", "_kernels.c", "build", "__pycache__"))
-    (tmp / "kg_build_setup.py").write_text(_setup_script(name))
-    proc = subprocess.run([sys.executable, "kg_build_setup.py", "build_ext", "--inplace"],
-                          cwd=tmp, capture_output=True, text=True)
-    if proc.returncode != 0 or not (tmp / f"_kernels{extension_suffix()}").is_file():
+def _write_manifest(target: Path, manifest: dict):
+    tmp = target / f".{MANIFEST}.tmp"
+    tmp.write_text(json.dumps(manifest, indent=1))
+    tmp.replace(target / MANIFEST)
+
+
+def compiler_command(source: Path, out: Path, part="real") -> list:
+    """The one compiler call that turns a model's C source into an extension: the compiler
+    and linker Python was built with (sysconfig LDSHARED), position-independent, the
+    optimisation level of :func:`compile_args`, Python's and kanegen's headers. No
+    -ffast-math; no strict aliasing (the complex entry points read double complex arrays as
+    interleaved doubles)."""
+    ldshared = sysconfig.get_config_var("LDSHARED") or "cc -shared"
+    ccshared = sysconfig.get_config_var("CCSHARED") or "-fPIC"
+    from .codegen.printer import template_dir
+    return (shlex.split(ldshared) + shlex.split(ccshared) + compile_args(part)
+            + ["-DNDEBUG", "-fwrapv", "-fno-strict-aliasing", "-I", str(source.parent),
+               "-I", str(template_dir()), "-I", python_include(), str(source), "-o", str(out)])
+
+
+def _compile(source: Path, out: Path, name: str, part="real"):
+    cmd = compiler_command(source, out, part)
+    try:
+        proc = subprocess.run(cmd, cwd=source.parent, capture_output=True, text=True)
+    except OSError as exc:
+        raise BuildError(f"compiling model '{name}' failed: cannot run the C compiler "
+                         f"{cmd[0]!r} ({exc.strerror or exc}); install a C compiler (gcc or "
+                         "clang)") from None
+    if proc.returncode != 0 or not out.is_file():
         output = (proc.stdout[-4000:] + "\n" + proc.stderr[-8000:]).strip()
-        raise BuildError(f"compiling model '{name}' failed (sources in {folder})", output)
-    shutil.rmtree(tmp / "build", ignore_errors=True)
+        raise BuildError(f"compiling model '{name}' failed ({source.name})", output)
 
 
 def import_extension(so_path, name: str):
-    """Import a compiled ``_kernels`` extension from a file path under a unique name, checking
-    that it is the model ``name`` it is taken for."""
+    """Import a compiled model extension (``_kernels`` or ``_kernels_cs``) from a file path
+    under a unique name, checking that it is the model ``name`` it is taken for."""
     so_path = Path(so_path)
-    modname = f"kanegen_cache_{so_path.parent.name.replace('-', '_').replace('.', '_')}._kernels"
+    stem = so_path.name.split(".")[0]
+    modname = f"kanegen_cache_{so_path.parent.name.replace('-', '_').replace('.', '_')}.{stem}"
     if modname in sys.modules:
         return sys.modules[modname]
     spec = importlib.util.spec_from_file_location(modname, so_path)
@@ -165,7 +221,7 @@ def import_extension(so_path, name: str):
     except ImportError as exc:
         raise BuildError(f"cannot import the compiled model {so_path}: {exc}; delete "
                          f"{so_path.parent} to rebuild it") from None
-    found = getattr(module, "METADATA", {}).get("name")
+    found = getattr(module, "MODEL", None)
     if found != name:
         raise BuildError(f"the extension {so_path} is model '{found}', not '{name}'; delete "
                          f"{so_path.parent} to rebuild it")

@@ -1,6 +1,7 @@
 """Stage 5, the runtime: a thin, checked Python face on the compiled kernels.
 
-:class:`CompiledModel` wraps a generated ``_kernels`` extension: names and defaults, the mass
+:class:`CompiledModel` wraps a compiled model's kernels (kanegen.kernel_wrapper.Kernels over
+its ``_kernels`` extension, metadata.json beside it): names and defaults, the mass
 matrix and forcing (total and by kind), ``rhs`` in ``solve_ivp``'s argument order with its exact
 Jacobian (complex step through the same kernels), the linear matrices, body point kinematics,
 energies, and every kernel entry point the simulation layer uses (nothing else touches the
@@ -8,15 +9,11 @@ extension). :func:`kanegen.simulation.simulate` integrates it. Units are SI; ang
 from __future__ import annotations
 
 import contextlib
-import importlib
-import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from .build import build_folder, bundled_names, cache_root, import_extension
-from .errors import InputError, ModelError, did_you_mean
+from .errors import InputError, did_you_mean
 
 
 class CompiledModel:
@@ -239,12 +236,27 @@ class CompiledModel:
             return out
         return f
 
-    def jacobian(self, t, x, p=None, inputs=None) -> np.ndarray:
-        """d(rhs)/dx (2n x 2n), exact to rounding, by complex step through the kernels."""
+    def jacobian(self, t, x, p=None, inputs=None, exact=True) -> np.ndarray:
+        """d(rhs)/dx (2n x 2n): exact to rounding, by complex step through the kernels; or,
+        with ``exact=False``, by central differences of the real kernels in one C loop
+        (relative error about 1e-8: for estimates such as simulate's integrability check,
+        without compiling the complex-step copy of a model built on demand)."""
         pv = self.param_vector(p)
-        J = np.empty((2 * self.n, 2 * self.n))
-        self.kernels.rhs_jacobian(float(t), self.checked(x, 2 * self.n, "x"), pv,
-                                  self.input_vector(t, pv, inputs), J)
+        x = self.checked(x, 2 * self.n, "x")
+        w = self.input_vector(t, pv, inputs)
+        n2 = 2 * self.n
+        J = np.empty((n2, n2))
+        if exact:
+            self.kernels.rhs_jacobian(float(t), x, pv, w, J)
+            return J
+        h = 1e-6 * np.maximum(1.0, np.abs(x))
+        X = np.repeat(x[None, :], 2 * n2, axis=0)
+        X[np.arange(n2), np.arange(n2)] += h
+        X[n2 + np.arange(n2), np.arange(n2)] -= h
+        out = np.empty_like(X)
+        self.kernels.rhs_trajectory(np.full(2 * n2, float(t)), X, pv,
+                                    np.repeat(w[None, :], 2 * n2, axis=0), out)
+        J[:] = ((out[:n2] - out[n2:]) / (2 * h)[:, None]).T
         return J
 
     def jacobian_function(self, p=None, inputs=None):
@@ -550,43 +562,3 @@ class single_blas_thread(contextlib.ContextDecorator):
             _BLAS["limited"] = False
             self.ctx.__exit__(*exc)
         return False
-
-
-def load(name_or_path, out_dir=None, rebuild=False):
-    """A :class:`CompiledModel` from a bundled model name, a model file (.toml: derived and
-    generated into ``out_dir`` or the cache, then built) or a generated folder: the pipeline
-    from a description to a running model, each stage called in turn."""
-    target = Path(str(name_or_path))
-    if target.suffix == ".toml" or target.is_file():
-        from .codegen import generate
-        from .model import read_model
-        model = read_model(target)
-        # keyed on the model file's hash: two different files naming the same model never
-        # overwrite each other's sources
-        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
-        folder = generate(model, out)
-        return CompiledModel(import_extension(build_folder(folder), model.name))
-    if target.is_dir():
-        return CompiledModel(import_extension(build_folder(target), target.name))
-    name = str(name_or_path)
-    try:
-        mod = importlib.import_module(f"kanegen.generated.{name}")
-    except ImportError:
-        mod = None
-    if mod is not None:
-        folder = Path(mod.__file__).parent
-        from .codegen import sources_hash
-        if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(folder):
-            return mod.model
-        # the sources were regenerated after the installed extension was built: never run
-        # the stale build; compile the current sources into the cache instead
-        warnings.warn(f"bundled model '{name}': the generated sources in {folder} changed since "
-                      "its installed extension was built; using a fresh build of the sources "
-                      "(reinstall kanegen to update the installed one)", stacklevel=2)
-        return CompiledModel(import_extension(build_folder(folder), name))
-    # running from a checkout without an installed build: compile the committed sources
-    repo_generated = Path(__file__).resolve().parent.parent / "generated" / name
-    if repo_generated.is_dir():
-        return CompiledModel(import_extension(build_folder(repo_generated), name))
-    raise ModelError(f"no bundled model named '{name}'{did_you_mean(name, bundled_names())}; "
-                     f"bundled: {', '.join(bundled_names()) or 'none'} (or give a .toml path)")

@@ -120,8 +120,8 @@ def simulate(model: CompiledModel, t, x0=None, inputs=None, params=None, method=
         linear = "large_motion" not in model.effects
     with single_blas_thread():
         if max_steps:
-            jac0 = (linear_workspace(model, pv).A if linear else
-                    model.jacobian(t_span[0], x, p=pv, inputs=inputs))
+            jac0 = (linear_workspace(model, pv).A if linear else    # an estimate will do
+                    model.jacobian(t_span[0], x, p=pv, inputs=inputs, exact=False))
             check_integrable(model, jac0, t_span, max_steps=max_steps, atol=atol)
         # "auto" for large motion is LSODA: the explicit C integrator is the fits' choice on
         # records with measured inputs (integrate), but 2.8x slower on the stiff 78-DOF human

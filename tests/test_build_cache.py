@@ -10,6 +10,7 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import kanegen
@@ -25,17 +26,21 @@ def model_text(k1):
     from test_closed_form import SPRING_MASS
     return SPRING_MASS.replace("k1 = 300.0", f"k1 = {k1}")
 
-# counts compilations into a file, then builds: run in separate processes
-BUILDER = textwrap.dedent("""
-    import sys, kanegen.build as b
+# counts compilations into a file, then builds: run in separate processes. With
+# KG_TEST_COMPILE_DELAY the compile waits that long first: a kill then lands inside it, as it
+# would inside a long gcc run (a small model compiles in a fraction of a second)
+SLOW_COMPILE = textwrap.dedent("""
+    import os, sys, time, kanegen.build as b
     original = b._compile
     def counted(*a):
-        with open(sys.argv[2], "a") as fh:
+        with open(os.environ["KG_TEST_COUNTER"], "a") as fh:
             fh.write("compile\\n")
+        time.sleep(float(os.environ.get("KG_TEST_COMPILE_DELAY", "0")))
         return original(*a)
     b._compile = counted
-    print(b.build_folder(sys.argv[1]))
 """)
+BUILDER = SLOW_COMPILE + "print(b.build_folder(sys.argv[1]))\n"
+CLI = SLOW_COMPILE + "from kanegen.cli import main\nsys.exit(main(sys.argv[1:]))\n"
 
 
 def _folder(tmp_path, stiffness):
@@ -44,10 +49,19 @@ def _folder(tmp_path, stiffness):
     return generate(read_model(path), tmp_path / f"gen{stiffness}")
 
 
-def _spawn(folder, counter, cache):
-    env = dict(os.environ, KANEGEN_CACHE=str(cache))
-    return subprocess.Popen([sys.executable, "-c", BUILDER, str(folder), str(counter)], env=env,
+def _spawn(folder, counter, cache, delay=0.0):
+    env = dict(os.environ, KANEGEN_CACHE=str(cache), KG_TEST_COUNTER=str(counter),
+               KG_TEST_COMPILE_DELAY=str(delay))
+    return subprocess.Popen([sys.executable, "-c", BUILDER, str(folder)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_compile(counter, proc):
+    deadline = time.time() + 120
+    while not (counter.is_file() and "compile" in counter.read_text()) and time.time() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(0.2)                                       # inside the compile now
 
 
 def test_two_processes_building_one_model_compile_it_once(tmp_path):
@@ -62,11 +76,8 @@ def test_two_processes_building_one_model_compile_it_once(tmp_path):
 
 def test_killed_build_leaves_no_entry_and_rebuilds(tmp_path, monkeypatch):
     folder, counter, cache = _folder(tmp_path, 102.0), tmp_path / "count", tmp_path / "cache"
-    proc = _spawn(folder, counter, cache)
-    deadline = time.time() + 120
-    while not list(cache.glob(".*.tmp*/kg_build_setup.py")) and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)                                       # inside the compiler now
+    proc = _spawn(folder, counter, cache, delay=60)
+    _wait_for_compile(counter, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     entries = [p for p in cache.iterdir() if p.is_dir() and not p.name.startswith(".")]
@@ -74,9 +85,9 @@ def test_killed_build_leaves_no_entry_and_rebuilds(tmp_path, monkeypatch):
     monkeypatch.setenv("KANEGEN_CACHE", str(cache))
     so = build_folder(folder)
     assert so.is_file() and not list(cache.glob(".*.tmp*"))
-    from kanegen.runtime import CompiledModel
-    model = CompiledModel(import_extension(so, "two_mass"))
-    assert model.parameters["k1"] == 102.0
+    from kanegen.loader import compiled_from_folder
+    model = compiled_from_folder(folder)
+    assert model.parameters["k1"] == 102.0 and model.kernels.module.__file__ == str(so)
 
 
 def test_corrupted_extension_is_detected_and_rebuilt(tmp_path, monkeypatch):
@@ -112,6 +123,8 @@ def test_installed_bundled_extensions_match_their_sources(name):
     import importlib
     mod = importlib.import_module(f"kanegen.generated.{name}")
     assert mod._kernels.SOURCES_SHA256 == sources_hash(Path(mod.__file__).parent)
+    cs = importlib.import_module(f"kanegen.generated.{name}._kernels_cs")
+    assert cs.SOURCES_SHA256 == mod._kernels.SOURCES_SHA256
 
 
 def test_stale_bundled_extension_is_never_used(monkeypatch):
@@ -123,7 +136,7 @@ def test_stale_bundled_extension_is_never_used(monkeypatch):
         model = kanegen.load("pendulum")
     assert any("changed since" in str(w.message) for w in caught)
     import kanegen.generated.pendulum as installed
-    assert model.kernels is not installed._kernels and model.coordinates == ["bob_ry"]
+    assert model.kernels.module is not installed._kernels and model.coordinates == ["bob_ry"]
 
 
 def test_generate_refuses_folders_it_did_not_write(tmp_path):
@@ -143,23 +156,23 @@ def test_a_user_file_named_like_a_bundled_model_cannot_overwrite_it(tmp_path):
     user = tmp_path / "pendulum.toml"
     user.write_text(text.replace("value = 9.81", "value = 1.62"))
     installed = Path(gen.__path__[0])
-    before = (installed / "pendulum" / "_kernels.pyx").read_text()
+    before = {p.name: p.read_bytes() for p in (installed / "pendulum").iterdir() if p.is_file()}
     with pytest.raises(ModelError, match="installed bundled model 'pendulum'"):
         generate(read_model(user), installed)
-    assert (installed / "pendulum" / "_kernels.pyx").read_text() == before
+    assert {p.name: p.read_bytes() for p in (installed / "pendulum").iterdir()
+            if p.is_file()} == before
 
 
 def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
     path = tmp_path / "m.toml"
     path.write_text(model_text(105.0))
     cache = tmp_path / "cache"
-    env = dict(os.environ, KANEGEN_CACHE=str(cache))
-    proc = subprocess.Popen([sys.executable, "-m", "kanegen", "build", str(path)], env=env,
+    counter = tmp_path / "count"
+    env = dict(os.environ, KANEGEN_CACHE=str(cache), KG_TEST_COUNTER=str(counter),
+               KG_TEST_COMPILE_DELAY="60")
+    proc = subprocess.Popen([sys.executable, "-c", CLI, "build", str(path)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while not list(cache.glob(".*.tmp*/kg_build_setup.py")) and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    _wait_for_compile(counter, proc)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (out, err)
@@ -167,3 +180,42 @@ def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
     assert not list(cache.glob(".*.tmp*"))
     assert [p for p in cache.iterdir() if p.is_dir() and not p.name.startswith(".")] in (
         [], [cache / "generated"])
+
+
+def test_complex_step_copy_is_built_only_when_a_derivative_is_asked_for(tmp_path, monkeypatch):
+    """A model that is only evaluated and integrated in its nonlinear form never compiles its
+    complex-step copy; the first linearisation builds it, from the sources the real kernels were built from, into the same
+    cache entry."""
+    monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
+    from kanegen.loader import compiled_from_folder
+    folder = _folder(tmp_path, 106.0)
+    model = compiled_from_folder(folder)
+    entry = Path(model.kernels.module.__file__).parent
+    model.mass_matrix([0.01, 0.0])
+    kanegen.simulate(model, (0.0, 0.5), x0=[0.01, 0.0, 0.0, 0.0], method="dopri", linear=False)
+    estimate = model.jacobian(0.0, [0.01, 0.0, 0.0, 0.0], exact=False)   # central differences
+    assert not model.kernels.complex_loaded
+    assert [p.name.split(".")[0] for p in entry.glob("*.so")] == ["_kernels"]
+    lin = model.linearize()
+    assert model.kernels.complex_loaded
+    np.testing.assert_allclose(estimate, model.jacobian(0.0, [0.01, 0.0, 0.0, 0.0]),
+                               rtol=1e-7, atol=1e-7)
+    assert sorted(p.name.split(".")[0] for p in entry.glob("*.so")) == ["_kernels", "_kernels_cs"]
+    manifest = json.loads((entry / "kg_build.json").read_text())
+    assert sorted(manifest["extensions"]) == sorted(p.name for p in entry.glob("*.so"))
+    np.testing.assert_allclose(lin.K, [[106.0, 0.0], [0.0, 200.0]], rtol=1e-12, atol=1e-9)
+
+
+def test_wrapper_refuses_arrays_of_the_wrong_length():
+    """The one wrapper checks every length before the C sees it: a short array is a
+    ValueError naming the argument, never a write out of bounds."""
+    model = kanegen.load("double_pendulum")
+    p = model.param_vector()
+    with pytest.raises(ValueError, match="q needs 2 values, got 1"):
+        model.kernels.mass_matrix(np.zeros(1), p, 0.0, np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"M needs shape \(2, 2\), got \(1, 2\)"):
+        model.kernels.mass_matrix(np.zeros(2), p, 0.0, np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="p needs 5 values"):
+        model.kernels.rhs_inputs(0.0, np.zeros(4), p[:2].copy(), np.zeros(1), np.zeros(4))
+    with pytest.raises(ValueError, match="jacobian needs shape"):
+        model.kernels.rhs_jacobian(0.0, np.zeros(4), p, np.zeros(1), np.zeros((4, 3)))

@@ -15,7 +15,8 @@ STAGES = [
     ("kanegen.derive",),
     ("kanegen.codegen",),
     ("kanegen.build",),
-    ("kanegen.runtime", "kanegen.inputs", "kanegen.linear"),
+    ("kanegen.runtime", "kanegen.kernel_wrapper", "kanegen.loader", "kanegen.inputs",
+     "kanegen.linear"),
     ("kanegen.simulation", "kanegen.integrators"),
     ("kanegen.analysis", "kanegen.models.beams"),   # beam builders apply supports to the
     ("kanegen.measure",),                           # linear model

@@ -2,6 +2,7 @@
 model file is refused with a ModelError (or made harmless), and nothing it says executes."""
 import ast
 import copy
+import json
 import time
 
 import pytest
@@ -222,7 +223,7 @@ def test_names_like_the_generated_code_s_are_harmless_outside_parameters():
     import re
     strip = lambda text: re.sub(r"/\*.*?\*/", "", text, flags=re.S)   # noqa: E731
     assert strip(code) == strip(ref)
-    assert "x0" in files["probe.c"] and "x0 =" not in strip(files["probe.c"])
+    assert "x0" in files["probe.h"] and "x0 =" not in strip(files["probe.h"] + files["probe.c"])
 
 
 def test_a_rotation_between_repeats_is_a_real_joint():
@@ -240,8 +241,8 @@ def test_hostile_units_are_refused(unit):
 
 
 def test_free_text_reaches_generated_code_escaped(tmp_path):
-    """The description lands in the generated package's docstring, the file name in the
-    provenance comments: neither can end its string or comment."""
+    """The description lands in metadata.json (JSON, read as data), the file name in the
+    comments of the C and in the provenance: neither can end a string or a comment."""
     desc = 'ends """ here\nimport os; os.system("touch PWNED")\n\\ and a trailing quote"'
     data = copy.deepcopy(RIGID)
     data["description"] = desc
@@ -249,14 +250,15 @@ def test_free_text_reaches_generated_code_escaped(tmp_path):
     path.write_text(to_toml(data))
     files = render(derive(read_model(path)))
     init = ast.parse(files["__init__.py"])
-    assert ast.get_docstring(init).split("\n\n")[1].startswith('ends """ here')
-    assert [type(n).__name__ for n in init.body] == ["Expr", "ImportFrom", "ImportFrom", "Assign"]
-    for text in files.values():
-        for line in text.splitlines():
-            if "source:" in line:
-                assert "import os" not in line and '"' not in line
-    c_text = files["probe.c"]
-    assert "evil_import_os_os.system__touch_PWNED" in c_text
+    assert [type(n).__name__ for n in init.body] == ["Expr", "ImportFrom", "Assign"]
+    meta = json.loads(files["metadata.json"])
+    assert meta["description"] == desc
+    label = meta["provenance"]["source"]
+    assert label.startswith("evil_import_os_os.system__touch_PWNED") and '"' not in label
+    for fname, text in files.items():
+        if fname.endswith((".c", ".h", ".py", ".txt")):
+            assert "import os" not in text, fname
+    assert f"kanegen generate {label}" in files["probe.h"]
 
 
 def test_escapers():

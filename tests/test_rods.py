@@ -76,19 +76,20 @@ def models(tmp_path_factory):
     time (the compiler runs in a subprocess)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from kanegen.build import build_folder, import_extension
+    from kanegen.build import build_folder
     from kanegen.codegen import generate
     from kanegen.model import read_model
-    from kanegen.runtime import CompiledModel
+    from kanegen.loader import compiled_from_folder
     out = tmp_path_factory.mktemp("rod_models")
     folders = {}
     for key, spec in SPECS.items():
         path = out / f"{key}.toml"
         path.write_text(to_toml(spec().to_dict()))
         folders[key] = generate(read_model(path), out / "generated")
+    jobs = [(folder, part) for folder in folders.values() for part in ("real", "complex")]
     with ThreadPoolExecutor(2) as pool:
-        libs = dict(zip(folders, pool.map(build_folder, folders.values()), strict=False))
-    return {key: CompiledModel(import_extension(libs[key], key)) for key in SPECS}
+        list(pool.map(lambda job: build_folder(*job), jobs))
+    return {key: compiled_from_folder(folders[key]) for key in SPECS}
 
 
 F = np.linspace(20.0, 1500.0, 60)

@@ -63,21 +63,36 @@ def test_stiff_integrator_with_exact_jacobian():
     np.testing.assert_allclose(a.q, b.q, atol=1e-7)
 
 
-def test_build_cache_is_keyed_on_generated_code(tmp_path):
+def test_build_cache_is_keyed_on_the_code_not_on_defaults_or_comments(tmp_path):
+    """Editing a default or a comment in the model file changes metadata.json only: no code
+    file, the same build (the loaded model has the new default); a change of structure (here
+    a damper added) is a new build."""
     from test_closed_form import SPRING_MASS
 
     from kanegen.build import build_folder
     from kanegen.codegen import generate
     from kanegen.model import read_model
+    from kanegen.loader import compiled_from_folder
     path = tmp_path / "two_mass.toml"
     path.write_text(SPRING_MASS)
-    so1 = build_folder(generate(read_model(path), tmp_path / "gen"))
-    assert build_folder(tmp_path / "gen" / "two_mass") == so1        # reused, not rebuilt
-    path.write_text(SPRING_MASS.replace("k2 = 200.0", "k2 = 250.0"))
-    so2 = build_folder(generate(read_model(path), tmp_path / "gen"))
-    assert so2 != so1                                                  # changed model
-    model = kanegen.build.import_extension(so2, "two_mass")
-    assert model.METADATA["defaults"][3] == 250.0
+    folder = generate(read_model(path), tmp_path / "gen")
+
+    def files():
+        return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    before = files()
+    so1 = build_folder(folder)
+    assert build_folder(folder) == so1                                  # reused, not rebuilt
+    path.write_text(SPRING_MASS.replace("k2 = 200.0", "k2 = 250.0 # stiffer")
+                    .replace("vertical, no gravity", "vertical (a comment edit)"))
+    generate(read_model(path), tmp_path / "gen")
+    after = files()
+    assert {f for f in after if after[f] != before[f]} == {"metadata.json"}
+    assert build_folder(folder) == so1
+    assert compiled_from_folder(folder).parameters["k2"] == 250.0
+    path.write_text(SPRING_MASS.replace('second_tz = { stiffness = "k2" }',
+                                        'second_tz = { stiffness = "k2", damping = "c1" }'))
+    generate(read_model(path), tmp_path / "gen")
+    assert build_folder(folder) != so1                                  # changed model
 
 
 def test_compiler_error_is_shown(tmp_path):

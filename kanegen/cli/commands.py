@@ -38,13 +38,13 @@ def cmd_generate(args):
             "seconds": round(time.perf_counter() - t0, 3)}
     if args.build:
         from ..build import build_folder
-        info["extension"] = str(build_folder(folder))
+        info["extensions"] = [str(build_folder(folder, part)) for part in ("real", "complex")]
     if args.json:
         print(to_json(info))
     else:
         print(f"generated {folder} ({info['coordinates']} coordinates, {info['seconds']} s)")
-        if args.build:
-            print(f"built {info['extension']}")
+        for so in info.get("extensions", []):
+            print(f"built {so}")
 
 
 def cmd_build(args):
@@ -59,8 +59,11 @@ def cmd_build(args):
         from ..build import cache_root
         folder = generate(model, out_folder(args.out, None)
                           or cache_root() / "generated" / model.source_hash[:16])
-    so = build_folder(folder)
-    print(to_json({"folder": str(folder), "extension": str(so)}) if args.json else f"built {so}")
+    built = [str(build_folder(folder, part)) for part in ("real", "complex")]
+    if args.json:
+        print(to_json({"folder": str(folder), "extensions": built}))
+    else:
+        print("\n".join(f"built {so}" for so in built))
 
 
 
@@ -239,7 +242,7 @@ def cmd_diagnose(args):
         out = out_folder(args.out, None) or Path.cwd() / (
             f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
         written = apply_candidate(d, out, overwrite=args.force)
-        from ..runtime import load
+        from ..loader import load
         load(written)   # regenerate and rebuild it through the ordinary path
         if args.report:
             from ..measure.diagnose import write_report

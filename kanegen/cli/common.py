@@ -206,7 +206,7 @@ def out_folder(value, default):
 
 
 def load_model_arg(value):
-    from ..runtime import load
+    from ..loader import load
     path = Path(value)
     if path.suffix == ".toml" or path.exists():
         return load(path)

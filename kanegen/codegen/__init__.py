@@ -1,18 +1,22 @@
-"""Stage 3, code generation: Kane's equations -> C kernels, a Cython wrapper and a readable
+"""Stage 3, code generation: Kane's equations -> C kernels, their metadata and a readable
 listing, from the code templates in the top-level ``templates/``.
 
 Writes ``<out>/<model>/``::
 
-    <model>.c          driver: sizes, tree arrays, input laws; instantiates the kernels for
-                       double and for double complex (complex-step derivatives)
+    <model>.h          sizes, tree arrays, input laws, the sources hash
     <model>_model.h    model-specific symbolic parts (joint kinematics with CSE, inertia,
                        joint forces, loads, gravity and base motion)
-    kg_tree.h, kg_equations.h, kg_rhs.h, kg_laws.h   the generic tree assembly (copied from
-                       templates/; kg_explicit.h instead of kg_equations.h for rod models)
-    kg_integrate.h     the adaptive Dormand-Prince integrator in C (copied from templates/)
-    _kernels.pyx       Cython wrapper with the model's metadata
+    <model>.c          the real kernels and integrators: the extension ``_kernels``
+    <model>_cs.c       the same kernels for double complex (exact complex-step derivatives):
+                       the extension ``_kernels_cs``, compiled when first needed
+    metadata.json      names, defaults, units, provenance (read at load time, not compiled)
     __init__.py        ``model`` = CompiledModel of the kernels
     equations.txt      readable per-body listing of every symbolic quantity (review diffs)
+
+The generic parts -- the tree assembly (kg_tree.h, kg_equations.h or kg_explicit.h for rod
+models, kg_rhs.h, kg_laws.h), the integrators (kg_integrate.h) and the extension interface
+(kg_table.h, kg_module.h) -- are included from templates/ at build time, not copied; the
+one Python wrapper of every model is kanegen.kernel_wrapper.
 
 Output is byte-for-byte deterministic (no set or dict iteration on unordered data, symbols
 named after the model's own names, CSE per body).
@@ -24,9 +28,11 @@ Modules: :mod:`~kanegen.codegen.printer` (C printer, templates, shared pieces),
 from .files import (  # noqa: F401
     GENERATED_MARK,
     check_output_folder,
+    code_file_names,
     code_hash,
     generate,
     installed_generated_dirs,
+    is_model_folder,
     render,
     sources_hash,
     written_by_kanegen,
@@ -38,12 +44,13 @@ from .printer import (  # noqa: F401
     include_lines,
     load_template,
     parameter_locals,
+    provenance,
     template_dir,
+    template_headers,
     template_snippets,
     used_symbols,
 )
 from .rigid import (  # noqa: F401
-    TEMPLATE_FILES,
     driver_and_package,
     input_blocks,
     law_call,
@@ -54,7 +61,6 @@ from .rigid import (  # noqa: F401
 )
 from .rods import (  # noqa: F401
     LARGE_EXPLICIT_HEADER,
-    ROD_TEMPLATE_FILES,
     render_rods,
     rod_listing,
 )

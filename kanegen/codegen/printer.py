@@ -94,11 +94,18 @@ class KanegenCPrinter(C99CodePrinter):
 
 
 def header_lines(model: ModelDescription, eqs: KaneEquations) -> list:
-    import Cython
-    return [f"source: {safe_file_label(model.source)}  sha256 {model.source_hash}",
-            f"kanegen {__version__}, SymPy {sp.__version__}, Cython {Cython.__version__}",
-            f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, {len(model.parameters)} "
+    """The comment header of every generated file: what the model is, structurally. The
+    provenance (source file hash, tool versions) and the parameter defaults are in
+    metadata.json only, so editing a comment or a default in the model file changes no code
+    file and recompiles nothing."""
+    return [f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, {len(model.parameters)} "
             f"parameters, effects: {', '.join(model.effects) or 'none'}"]
+
+
+def provenance(model: ModelDescription) -> dict:
+    """Where a generated model came from: its file, that file's sha256, the tools' versions."""
+    return {"source": safe_file_label(model.source), "source_sha256": model.source_hash,
+            "kanegen": __version__, "sympy": sp.__version__}
 
 
 def cse_block(exprs, printer, snippets, start=0):
@@ -131,5 +138,13 @@ def parameter_locals(sn, model, names) -> str:
 
 
 def include_lines(name: str, public: str) -> str:
+    """The includes that instantiate a model's kernels for one scalar type: the generic tree
+    assembly (kg_*.h, from templates/ at build time), the model's own header, the public
+    equations (kg_equations.h or kg_explicit.h) and the first-order form."""
     return (f'#include "kg_tree.h"\n#include "{name}_model.h"\n#include "{public}"\n'
             '#include "kg_rhs.h"')
+
+
+def template_headers() -> list:
+    """The generic C headers (templates/kg_*.h) every model is compiled with, by name."""
+    return sorted(template_dir().glob("kg_*.h"))

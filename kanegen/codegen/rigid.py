@@ -9,7 +9,7 @@ import sympy as sp
 
 from ..derive.kane import FORCE_KINDS, KaneEquations
 from ..derive.kinematics import coordinate_symbols
-from ..model.expressions import docstring_text, safe_file_label
+from ..model.expressions import safe_file_label
 from ..version import __version__
 from .printer import (
     KanegenCPrinter,
@@ -18,12 +18,10 @@ from .printer import (
     include_lines,
     load_template,
     parameter_locals,
+    provenance,
     template_snippets,
     used_symbols,
 )
-
-TEMPLATE_FILES = ("kg_tree.h", "kg_equations.h", "kg_rhs.h", "kg_laws.h",
-                  "kg_integrate.h")
 
 
 def law_call(law, snippets, printer, time, d1, d2, table_name=None):
@@ -271,19 +269,23 @@ def render_rigid(eqs) -> dict:
     single_pass = int(not has_prescribed or velocity_kinds <= set(eqs.kinds))
     files.update(driver_and_package(
         eqs, subs, header, (tables, input_laws, bp_lines, n_break), single_pass,
-        include_lines(name, "kg_equations.h"), TEMPLATE_FILES, model_metadata(eqs), listing(eqs)))
+        include_lines(name, "kg_equations.h"), model_metadata(eqs), listing(eqs)))
     return files
 
 
-def driver_and_package(eqs, subs, header, inputs, single_pass, includes, template_files,
-                        metadata, listing_text) -> dict:
-    """The files every model has: the C driver (sizes, tree arrays, input laws, the real and
-    complex instantiations), the copied generic headers, the Cython wrapper with the metadata,
-    the package's __init__ and the equations listing."""
+def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadata,
+                       listing_text) -> dict:
+    """The files every model has besides its own ``<model>_model.h``: ``<model>.h`` (sizes,
+    tree arrays, input laws), ``<model>.c`` (the real kernels, the extension ``_kernels``),
+    ``<model>_cs.c`` (the complex-step copy, the extension ``_kernels_cs``), metadata.json
+    (names, defaults, units, provenance: read at load time, not compiled), the package's
+    __init__ and the equations listing. The generic kg_*.h headers are not copied: they are
+    included from templates/ when the model is compiled."""
     model, topo = eqs.model, eqs.topology
     tables, input_laws, bp_lines, n_break = inputs
     kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
-    files = {f"{model.name}.c": Template(load_template("model.c.tmpl")).substitute(
+    name = model.name
+    files = {f"{name}.h": Template(load_template("model.h.tmpl")).substitute(
         subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n,
         n_parameters=max(len(model.parameters), 1), n_inputs_alloc=max(len(model.inputs), 1),
         n_kinds=len(eqs.kinds), single_pass=single_pass,
@@ -293,18 +295,16 @@ def driver_and_package(eqs, subs, header, inputs, single_pass, includes, templat
         dof_count=", ".join(map(str, topo.dof_count)),
         dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
-        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, kernel_includes=includes)}
-    for fname in template_files:
-        files[fname] = load_template(fname)
-    hdr_py = "\n".join(f"# {h}" for h in header)
-    pyx = Template(load_template("kernels.pyx.tmpl")).substitute(
-        subs, header_py=hdr_py, metadata=_py_literal(metadata), sources_hash="")
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, sources_hash="")}
+    files[f"{name}.c"] = Template(load_template("model.c.tmpl")).substitute(
+        subs, kernel_includes=includes)
+    files[f"{name}_cs.c"] = Template(load_template("model_cs.c.tmpl")).substitute(
+        subs, kernel_includes=includes)
+    files["metadata.json"] = json.dumps(metadata, indent=1) + "\n"
     files["__init__.py"] = Template(load_template("package_init.py.tmpl")).substitute(
-        subs, header_py=hdr_py,
-        description=docstring_text(model.description) or f"Model {model.name}.")
+        subs, header_py="\n".join(f"# {h}" for h in header))
     files["equations.txt"] = Template(load_template("equations.txt.tmpl")).substitute(
         subs, header_txt="\n".join(f"# {h}" for h in header), body=listing_text)
-    files["_kernels.pyx"] = pyx
     return files
 
 
@@ -313,6 +313,7 @@ def model_metadata(eqs: KaneEquations) -> dict:
     return {
         "name": model.name,
         "description": model.description,
+        "provenance": provenance(model),
         "source": safe_file_label(model.source),
         "source_hash": model.source_hash,
         "kanegen_version": __version__,
@@ -342,10 +343,6 @@ def model_metadata(eqs: KaneEquations) -> dict:
     }
 
 
-def _py_literal(obj) -> str:
-    return json.dumps(obj, indent=4, sort_keys=False)
-
-
 def listing(eqs: KaneEquations) -> str:
     """Per-body listing of every symbolic quantity the kernel uses (sympy str form)."""
     model, topo = eqs.model, eqs.topology
@@ -355,7 +352,9 @@ def listing(eqs: KaneEquations) -> str:
     for i, arr in enumerate(topo.lower_body_arrays(topo.depth())[1:], start=2):
         out.append(f"L{i} = {list(arr)}")
     out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
-    out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
+    # names and units only: the defaults are in metadata.json (a default edit changes no listing)
+    out += ["", "[parameters]"] + [f"{p} ({model.units.get(p) or 'no unit'})"
+                                   for p in model.parameters]
     out += ["", f"[force kinds] {', '.join(eqs.kinds)}", f"gravity = {list(model.gravity)}"]
     for b, jk, bi in zip(model.bodies, eqs.joints, eqs.inertia, strict=False):
         out += ["", f"[body {b.name}] parent {b.parent}, joint {b.joint}: "

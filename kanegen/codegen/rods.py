@@ -24,10 +24,6 @@ from .rigid import driver_and_package, input_blocks, law_call, law_text, model_m
 # ----------------------------------------------------------------------------------------
 # above this many characters of kernel code, the rod header asks GCC for -O1 (see snippets)
 LARGE_EXPLICIT_HEADER = 200_000
-ROD_TEMPLATE_FILES = ("kg_tree.h", "kg_explicit.h", "kg_rhs.h", "kg_laws.h",
-                      "kg_integrate.h")
-
-
 class _RodKernelWriter:
     """Prints the C functions of a rod model's explicit equations: each function's locals and
     its CSE'd assignments."""
@@ -136,7 +132,7 @@ def render_rods(eqs: RodEquations) -> dict:
     metadata["rods"] = rod_metadata(eqs)
     files.update(driver_and_package(
         eqs, subs, header, (tables, input_laws, bp_lines, n_break), 0,
-        include_lines(name, "kg_explicit.h"), ROD_TEMPLATE_FILES, metadata, rod_listing(eqs)))
+        include_lines(name, "kg_explicit.h"), metadata, rod_listing(eqs)))
     return files
 
 
@@ -163,7 +159,8 @@ def rod_listing(eqs: RodEquations) -> str:
             f"v_rel = {list(v_rel)}", f"a_rel = {list(a_rel)}"]
     out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
     out += ["", "[named values]"] + [f"{s} = {e}" for s, e in eqs.intermediates.items() if e != 0]
-    out += ["", "[parameters]"] + [f"{p} = {v!r}" for p, v in model.parameters.items()]
+    out += ["", "[parameters]"] + [f"{p} ({model.units.get(p) or 'no unit'})"
+                                   for p in model.parameters]
     out += ["", f"[force kinds] {', '.join(eqs.kinds)}", "", "[mass matrix, upper triangle]"]
     for (r, s) in sorted(eqs.mass_matrix):
         out.append(f"M[{eqs.coordinates[r]}, {eqs.coordinates[s]}] = {eqs.mass_matrix[(r, s)]}")

@@ -8,11 +8,11 @@ import copy
 from pathlib import Path
 
 from ...errors import InputError, did_you_mean
+from ...loader import load
 from ...model import Model
 from ...model.edits import set_parameter
 from ...model.reader import read_model
 from ...model.writer import to_toml
-from ...runtime import load
 from .candidates import CANDIDATES, PER_DOF, add_effect, read_model_data
 from .report import Diagnosis
 

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError, ModelError, did_you_mean
+from ...loader import load
 from ...model import Model
 from ...model.description import EFFECTS, default_effects
 from ...model.edits import renamed, set_dofs, set_effects, set_parameters
 from ...model.reader import model_from_dict
 from ...model.writer import to_toml
-from ...runtime import load
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination

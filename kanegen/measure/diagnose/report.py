@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...runtime import load
+from ...loader import load
 from ..compare import compare
 
 

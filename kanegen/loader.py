@@ -1,0 +1,109 @@
+"""Stage 5, the runtime: from a name, a model file or a generated folder to a running
+:class:`~kanegen.runtime.CompiledModel` -- the pipeline's stages called in turn (read, derive,
+generate, build), each only when its output is not already there.
+
+A model runs through the one compiled wrapper :class:`kanegen.kernel_wrapper.Kernels` over its
+``_kernels`` extension, with metadata.json (names, defaults, units) read beside it; the
+complex-step copy ``_kernels_cs`` is loaded -- and for a model compiled on demand, built --
+when a derivative is first asked for.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import warnings
+from pathlib import Path
+
+from .build import build_folder, bundled_names, cache_root, import_extension
+from .errors import ModelError, did_you_mean
+from .kernel_wrapper import Kernels
+from .runtime import CompiledModel
+
+
+def _read_metadata(folder: Path) -> dict:
+    path = Path(folder) / "metadata.json"
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ModelError(f"cannot read the model's metadata ({exc}); regenerate the model",
+                         str(path)) from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("name"), str):
+        raise ModelError("not a kanegen model's metadata (no name); regenerate the model",
+                         str(path))
+    return meta
+
+
+def compiled_from_folder(folder) -> CompiledModel:
+    """A :class:`CompiledModel` of a generated model folder, built into the cache on demand:
+    the real kernels now, the complex-step copy when a derivative is first asked for (from the
+    sources the real part was built from)."""
+    folder = Path(folder)
+    meta = _read_metadata(folder)
+    real_so = build_folder(folder, "real")
+    name = folder.name
+
+    def complex_part():
+        return import_extension(build_folder(real_so.parent, "complex", name), name)
+
+    return CompiledModel(Kernels(import_extension(real_so, name), meta, complex_part))
+
+
+def bundled_model(package: str) -> CompiledModel:
+    """The :class:`CompiledModel` of an installed bundled model package
+    (``kanegen.generated.<name>``): its extensions as installed, or a fresh build of its
+    sources when they changed since the installed extensions were built (never the stale
+    build)."""
+    from .codegen import sources_hash
+    folder = Path(importlib.import_module(package).__file__).parent
+    name = package.rsplit(".", 1)[-1]
+    try:
+        real = importlib.import_module(f"{package}._kernels")
+    except ImportError:
+        real = None
+    if real is None or getattr(real, "SOURCES_SHA256", None) != sources_hash(folder):
+        if real is not None:
+            warnings.warn(f"bundled model '{name}': the generated sources in {folder} changed "
+                          "since its installed extension was built; using a fresh build of the "
+                          "sources (reinstall kanegen to update the installed one)", stacklevel=3)
+        return compiled_from_folder(folder)
+
+    def complex_part():
+        try:
+            return importlib.import_module(f"{package}._kernels_cs")
+        except ImportError:       # installed without it: build it from the sources
+            return import_extension(build_folder(folder, "complex"), name)
+
+    return CompiledModel(Kernels(real, _read_metadata(folder), complex_part))
+
+
+def load(name_or_path, out_dir=None, rebuild=False):
+    """A :class:`CompiledModel` from a bundled model name, a model file (.toml: derived and
+    generated into ``out_dir`` or the cache, then built) or a generated folder: the pipeline
+    from a description to a running model, each stage called in turn."""
+    target = Path(str(name_or_path))
+    if target.suffix == ".toml" or target.is_file():
+        from .codegen import generate
+        from .model import read_model
+        model = read_model(target)
+        # keyed on the model file's hash: two different files naming the same model never
+        # overwrite each other's sources
+        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
+        return compiled_from_folder(generate(model, out))
+    if target.is_dir():
+        return compiled_from_folder(target)
+    name = str(name_or_path)
+    try:
+        mod = importlib.import_module(f"kanegen.generated.{name}")
+    except ImportError:
+        mod = None
+    if mod is not None:
+        from .codegen import sources_hash
+        if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(Path(mod.__file__).parent):
+            return mod.model
+        return bundled_model(mod.__name__)    # stale since import: warns, builds the sources
+    # running from a checkout without an installed build: compile the committed sources
+    repo_generated = Path(__file__).resolve().parent.parent / "generated" / name
+    if repo_generated.is_dir():
+        return compiled_from_folder(repo_generated)
+    raise ModelError(f"no bundled model named '{name}'{did_you_mean(name, bundled_names())}; "
+                     f"bundled: {', '.join(bundled_names()) or 'none'} (or give a .toml path)")

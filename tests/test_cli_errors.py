@@ -130,3 +130,31 @@ def test_a_stiff_undamped_mode_is_refused_with_its_numbers():
         check_integrable(Named(), jac, (0, 5))
     check_integrable(Named(), np.array([[0, 1], [-w ** 2, -2 * 0.2 * w]]), (0, 5))
     check_integrable(Named(), jac, (0, 1e-3))
+
+
+@pytest.mark.parametrize("effect", ["centrifugal", "coriolis"])
+def test_a_compiled_effect_on_a_model_without_rotation_quotes_the_file_syntax(
+        effect, tmp_path, capsys, monkeypatch):
+    """The error shows the model-file text to write, single braces as TOML has them."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["add-effect", "double_pendulum", effect, "--no-build"], capsys)
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert "'prescribed = { type = \"constant_rate\", ... }'" in err and "{{" not in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_no_message_text_has_doubled_braces_outside_an_f_string(repo):
+    """'{{' in a plain string (a continuation line of an f-string message) prints as is."""
+    import io
+    import re
+    import tokenize
+    found = []
+    for path in sorted((repo / "kanegen").rglob("*.py")):
+        for tok in tokenize.tokenize(io.BytesIO(path.read_bytes()).readline):
+            if tok.type != tokenize.STRING:
+                continue
+            prefix = re.match(r"[A-Za-z]*", tok.string).group().lower()
+            if "f" not in prefix and not tok.string[len(prefix):].startswith(('"""', "'''")) \
+                    and ("{{" in tok.string or "}}" in tok.string):
+                found.append(f"{path.relative_to(repo)}:{tok.start[0]}: {tok.string}")
+    assert not found, found

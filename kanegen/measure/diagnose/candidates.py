@@ -163,7 +163,7 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
     if effect in COMPILED:
         if not has_prescribed_rotation(data):
             raise InputError(f"effect '{effect}' needs a prescribed rotation (a DOF with "
-                             "'prescribed = {{ type = \"constant_rate\", ... }}'); the model "
+                             "'prescribed = { type = \"constant_rate\", ... }'); the model "
                              "has none")
         return data, {}
     if effect == "gravity":

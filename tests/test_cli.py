@@ -67,3 +67,37 @@ def test_reduce_command(capsys):
                  "head.acceleration.z", "--order", "6", "--method", "bt", "--json"]) == 0
     out = capsys.readouterr().out
     assert "bt" in out or "balanced" in out
+
+
+def test_generate_writes_into_the_current_folder_and_guards_what_it_did_not_write(
+        tmp_path, capsys, monkeypatch):
+    """`kanegen generate my_model.toml` writes ./generated/<name>/ of the current folder; a
+    model file named like a bundled model cannot overwrite the installed one, and a folder
+    kanegen did not write is left alone."""
+    from pathlib import Path
+
+    import kanegen.generated as gen
+
+    import kanegen
+    text = (Path(kanegen.__file__).parent / "models" / "double_pendulum.toml").read_text()
+    (tmp_path / "my_model.toml").write_text(text.replace("value = 9.81", "value = 1.62"))
+    monkeypatch.chdir(tmp_path)
+    installed = Path(gen.__path__[0]) / "double_pendulum"
+    before = {p.name: p.read_bytes() for p in installed.iterdir() if p.is_file()}
+    assert main(["generate", "my_model.toml", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert Path(info["folder"]).resolve() == (tmp_path / "generated" / "double_pendulum")
+    assert "1.62" in (tmp_path / "generated" / "double_pendulum" / "equations.txt").read_text()
+    assert main(["generate", "my_model.toml"]) == 0      # its own folder: rewritten
+    capsys.readouterr()
+    assert main(["generate", "my_model.toml", "--out", str(installed.parent)]) == 1
+    err = capsys.readouterr().err
+    assert "installed bundled model 'double_pendulum'" in err and len(err.splitlines()) == 1
+    mine = tmp_path / "mine" / "double_pendulum"
+    mine.mkdir(parents=True)
+    (mine / "notes.txt").write_text("my notes")
+    assert main(["generate", "my_model.toml", "--out", "mine"]) == 1
+    err = capsys.readouterr().err
+    assert "was not written by kanegen" in err and len(err.splitlines()) == 1
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+    assert {p.name: p.read_bytes() for p in installed.iterdir() if p.is_file()} == before

@@ -68,6 +68,9 @@ class CompiledModel:
                 if not np.isfinite(v):
                     raise InputError(f"parameter '{k}' must be finite, got {v}")
                 p[names.index(k)] = v
+            # the model file's checks on the values given (ModelError)
+            from .model.checks import check_parameter_values
+            check_parameter_values(self.metadata, dict(zip(names, p, strict=True)), params)
             return p
         p = np.ascontiguousarray(params, dtype=float)
         if p.shape != (len(self.parameters),):
@@ -76,30 +79,11 @@ class CompiledModel:
         return p if p.size else self._p_default.copy()
 
     def check_parameters(self, params=None) -> np.ndarray:
-        """The parameter vector, after checking that its values make a physical model: no
-        negative mass, inertias a rigid body can have, and a mass matrix that is positive
-        definite at the rest position (zero masses everywhere below a joint make it singular
-        and every result NaN). Raises :class:`InputError` naming the body or the cause."""
-        from .model.expressions import ExpressionError, evaluate
+        """The parameter vector, after checking that its values make a physical model: the
+        model file's checks (:meth:`param_vector`, a :class:`ModelError` naming the body and
+        the parameters) and a mass matrix that is positive definite at the rest position.
+        Raises :class:`InputError` when it is not."""
         pv = self.param_vector(params)
-        values = dict(zip(self.parameters, pv, strict=False))
-        meta = self.metadata
-        try:
-            for body, mass, inertia in zip(meta["bodies"], meta["masses"], meta["inertias"],
-                                           strict=True):
-                m = evaluate(mass, values)
-                if m < 0:
-                    raise InputError(f"model '{self.name}': body '{body}' has mass {m:g} kg with "
-                                     "these parameters; a mass must be >= 0")
-                ev = np.linalg.eigvalsh(np.array([evaluate(e, values) for e in inertia]
-                                                 ).reshape(3, 3))
-                if ev.min() < -1e-12 * max(1.0, abs(ev).max()):
-                    raise InputError(f"model '{self.name}': body '{body}' has a negative "
-                                     f"principal moment of inertia ({ev.min():g} kg m^2) with "
-                                     "these parameters")
-        except ExpressionError as exc:
-            raise InputError(f"model '{self.name}': a mass property has no finite value with "
-                             f"these parameters ({exc.args[0]})") from None
         M = self.mass_matrix(self.rest_position(pv), p=pv)
         try:
             if not np.all(np.isfinite(M)):

@@ -158,3 +158,62 @@ def test_no_message_text_has_doubled_braces_outside_an_f_string(repo):
                     and ("{{" in tok.string or "}}" in tok.string):
                 found.append(f"{path.relative_to(repo)}:{tok.start[0]}: {tok.string}")
     assert not found, found
+
+
+PARAMETER_ERRORS = [
+    ("modes double_pendulum --param m1=-1",
+     ["body 'upper'", "key 'mass'", "mass must be >= 0 kg, got -1", "m1 = -1 kg"]),
+    ("modes double_pendulum --param m2=0",
+     ["body 'lower'", "zero mass with m2 = 0 kg", "singular mass matrix"]),
+    ("frf double_pendulum --input force:lower:x --output theta2 --param m1=0 m2=0",
+     ["body 'upper'", "m1 = 0 kg, m2 = 0 kg", "zero mass"]),
+    ("frf human13 --input ground_acceleration --output head.acceleration.z --param "
+     "I_head_x=100", ["body 'head'", "key 'inertia'", "triangle inequality", "I_head_x = 100"]),
+    ("modes human13 --param I_head_x=-0.1",
+     ["body 'head'", "negative principal moment", "I_head_x = -0.1 kg m^2"]),
+    ("modes rod_chain2 --param l1=-1",
+     ["body 'rod1'", "key 'length'", "'length' must be > 0 (m), got -1", "l1 = -1 m"]),
+    ("modes rod_chain2 --param A=-1e-4",
+     ["body 'rod1'", "mass must be >= 0", "A = -0.0001 m^2"]),
+]
+
+
+@pytest.mark.parametrize("command, words", PARAMETER_ERRORS)
+def test_parameter_overrides_are_checked_as_the_model_file_is(command, words, capsys):
+    """--param values meet the model file's checks: one line naming the model, the body, the
+    key, the parameter given and what is expected."""
+    code, out, err = run(command.split(), capsys)
+    assert code == 1 and not out and len(err.strip().splitlines()) == 1, (command, err)
+    assert err.startswith("kanegen: error: model '"), err
+    for w in words:
+        assert w in err, (w, err)
+
+
+def test_a_negative_mass_given_to_simulate_is_refused_at_once():
+    """It hung (the integration of a negative mass): now refused before integrating."""
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "kanegen", "simulate", "double_pendulum",
+                           "--param", "m1=-1"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "body 'upper'" in proc.stderr and "m1 = -1 kg" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_parameter_overrides_raise_model_error_in_the_python_api():
+    import numpy as np
+
+    import kanegen
+    from kanegen.analysis.response import frf
+    from kanegen.errors import ModelError
+    model = kanegen.load("double_pendulum")
+    for call in (lambda: model.param_vector({"m1": -1.0}),
+                 lambda: kanegen.simulate(model, (0, 1), params={"m1": -1.0}),
+                 lambda: model.linearize(p={"m2": 0.0}),
+                 lambda: frf(model, np.linspace(0.1, 2, 5), "force:lower:x", "theta2",
+                             p={"m1": -2.0})):
+        with pytest.raises(ModelError, match="body '(upper|lower)'") as info:
+            call()
+        assert info.value.key == "mass" and info.value.body in ("upper", "lower")
+    assert model.param_vector({"m1": 2.0})[0] == 2.0            # a valid value passes
+    assert model.param_vector({"g": -9.81})[4] == -9.81         # no rule on gravity

@@ -2,10 +2,12 @@
 namespace for every name, mass properties, rods and their sections."""
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from ..errors import ModelError, did_you_mean
-from .description import GROUND, Body, ModelDescription, topological_order
+from .description import GROUND, Body, ModelDescription
+from .rod_reader import rod_value_problem
 
 
 def validate(model: ModelDescription):
@@ -60,17 +62,27 @@ def _check_tree(model: ModelDescription):
 
 def _check_subtree_mass(model: ModelDescription):
     """A body with no mass anywhere below it makes the mass matrix singular (kg)."""
-    parent = {b.name: b.parent for b in model.bodies}
     num = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
-    subtree_mass = {b.name: float(b.mass.subs(num)) for b in model.bodies}
-    for n in reversed(topological_order(model)):
-        if parent[n] != GROUND:
-            subtree_mass[parent[n]] += subtree_mass[n]
-    for b in model.bodies:
-        if b.dofs and subtree_mass[b.name] <= 0.0:
-            raise ModelError("this body and all bodies it carries have zero mass, so its "
-                             "coordinates have no inertia (singular mass matrix)", model.source,
-                             b.name, "mass")
+    check_subtree_masses(model.source, {b.name: b.parent for b in model.bodies},
+                         {b.name: float(b.mass.subs(num)) for b in model.bodies},
+                         {b.name for b in model.bodies if b.dofs})
+
+
+def check_subtree_masses(source, parents: dict, masses: dict, moving, note=None):
+    """Every body in ``moving`` (those with coordinates) carries some mass: its own or that of
+    a body below it (``parents``: body -> parent; ``masses``: body -> kg). ``note``: body ->
+    text appended to the message (which parameters made it so)."""
+    total = dict.fromkeys(parents, 0.0)
+    for name, m in masses.items():
+        node = name
+        while node in total:      # up to the ground (the tree has no cycles)
+            total[node] += m
+            node = parents[node]
+    for name in parents:
+        if name in moving and not total[name] > 0.0:
+            raise ModelError(f"this body and all bodies it carries have zero mass"
+                             f"{note(name) if note else ''}, so its coordinates have no "
+                             "inertia (singular mass matrix)", source, name, "mass")
 
 
 def _check_namespace(model: ModelDescription):
@@ -135,17 +147,113 @@ def _validate_rods(model: ModelDescription):
 def check_inertia(ctx_source: str, body: Body, values: dict):
     """Physical checks on numeric mass properties (positive mass, triangle inequality)."""
     num = {sp.Symbol(k, real=True): v for k, v in values.items()}
-    m = float(body.mass.subs(num))
-    if m < 0:
-        raise ModelError(f"mass must be >= 0 kg, got {m}", ctx_source, body.name, "mass")
-    import numpy as np
-    inertia = np.array([[float(e.subs(num)) for e in row] for row in body.inertia])
-    ev = np.linalg.eigvalsh(inertia)
+    check_mass_properties(ctx_source, body.name, float(body.mass.subs(num)),
+                          [[float(e.subs(num)) for e in row] for row in body.inertia])
+
+
+def check_mass_properties(source, body: str, mass: float, inertia, note: str = ""):
+    """A mass (kg) >= 0 and an inertia (3x3 about the mass centre, kg m^2) a rigid body can
+    have: no negative principal moment, the triangle inequality. ``note`` is appended to the
+    message (which parameter values made it so)."""
+    if not mass >= 0:
+        raise ModelError(f"mass must be >= 0 kg, got {mass:g}{note}", source, body, "mass")
+    ev = np.linalg.eigvalsh(np.asarray(inertia, dtype=float))
     tol = 1e-12 * max(1.0, abs(ev).max())
     if ev.min() < -tol:
-        raise ModelError(f"inertia has a negative principal moment ({ev.min():g} kg m^2)",
-                         ctx_source, body.name, "inertia")
+        raise ModelError(f"inertia has a negative principal moment ({ev.min():g} kg m^2); "
+                         f"expected moments >= 0{note}", source, body, "inertia")
     a, b, c = ev
     if a + b < c - tol or a + c < b - tol or b + c < a - tol:
         raise ModelError(f"principal moments {a:g}, {b:g}, {c:g} kg m^2 break the triangle "
-                         "inequality (no rigid body has them)", ctx_source, body.name, "inertia")
+                         f"inequality (no rigid body has them){note}", source, body, "inertia")
+
+
+# ----------------------------------------------------------------------------------------
+# the same checks on parameter values given after the model was compiled
+# ----------------------------------------------------------------------------------------
+_COMPILED_EXPRESSIONS = {}   # id(metadata) -> (metadata, parsed mass properties and rods)
+
+
+def _metadata_expressions(meta: dict) -> dict:
+    """The mass properties and rod lengths and offsets of a compiled model's metadata, parsed
+    once: {"bodies": [(name, mass, inertia (9)), ...], "rods": [(name, key, expr), ...],
+    "symbols": name -> Symbol, "names": the parameters they use}."""
+    hit = _COMPILED_EXPRESSIONS.get(id(meta))
+    if hit is not None and hit[0] is meta:
+        return hit[1]
+    from .expressions import parse_expression
+    symbols = {n: sp.Symbol(n, real=True) for n in meta["parameters"]}
+    out = {"symbols": symbols,
+           "bodies": [(b, parse_expression(m, symbols),
+                       [parse_expression(e, symbols) for e in inertia])
+                      for b, m, inertia in zip(meta["bodies"], meta.get("masses", []),
+                                               meta.get("inertias", []), strict=False)],
+           "rods": [(rod, key, parse_expression(str(spec[key]), symbols))
+                    for rod, spec in meta.get("rods", {}).items()
+                    for key in ("length", "offset") if key in spec]}
+    out["names"] = {s.name for _, m, inertia in out["bodies"] for e in (m, *inertia)
+                    for s in e.free_symbols} | {s.name for *_, e in out["rods"]
+                                                for s in e.free_symbols}
+    _COMPILED_EXPRESSIONS[id(meta)] = (meta, out)
+    return out
+
+
+def check_parameter_values(meta: dict, values: dict, given) -> None:
+    """The model file's checks on values of its parameters given later (``values``: every
+    parameter -> value; ``given``: the names set by the caller), from a compiled model's
+    ``metadata``: masses >= 0, inertias a rigid body can have, mass behind every coordinate,
+    rod lengths > 0 and offsets >= 0. Raises :class:`ModelError` naming the model, the body,
+    the key, the parameters given that enter it and what is expected. Values equal to the
+    defaults (checked when the model file was read) are not checked again."""
+    changed = {k for k in given
+               if values[k] != meta["defaults"][meta["parameters"].index(k)]}
+    parsed = _metadata_expressions(meta) if changed else None
+    if not changed or not changed & parsed["names"]:     # no mass property, no rod size
+        return
+    from .expressions import ExpressionError, numeric_value
+    sym = parsed["symbols"]
+    subs = {sym[k]: sp.Float(float(v)) for k, v in values.items()}
+    source = f"model '{meta['name']}'"
+
+    def note(*exprs):
+        names = sorted({s.name for e in exprs for s in e.free_symbols} & changed)
+        unit = dict(zip(meta["parameters"], meta.get("units", []), strict=False))
+        return " with " + ", ".join(f"{k} = {values[k]:g}{' ' if unit.get(k) else ''}"
+                                    f"{unit.get(k, '')}" for k in names) if names else ""
+
+    def value(expr, body, key):
+        try:
+            return numeric_value(expr, subs).real
+        except ExpressionError:
+            raise ModelError(f"{key} {expr} has no finite value{note(expr)}", source, body,
+                             key) from None
+
+    for rod, key, expr in parsed["rods"]:
+        if changed & {s.name for s in expr.free_symbols}:
+            problem = rod_value_problem(key, value(expr, rod, key))
+            if problem:
+                raise ModelError(problem + note(expr), source, rod, key)
+    for body, mass, inertia in parsed["bodies"]:
+        if changed & {s.name for e in (mass, *inertia) for s in e.free_symbols}:
+            matrix = np.reshape([value(e, body, "inertia") for e in inertia], (3, 3))
+            check_mass_properties(source, body, value(mass, body, "mass"), matrix,
+                                  note(mass, *inertia))
+    mass_of = {b: m for b, m, _ in parsed["bodies"]}
+    if changed & {s.name for m in mass_of.values() for s in m.free_symbols}:
+        parents = dict(zip(meta["bodies"], meta["parents"], strict=True))
+
+        def carried(body):     # the masses of body and of every body below it
+            return [mass_of[b] for b in parents
+                    if body in _ancestors(b, parents) or b == body]
+        check_subtree_masses(source, parents,
+                             {b: value(m, b, "mass") for b, m in mass_of.items()},
+                             set(meta.get("coordinate_bodies", [])) | set(meta.get("rods", {})),
+                             note=lambda body: note(*carried(body)))
+
+
+def _ancestors(body, parents) -> list:
+    out = []
+    while parents.get(body, GROUND) != GROUND:
+        body = parents[body]
+        out.append(body)
+    return out

@@ -34,13 +34,26 @@ def _rod_section_values(ctx: ReadContext, spec: dict) -> dict:
     vals["transverse_stiffness"] = ctx.expr(spec.get("transverse_stiffness",
                                                      vals["young"] * vals["area"]),
                                             "transverse_stiffness")
-    for key, strict in (("length", True), ("density", True), ("area", True), ("young", True),
-                        ("damping", False), ("offset", False)):
+    for key in ROD_SIGNS:
         v = vals[key].subs(ctx.values)
-        if not v.is_number or (float(v) <= 0 if strict else float(v) < 0):
-            raise ctx.error(f"'{key}' must be {'>' if strict else '>='} 0 "
-                            f"({unit('rod', key)}), got {v}", key)
+        problem = rod_value_problem(key, float(v)) if v.is_number else \
+            f"'{key}' must be a number ({unit('rod', key)}), got {v}"
+        if problem:
+            raise ctx.error(problem, key)
     return vals
+
+
+#: the rod values with a sign rule: True must be > 0, False >= 0
+ROD_SIGNS = {"length": True, "density": True, "area": True, "young": True, "damping": False,
+             "offset": False}
+
+
+def rod_value_problem(key: str, value: float) -> str | None:
+    """What is wrong with a rod's ``key`` value (:data:`ROD_SIGNS`), or None."""
+    strict = ROD_SIGNS[key]
+    if value > 0 or (value == 0 and not strict):
+        return None
+    return f"'{key}' must be {'>' if strict else '>='} 0 ({unit('rod', key)}), got {value:g}"
 
 
 def _rod_discretisation(ctx: ReadContext, spec: dict, parent: str) -> tuple:

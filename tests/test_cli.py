@@ -101,3 +101,83 @@ def test_generate_writes_into_the_current_folder_and_guards_what_it_did_not_writ
     assert "was not written by kanegen" in err and len(err.splitlines()) == 1
     assert [p.name for p in mine.iterdir()] == ["notes.txt"]
     assert {p.name: p.read_bytes() for p in installed.iterdir() if p.is_file()} == before
+
+
+def test_simulate_then_compare_round_trip(tmp_path, capsys):
+    """Every column `simulate --csv` writes (coordinates and their rates) is a channel
+    `compare` reads: the model against its own simulation is at zero error, and a record of
+    the rates alone fits its initial state from them."""
+    csv = tmp_path / "sim.csv"
+    assert main(["simulate", "double_pendulum", "--t", "0", "3", "--x0", "theta1=0.3",
+                 "theta2_rate=-0.5", "--csv", str(csv)]) == 0
+    header = csv.read_text().splitlines()[0]
+    assert header == "t,theta1,theta2,theta1_rate,theta2_rate"
+    capsys.readouterr()
+    assert main(["compare", "double_pendulum", str(csv), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    per = out["baseline"]["per_channel"]
+    assert sorted(per) == sorted(header.split(",")[1:])
+    assert out["baseline"]["error"] < 1e-6 and all(c["error"] < 1e-6 for c in per.values())
+    rates = tmp_path / "rates.csv"
+    rows = [line.split(",") for line in csv.read_text().splitlines()]
+    rates.write_text("".join(f"{r[0]},{r[3]},{r[4]}\n" for r in rows))
+    assert main(["compare", "double_pendulum", str(rates), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert sorted(out["baseline"]["per_channel"]) == ["theta1_rate", "theta2_rate"]
+    assert out["baseline"]["error"] < 1e-5
+
+
+def test_diagnose_reads_a_record_of_rates(tmp_path, capsys, monkeypatch):
+    """diagnose fits a missing damper from a record that holds only a coordinate's rate."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["add-effect", "pendulum", "viscous_damping", "--param", "c_bob_ry=0.3",
+                 "-o", "damped.toml"]) == 0
+    assert main(["simulate", "damped.toml", "--t", "0", "5", "--x0", "bob_ry=0.2",
+                 "--csv", "sim.csv"]) == 0
+    rows = [line.split(",") for line in (tmp_path / "sim.csv").read_text().splitlines()]
+    assert rows[0] == ["t", "bob_ry", "bob_ry_rate"]
+    (tmp_path / "rate.csv").write_text("".join(f"{r[0]},{r[2]}\n" for r in rows))
+    capsys.readouterr()
+    assert main(["diagnose", "pendulum", "rate.csv", "--candidates", "viscous_damping",
+                 "--no-pairs", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    best = out["candidates"][0]
+    assert best["effect"] == "viscous_damping" and best["error"] < 1e-3
+    assert best["parameters"]["c_bob_ry"] == pytest.approx(0.3, rel=1e-3)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", "double_pendulum", "--param", "m1=-1", "--json"], "m1 = -1 kg"),
+    (["simulate", "double_pendulum", "--samples", "many", "--json"], "invalid int value"),
+    (["compare", "double_pendulum", "no_such.csv", "--json"], "no_such.csv"),
+    (["info", "no_such_model", "--json"], "no model file 'no_such_model'"),
+    (["frf", "double_pendulum", "--input", "nothing", "--output", "theta1", "--json"],
+     "unknown input 'nothing'"),
+    (["reduce", "double_pendulum", "--input", "force:lower:x", "--output", "theta2",
+      "--order", "2", "--f", "1:0:3", "--json"], "--f"),
+    (["generate", "no_such_model", "--json"], "no model file"),
+    (["diagnose", "pendulum", "x.csv", "--candidates", "nonsense", "--json"],
+     "unknown candidate effect 'nonsense'"),
+])
+def test_with_json_an_error_is_one_json_object_on_stdout(argv, words, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:      # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    assert code not in (0, None) and not captured.err, captured
+    out = json.loads(captured.out)
+    assert list(out) == ["error"] and words in out["error"], out
+
+
+def test_check_with_json_keeps_stdout_one_document(capsys, monkeypatch):
+    """A failed rung is in the JSON result; the summary line goes to stderr, exit status 1."""
+    import kanegen.analysis.check as check_module
+
+    class Rung:
+        name, passed, value, tolerance, detail = "energy balance", False, 1.0, 1e-6, "drifts"
+    monkeypatch.setattr(check_module, "check", lambda model, ref=None: [Rung()])
+    assert main(["check", "pendulum", "--json"]) == 1
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)[0]["passed"] is False
+    assert captured.err.strip() == "kanegen: error: 1 check(s) failed for model 'pendulum'"

@@ -3,7 +3,8 @@
 add-effect, check) and :mod:`kanegen.cli.reduce`.
 
 A user error (bad model file, unknown name, failed build) prints one line ``kanegen: error: ...``
-and exits with status 1; ``--help`` on every subcommand.
+and exits with status 1 (a bad command line: 2); with ``--json`` the error is one JSON object
+``{"error": "..."}`` on stdout instead. ``--help`` on every subcommand.
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from .commands import (
     cmd_modes,
     cmd_simulate,
 )
-from .common import JSON_HELP, ArgumentParser
+from .common import JSON_HELP, ArgumentParser, Reported, report_error
 
 SIMULATION_METHODS = ["auto", "exact", "exponential", "dopri", "lsoda", "LSODA", "RK45", "RK23",
                       "DOP853", "Radau", "BDF"]   # kanegen.simulation.METHODS + SCIPY_METHODS
@@ -139,30 +140,39 @@ def build_parser():
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ArgumentParser.json_errors = "--json" in argv
+    try:
+        args = build_parser().parse_args(argv)
+    finally:
+        ArgumentParser.json_errors = False
+    as_json = bool(getattr(args, "json", False))
     try:
         args.func(args)
+    except Reported as exc:       # the JSON result holds the failure already
+        report_error(str(exc), False)
+        return 1
     except KanegenError as exc:   # BuildError included: its text carries the compiler output
-        print(f"kanegen: error: {exc}", file=sys.stderr)
+        report_error(str(exc), as_json)
         return 1
-    except OSError as exc:        # a file given on the command line: name it, one line
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"kanegen: error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("kanegen: interrupted (nothing half-written is left in the build cache)",
-              file=sys.stderr)
-        return 130
     except BrokenPipeError:  # output piped into head & co.: stop quietly
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:        # a file given on the command line: name it, one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        report_error(f"{where}{exc.strerror or exc}", as_json)
+        return 1
+    except KeyboardInterrupt:
+        report_error("nothing half-written is left in the build cache", as_json, "interrupted")
+        return 130
     except Exception as exc:    # a bug, not bad input: still one line, and how to see more
         import os
         if os.environ.get("KANEGEN_DEBUG"):
             raise
-        print(f"kanegen: internal error: {type(exc).__name__}: {exc} -- this is a bug; rerun "
-              "with KANEGEN_DEBUG=1 for the traceback and report it", file=sys.stderr)
+        report_error(f"{type(exc).__name__}: {exc} -- this is a bug; rerun with "
+                     "KANEGEN_DEBUG=1 for the traceback and report it", as_json,
+                     "internal error")
         return 3
     return 0
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import KanegenError
 from .common import (
+    Reported,
     frequencies,
     initial_state,
     load_model_arg,
@@ -210,8 +211,8 @@ def cmd_check(args):
         for r in rungs:
             print(f"{'PASS' if r.passed else 'FAIL'}  {r.name}: {r.detail}")
     if not all(r.passed for r in rungs):
-        raise KanegenError(f"{sum(not r.passed for r in rungs)} check(s) failed for "
-                           f"model '{model.name}'")
+        raise (Reported if args.json else KanegenError)(
+            f"{sum(not r.passed for r in rungs)} check(s) failed for model '{model.name}'")
 
 
 def cmd_diagnose(args):

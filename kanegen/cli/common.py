@@ -1,5 +1,6 @@
 """What every ``kanegen`` subcommand shares: one-line argument errors, validated numbers,
-output files that never overwrite what they should not, and JSON that is always JSON.
+output files that never overwrite what they should not, and JSON that is always JSON (an
+error too, with ``--json``).
 
 Command-line values are checked like model values: finite, ordered, in range, so that no
 subcommand hangs or prints NaN on a bad argument.
@@ -18,10 +19,34 @@ MAX_SAMPLES = 10_000_000
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with its errors on one line (``kanegen: error: ...``) instead of a usage
-    block; ``--help`` is unchanged."""
+    block, as JSON when the command line asks for ``--json``; ``--help`` is unchanged."""
+
+    json_errors = False     # set by kanegen.cli.main while it parses a command line with --json
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        text = f"{message} (see {self.prog} --help)"
+        if ArgumentParser.json_errors:
+            report_error(text, True)
+            self.exit(2)
+        self.exit(2, f"{self.prog}: error: {text}\n")
+
+
+class Reported(KanegenError):
+    """A failure the command has already printed as its JSON result (``check --json`` lists
+    the failed rungs): the exit status is 1 and the line goes to stderr only, so that stdout
+    stays one JSON document."""
+
+
+def report_error(message: str, as_json: bool, label: str = "error"):
+    """One error: with ``--json`` one JSON object ``{"error": message}`` on stdout (a failure
+    is still JSON for a program reading it), else the line ``kanegen: <label>: message`` on
+    stderr."""
+    import sys
+    if as_json:
+        print(json.dumps({"error": message if label == "error" else f"{label}: {message}"}),
+              flush=True)
+    else:
+        print(f"kanegen: {label}: {message}", file=sys.stderr)
 
 
 def finite(text: str, what: str) -> float:

@@ -1,7 +1,8 @@
 """The model's channels on a record: the simulated counterparts of a measurement's columns
-(coordinates, rates, ``[[output]]`` body points) driven by its measured inputs, the initial
-state fitted to the record, model FRFs for frequency-domain data, stacked residuals for fits,
-and synthetic measurements (a model's response with noise) for tests and examples."""
+(coordinates, their rates ``<coordinate>_rate``, ``[[output]]`` body points) driven by its
+measured inputs, the initial state fitted to the record, model FRFs for frequency-domain data,
+stacked residuals for fits, and synthetic measurements (a model's response with noise) for tests
+and examples."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,13 +10,16 @@ import numpy as np
 from ..errors import InputError, did_you_mean
 from ..inputs import SampledInputs
 from ..simulation import initial_state, integrate
-from .files import Measurement, channel_names, frf_channel
+from .files import RATE_SUFFIX, Measurement, channel_names, frf_channel, rate_of
 
 
 def output_spec(model, name) -> str:
-    """An analysis-style output spec for a channel (coordinate or model-file output)."""
+    """An analysis-style output spec for a channel (coordinate, its rate or model-file
+    output)."""
     if name in model.coordinates:
         return name
+    if rate_of(model, name):
+        return f"{rate_of(model, name)}.velocity"
     o = model.outputs[name]
     pt = ",".join(repr(float(v)) for v in o["point"])
     return f"{o['body']}@{pt}.{o['quantity']}.{o['axis']}"
@@ -39,18 +43,18 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
     x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
     k = 7   # a local fit: over a longer window a quadratic no longer follows an oscillation
     measured = []
-    for name, v in data.channels.items():
-        if name in model.coordinates:
-            i = model.coordinates.index(name)
-            c2, c1, c0 = np.polyfit(t[:k] - t[0], v[:k], 2)
+    for i, coord, rate in measured_coordinates(model, data):
+        if coord is not None:
+            c2, c1, c0 = np.polyfit(t[:k] - t[0], data.channels[coord][:k], 2)
             x0[i], x0[model.n + i] = c0, c1
-            measured += [i, model.n + i]
+        if rate is not None:     # the measured rate itself, not a difference of positions
+            x0[model.n + i] = np.polyfit(t[:k] - t[0], data.channels[rate][:k], 2)[2]
+        measured += [i, model.n + i]
     out, res = channels_from(model, data, pv, inputs, linear, x0)
+    span = max(t[-1] - t[0], 1e-9)
     for _ in range(3 if fit_initial and measured and len(measured) <= 12 else 0):
         r0 = stacked_residuals(out, data)
-        scale = np.array([max(np.std(data.channels[model.coordinates[j % model.n]]), 1e-9)
-                          * (1.0 if j < model.n else 2 * np.pi / max(t[-1] - t[0], 1e-9) * 10)
-                          for j in measured])
+        scale = np.array([_state_scale(model, data, j, span) for j in measured])
         J = np.empty((len(r0), len(measured)))
         for col, (j, h) in enumerate(zip(measured, 1e-3 * scale, strict=False)):
             xp = x0.copy()
@@ -70,6 +74,32 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
         if gain < 1e-6 * np.sum(r0 ** 2):
             break
     return out, res
+
+
+def measured_coordinates(model, data) -> list:
+    """(index, coordinate channel, rate channel) of each coordinate a time record measures by
+    its position or by its rate (``<coordinate>_rate``); the channel a record lacks is None.
+    Their positions and rates make the initial state fitted to the record."""
+    found = {}
+    for name in data.channels:
+        if name in model.coordinates:
+            found.setdefault(name, [None, None])[0] = name
+        elif rate_of(model, name):
+            found.setdefault(rate_of(model, name), [None, None])[1] = name
+    return [(model.coordinates.index(c), *pair) for c, pair in found.items()]
+
+
+def _state_scale(model, data, j, span):
+    """The size of state j's initial-state step: the measured coordinate's spread (for a rate,
+    times 10 cycles over the record); with only its rate measured, the rate's spread (for a
+    position, over the same frequency)."""
+    i = j % model.n
+    coord = model.coordinates[i]
+    per_second = 2 * np.pi / span * 10
+    if coord in data.channels:
+        return max(np.std(data.channels[coord]), 1e-9) * (1.0 if j < model.n else per_second)
+    rate = max(np.std(data.channels[coord + RATE_SUFFIX]), 1e-9)
+    return rate / per_second if j < model.n else rate
 
 
 def stacked_residuals(sim, data):
@@ -110,8 +140,8 @@ def channels_from(model, data, pv, inputs, linear, x0):
     elif need_acc:
         qdd = model.accelerations(t, res.q, res.u, pv, inputs)
     for name in data.channels:
-        if name in model.coordinates:
-            out[name] = res[name]
+        if name in model.coordinates or rate_of(model, name):
+            out[name] = res[rate_of(model, name) + RATE_SUFFIX if rate_of(model, name) else name]
             continue
         o = model.outputs[name]
         s = model.point_trajectory(o["body"], o["point"], t, res.q, res.u, qdd, pv, inputs)

@@ -7,7 +7,8 @@ Fixed formats, SI units, angles in rad:
   one complex transfer function, named ``OUTPUT/INPUT`` (or ``OUTPUT`` when the model has one
   input).
 
-A channel is a model coordinate or an ``[[output]]`` the model file defines. Columns named after
+A channel is a model coordinate, its rate ``<coordinate>_rate`` (as ``kanegen simulate --csv``
+writes it) or an ``[[output]]`` the model file defines. Columns named after
 a model input (a load, ``ground_acceleration``) are measured inputs: they drive the simulation.
 Files stream through NumPy's parser; every problem is one error naming the file, line and
 column."""
@@ -282,8 +283,9 @@ def _time_channels(src, model, header, arr) -> tuple:
                 src, f"unknown channel{did_you_mean(col, known + model.inputs)}; "
                      f"channels of model '{model.name}': coordinates "
                      f"{', '.join(model.coordinates[:12])}"
-                     f"{'...' if len(model.coordinates) > 12 else ''}"
-                     f"; outputs {', '.join(model.outputs) or 'none'}; inputs "
+                     f"{'...' if len(model.coordinates) > 12 else ''} and their rates "
+                     f"(<coordinate>{RATE_SUFFIX}); outputs "
+                     f"{', '.join(model.outputs) or 'none'}; inputs "
                      f"{', '.join(model.inputs) or 'none'}", col, 1)
     return channels, inputs
 
@@ -311,8 +313,23 @@ def is_angle_coordinate(model, coordinate) -> bool:
     return i < len(kinds) and kinds[i] == "r"
 
 
+RATE_SUFFIX = "_rate"   # <coordinate>_rate: its time derivative, as kanegen simulate writes it
+
+
 def channel_names(model) -> list:
-    return list(model.coordinates) + list(model.outputs)
+    """The channels a record of the model can hold: its coordinates, their rates
+    (``<coordinate>_rate``, m/s or rad/s, the columns ``kanegen simulate --csv`` writes) and
+    its ``[[output]]`` names."""
+    return (list(model.coordinates) + [c + RATE_SUFFIX for c in model.coordinates]
+            + list(model.outputs))
+
+
+def rate_of(model, name) -> str | None:
+    """The coordinate whose rate the channel ``name`` is, or None."""
+    if name.endswith(RATE_SUFFIX) and name not in model.coordinates \
+            and name not in model.outputs and name[:-len(RATE_SUFFIX)] in model.coordinates:
+        return name[:-len(RATE_SUFFIX)]
+    return None
 
 
 def frf_channel(model, name, src=""):

@@ -11,11 +11,13 @@ import numpy as np
 from ...errors import InputError
 from ..channels import (
     channels_from,
+    measured_coordinates,
     measured_inputs,
     model_frfs,
     simulate_channels,
     stacked_residuals,
 )
+from ..files import RATE_SUFFIX
 from .candidates import parameter_bounds
 
 FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
@@ -75,9 +77,9 @@ class TimeResidual:
         self.simulations = 0
 
     def indices(self, model):
-        """State indices of the measured coordinates and of their rates."""
-        measured = [model.coordinates.index(c) for c in self.data.channels
-                    if c in model.coordinates]
+        """State indices of the measured coordinates (by position or by rate) and of their
+        rates."""
+        measured = [i for i, *_ in measured_coordinates(model, self.data)]
         return measured + [model.n + i for i in measured]
 
     def residual(self, model, params, linear, x0=None):
@@ -131,9 +133,15 @@ class TimeResidual:
         dt = float(data.x[1] - data.x[0])
         scale = []
         for i in idx:
-            sig = np.real(data.channels[model.coordinates[i % model.n]])
-            scale.append(max(np.std(sig) if i < model.n else np.std(np.gradient(sig, dt)),
-                             1e-9))
+            coord = model.coordinates[i % model.n]
+            if coord in data.channels:
+                sig = np.real(data.channels[coord])
+                scale.append(max(np.std(sig) if i < model.n else
+                                 np.std(np.gradient(sig, dt)), 1e-9))
+            else:       # only its rate measured: the rate's spread, and that of its integral
+                rate = np.real(data.channels[coord + RATE_SUFFIX])
+                scale.append(max(np.std(rate) if i >= model.n else
+                                 np.std(np.cumsum(rate) * dt), 1e-9))
         return np.array(scale)
 
 

@@ -217,3 +217,13 @@ def test_parameter_overrides_raise_model_error_in_the_python_api():
         assert info.value.key == "mass" and info.value.body in ("upper", "lower")
     assert model.param_vector({"m1": 2.0})[0] == 2.0            # a valid value passes
     assert model.param_vector({"g": -9.81})[4] == -9.81         # no rule on gravity
+
+
+def test_add_effect_values_meet_the_model_file_checks(tmp_path, capsys, monkeypatch):
+    """The file it would write is named (not its temporary twin), and nothing is left."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["add-effect", "pendulum", "viscous_damping", "--param", "m=-1",
+                          "-o", "neg.toml", "--no-build"], capsys)
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("kanegen: error: neg.toml: body 'bob': key 'mass': mass must be >= 0")
+    assert "neg.toml was not written" in err and not list(tmp_path.iterdir())

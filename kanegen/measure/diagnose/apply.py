@@ -7,7 +7,7 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-from ...errors import InputError, did_you_mean
+from ...errors import InputError, ModelError, did_you_mean
 from ...model import Model
 from ...model.edits import set_parameter
 from ...model.reader import read_model
@@ -56,6 +56,10 @@ def write_model(data: dict, out_path, header="", overwrite=False, protect=()) ->
     tmp.write_text(text)
     try:
         read_model(tmp)   # it must be a valid model
+    except ModelError as exc:      # named as the file asked for, not the temporary one
+        tmp.unlink()
+        raise ModelError(f"{exc.reason} (so {out_path.name} was not written)", str(out_path),
+                         exc.body, exc.key) from None
     except Exception:
         tmp.unlink()
         raise

@@ -184,8 +184,8 @@ def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
 
 def test_complex_step_copy_is_built_only_when_a_derivative_is_asked_for(tmp_path, monkeypatch):
     """A model that is only evaluated and integrated in its nonlinear form never compiles its
-    complex-step copy; the first linearisation builds it, from the sources the real kernels were built from, into the same
-    cache entry."""
+    complex-step copy; the first linearisation builds it, from the sources the real kernels
+    were built from, into the same cache entry."""
     monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
     from kanegen.loader import compiled_from_folder
     folder = _folder(tmp_path, 106.0)

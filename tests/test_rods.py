@@ -78,8 +78,8 @@ def models(tmp_path_factory):
 
     from kanegen.build import build_folder
     from kanegen.codegen import generate
-    from kanegen.model import read_model
     from kanegen.loader import compiled_from_folder
+    from kanegen.model import read_model
     out = tmp_path_factory.mktemp("rod_models")
     folders = {}
     for key, spec in SPECS.items():

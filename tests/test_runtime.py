@@ -71,8 +71,8 @@ def test_build_cache_is_keyed_on_the_code_not_on_defaults_or_comments(tmp_path):
 
     from kanegen.build import build_folder
     from kanegen.codegen import generate
-    from kanegen.model import read_model
     from kanegen.loader import compiled_from_folder
+    from kanegen.model import read_model
     path = tmp_path / "two_mass.toml"
     path.write_text(SPRING_MASS)
     folder = generate(read_model(path), tmp_path / "gen")

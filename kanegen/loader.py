@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -76,10 +77,32 @@ def bundled_model(package: str) -> CompiledModel:
     return CompiledModel(Kernels(real, _read_metadata(folder), complex_part))
 
 
+def generated_is_current(folder, model) -> bool:
+    """True when ``folder`` holds the generation of this very model file by this kanegen and
+    SymPy (the provenance in its metadata.json) and its C sources still hash to the stamp they
+    were written with (not edited, not damaged): then deriving again would write the same
+    bytes, and :func:`load` skips it."""
+    from .codegen import is_model_folder, sources_hash, written_by_kanegen
+    from .codegen.printer import provenance
+    folder = Path(folder)
+    if not (is_model_folder(folder) and written_by_kanegen(folder)):
+        return False
+    try:
+        meta = json.loads((folder / "metadata.json").read_text())
+        header = (folder / f"{folder.name}.h").read_text()
+    except (OSError, ValueError):
+        return False
+    stamp = re.search(r'^#define KG_SOURCES_SHA256 "([0-9a-f]+)"$', header, re.M)
+    return (isinstance(meta, dict) and meta.get("provenance") == provenance(model)
+            and stamp is not None and stamp.group(1) == sources_hash(folder))
+
+
 def load(name_or_path, out_dir=None, rebuild=False):
-    """A :class:`CompiledModel` from a bundled model name, a model file (.toml: derived and
-    generated into ``out_dir`` or the cache, then built) or a generated folder: the pipeline
-    from a description to a running model, each stage called in turn."""
+    """A :class:`CompiledModel` from a bundled model name, a model file (.toml: read and
+    checked, then derived and generated into ``out_dir`` or the cache unless that folder
+    already holds this file's generation, then built unless the build cache has it) or a
+    generated folder: the pipeline from a description to a running model, each stage called
+    in turn. ``rebuild=True`` derives and generates again regardless."""
     target = Path(str(name_or_path))
     if target.suffix == ".toml" or target.is_file():
         from .codegen import generate
@@ -88,7 +111,10 @@ def load(name_or_path, out_dir=None, rebuild=False):
         # keyed on the model file's hash: two different files naming the same model never
         # overwrite each other's sources
         out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
-        return compiled_from_folder(generate(model, out))
+        folder = out / model.name
+        if rebuild or not generated_is_current(folder, model):
+            folder = generate(model, out)
+        return compiled_from_folder(folder)
     if target.is_dir():
         return compiled_from_folder(target)
     name = str(name_or_path)

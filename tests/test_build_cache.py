@@ -219,3 +219,30 @@ def test_wrapper_refuses_arrays_of_the_wrong_length():
         model.kernels.rhs_inputs(0.0, np.zeros(4), p[:2].copy(), np.zeros(1), np.zeros(4))
     with pytest.raises(ValueError, match="jacobian needs shape"):
         model.kernels.rhs_jacobian(0.0, np.zeros(4), p, np.zeros(1), np.zeros((4, 3)))
+
+
+def test_a_model_file_is_derived_once(tmp_path, monkeypatch):
+    """The second load of an unchanged model file reuses its generated sources and its build:
+    no derivation, no compile. An edited file, a damaged source or rebuild=True derive
+    again."""
+    monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
+    import kanegen.codegen.files as files
+    path = tmp_path / "m.toml"
+    path.write_text(model_text(107.0))
+    first = kanegen.load(path)
+    calls = []
+    original = files.derive
+    monkeypatch.setattr(files, "derive", lambda model: calls.append(model.name) or original(model))
+    again = kanegen.load(path)
+    assert calls == [] and again.parameters["k1"] == 107.0
+    assert again.kernels.module is first.kernels.module                # the same build
+    folder = Path(again.kernels.module.__file__)   # the cache entry, not the generated folder
+    generated = next((tmp_path / "cache" / "generated").iterdir()) / "two_mass"
+    header = generated / "two_mass_model.h"
+    header.write_text(header.read_text() + "\n/* edited */\n")          # a hand edit
+    kanegen.load(path)
+    assert calls == ["two_mass"] and "edited" not in header.read_text()
+    kanegen.load(path, rebuild=True)
+    assert calls == ["two_mass", "two_mass"] and folder.is_file()
+    path.write_text(model_text(108.0))                                   # a new file
+    assert kanegen.load(path).parameters["k1"] == 108.0 and len(calls) == 3

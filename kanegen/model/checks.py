@@ -146,9 +146,11 @@ def _validate_rods(model: ModelDescription):
 
 def check_inertia(ctx_source: str, body: Body, values: dict):
     """Physical checks on numeric mass properties (positive mass, triangle inequality)."""
-    num = {sp.Symbol(k, real=True): v for k, v in values.items()}
-    check_mass_properties(ctx_source, body.name, float(body.mass.subs(num)),
-                          [[float(e.subs(num)) for e in row] for row in body.inertia])
+    # xreplace, not subs: a plain substitution of numbers, ten times faster on human13
+    num = {sp.Symbol(k, real=True): sp.Float(v) for k, v in values.items()}
+    check_mass_properties(ctx_source, body.name, float(sp.sympify(body.mass).xreplace(num)),
+                          [[float(sp.sympify(e).xreplace(num)) for e in row]
+                           for row in body.inertia])
 
 
 def check_mass_properties(source, body: str, mass: float, inertia, note: str = ""):

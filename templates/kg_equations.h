@@ -1,11 +1,14 @@
 /*
- * kanegen public kernels (copied verbatim into every generated model), written once against the
- * model-specific functions of <model>_model.h: joint_kinematics, body_inertia, joint_forces,
- * applied_wrenches and base_acceleration. KG_SCALAR / KG_FN as in kg_tree.h.
+ * kanegen public kernels (included from templates/ when a model is compiled), written once
+ * against the model-specific functions of <model>_model.h: joint_kinematics, body_inertia,
+ * joint_forces, applied_wrenches and base_acceleration. KG_SCALAR / KG_FN as in kg_tree.h.
  *
  * Units: SI. q in m or rad, u = dq/dt, t in s, p the parameter vector, inputs the input channels
  * (loads in N or N m, ground acceleration in m/s^2).
  */
+#ifndef KG_TREE_EQUATIONS
+#define KG_TREE_EQUATIONS 1   /* a rigid tree: kg_rhs.h may use the articulated-body algorithm */
+#endif
 
 /* generalized mass matrix M(q, t), row-major KG_NQ x KG_NQ (kg, kg m, kg m^2) */
 static void KG_FN(mass_matrix)(const KG_SCALAR *q, const double *p, double t, KG_SCALAR *M)

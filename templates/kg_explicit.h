@@ -1,6 +1,6 @@
 /*
  * kanegen total force for models whose equations are explicit (elastic rods, see
- * kanegen.elastic), copied verbatim into every such model. The model-specific header gives
+ * kanegen.elastic), included from templates/ when such a model is compiled. The model-specific header gives
  * mass_matrix and forcing_terms entry by entry; kg_rhs.h adds the first-order form, reusing
  * kg_tree.h's L^T D L factorisation along the coordinate tree (rods on different branches do
  * not couple in M either). KG_SCALAR / KG_FN as in kg_tree.h.

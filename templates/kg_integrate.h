@@ -1,5 +1,5 @@
 /*
- * kanegen time integrator (copied verbatim into every generated model), included after the
+ * kanegen time integrator, included from templates/ after the
  * real first-order form kg_rhs. Dormand-Prince 5(4) with error control (Hairer, Norsett and
  * Wanner, Solving ODEs I, II.5), run in C so that a fit's thousands of simulations do not pay
  * a Python call per right-hand side.

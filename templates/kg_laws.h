@@ -1,5 +1,5 @@
 /*
- * kanegen time laws (copied verbatim into every generated model). Real-valued in t (s).
+ * kanegen time laws (included from templates/ when a model is compiled). Real-valued in t (s).
  * Each returns the value and writes its first and second time derivatives to d1, d2
  * (needed when a law prescribes a coordinate).
  */

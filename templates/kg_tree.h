@@ -1,5 +1,5 @@
 /*
- * kanegen tree assembly of Kane's equations (copied verbatim into every generated model).
+ * kanegen tree assembly of Kane's equations (included from templates/ when a model is compiled).
  *
  * Included once per scalar type: KG_SCALAR is `double` for the kernels and `double complex`
  * for complex-step derivatives (exact Jacobians and linear matrices); KG_FN(name) gives each

@@ -43,6 +43,51 @@ static inline void KG_FN(mat6_vec)(const KG_SCALAR *A, const KG_SCALAR *x, KG_SC
     }
 }
 
+/* out += X^T Ia X: a child's articulated-body inertia Ia (6 x 6 row-major, child axes) in its
+   parent's axes, X = (E, r) the parent -> child motion transform of x_motion. With
+   Ia = [[A, B], [B^T, C]], P' = E^T P E for each block and (r x) the cross-product matrix:
+   X^T Ia X = [[A' - B'(r x) - (B'(r x))^T - (r x) C'(r x), B' + (r x) C'], [sym., C']]
+   (the rigid-body case is crba's composite-inertia shift) */
+static void KG_FN(add_transformed_inertia)(const KG_SCALAR *E, const KG_SCALAR *r,
+                                           const KG_SCALAR *Ia, KG_SCALAR *out)
+{
+    KG_SCALAR R[3][9];    /* A', B', C' */
+    for (int blk = 0; blk < 3; ++blk) {
+        const int r0 = (blk == 2) ? 3 : 0, c0 = (blk == 0) ? 0 : 3;
+        KG_SCALAR T[9];
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b)
+                T[3 * a + b] = Ia[6 * (r0 + a) + c0] * E[b] + Ia[6 * (r0 + a) + c0 + 1] * E[3 + b]
+                               + Ia[6 * (r0 + a) + c0 + 2] * E[6 + b];
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b)
+                R[blk][3 * a + b] = E[a] * T[b] + E[3 + a] * T[3 + b] + E[6 + a] * T[6 + b];
+    }
+    const KG_SCALAR *A = R[0], *B = R[1], *C = R[2];
+    KG_SCALAR rC[9], Br[9], rCr[9];
+    for (int b = 0; b < 3; ++b) {           /* (r x) C', column by column */
+        rC[b] = r[1] * C[6 + b] - r[2] * C[3 + b];
+        rC[3 + b] = r[2] * C[b] - r[0] * C[6 + b];
+        rC[6 + b] = r[0] * C[3 + b] - r[1] * C[b];
+    }
+    for (int a = 0; a < 3; ++a) {           /* M (r x), row by row: row a = M[a,:] x r */
+        Br[3 * a] = B[3 * a + 1] * r[2] - B[3 * a + 2] * r[1];
+        Br[3 * a + 1] = B[3 * a + 2] * r[0] - B[3 * a] * r[2];
+        Br[3 * a + 2] = B[3 * a] * r[1] - B[3 * a + 1] * r[0];
+        rCr[3 * a] = rC[3 * a + 1] * r[2] - rC[3 * a + 2] * r[1];
+        rCr[3 * a + 1] = rC[3 * a + 2] * r[0] - rC[3 * a] * r[2];
+        rCr[3 * a + 2] = rC[3 * a] * r[1] - rC[3 * a + 1] * r[0];
+    }
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+            const KG_SCALAR Bb = B[3 * a + b] + rC[3 * a + b];
+            out[6 * a + b] += A[3 * a + b] - Br[3 * a + b] - Br[3 * b + a] - rCr[3 * a + b];
+            out[6 * a + 3 + b] += Bb;
+            out[6 * (3 + b) + a] += Bb;
+            out[6 * (3 + a) + 3 + b] += C[3 * a + b];
+        }
+}
+
 /* Ainv = A^-1 for a symmetric positive definite n x n block (n <= 6, row stride 6), by
    Gauss-Jordan elimination without pivoting (a positive definite matrix needs none) */
 static void KG_FN(spd_inverse)(int n, const KG_SCALAR *A, KG_SCALAR *Ainv)
@@ -121,36 +166,34 @@ static void KG_FN(aba)(const KG_FN(joints_t) *J, const KG_SCALAR *mass, const KG
             }
         KG_FN(spd_inverse)(n, D, Dinv[i]);
         if (p < 0) continue;
-        /* Ia = IA - U Dinv U^T; pa = pA + Ia cb + U Dinv uu */
-        KG_SCALAR UD[36], Ia[36], pa[6], w[6], y[6], col[6], e[6];
+        /* pa = pA + Ia cb + U Dinv uu, Ia = IA - U Dinv U^T; a joint with 6 free coordinates
+           transmits no inertia to its parent (Ia = 0 exactly), and then pa = pA + U Dinv uu */
+        KG_SCALAR UD[36], Ia[36], pa[6], w[6];
         for (int c = 0; c < n; ++c)          /* UD column c = sum_b U_b Dinv[b][c] */
             for (int k = 0; k < 6; ++k) {
                 KG_SCALAR s = 0;
                 for (int b = 0; b < n; ++b) s += U[i][6 * b + k] * Dinv[i][6 * b + c];
                 UD[6 * c + k] = s;
             }
-        for (int a = 0; a < 6; ++a)
-            for (int b = 0; b < 6; ++b) {
-                KG_SCALAR s = IA[i][6 * a + b];
-                for (int c = 0; c < n; ++c) s -= UD[6 * c + a] * U[i][6 * c + b];
-                Ia[6 * a + b] = s;
-            }
-        KG_FN(mat6_vec)(Ia, cb[i], pa);
         for (int k = 0; k < 6; ++k) {
             KG_SCALAR s = pA[i][k];
             for (int c = 0; c < n; ++c) s += UD[6 * c + k] * uu[i][c];
-            pa[k] += s;
+            pa[k] = s;
         }
-        /* to the parent: pA_p += X^T pa, IA_p += X^T Ia X (column by column) */
+        if (n < 6) {
+            for (int a = 0; a < 6; ++a)
+                for (int b = a; b < 6; ++b) {
+                    KG_SCALAR s = IA[i][6 * a + b];
+                    for (int c = 0; c < n; ++c) s -= UD[6 * c + a] * U[i][6 * c + b];
+                    Ia[6 * a + b] = s;
+                    Ia[6 * b + a] = s;
+                }
+            KG_FN(mat6_vec)(Ia, cb[i], w);
+            for (int k = 0; k < 6; ++k) pa[k] += w[k];
+            KG_FN(add_transformed_inertia)(J->E[i], J->r[i], Ia, IA[p]);
+        }
         KG_FN(x_force_T)(J->E[i], J->r[i], pa, w);
         for (int k = 0; k < 6; ++k) pA[p][k] += w[k];
-        for (int b = 0; b < 6; ++b) {
-            for (int k = 0; k < 6; ++k) e[k] = (k == b) ? 1 : 0;
-            KG_FN(x_motion)(J->E[i], J->r[i], e, y);
-            KG_FN(mat6_vec)(Ia, y, w);
-            KG_FN(x_force_T)(J->E[i], J->r[i], w, col);
-            for (int a = 0; a < 6; ++a) IA[p][6 * a + b] += col[a];
-        }
     }
     /* outward: accelerations */
     KG_SCALAR acc[KG_NB][6];

@@ -3,9 +3,9 @@ invert: qdd = M^-1 F on every bundled rigid model and on trees with every joint 
 kind and prescribed motion; its exact (complex-step) Jacobian against central differences."""
 import numpy as np
 import pytest
+from test_kane_vs_sympy import MIXED
 
 import kanegen
-from test_kane_vs_sympy import MIXED
 
 # every joint type on one branched tree: a floating base (free, 6 DOF), a welded body carrying
 # a child, rotations in a zyx sequence, a planar joint, an oblique revolute axis, a prismatic

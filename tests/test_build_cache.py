@@ -35,7 +35,9 @@ SLOW_COMPILE = textwrap.dedent("""
     def counted(*a):
         with open(os.environ["KG_TEST_COUNTER"], "a") as fh:
             fh.write("compile\\n")
-        time.sleep(float(os.environ.get("KG_TEST_COMPILE_DELAY", "0")))
+        end = time.time() + float(os.environ.get("KG_TEST_COMPILE_DELAY", "0"))
+        while time.time() < end:    # short sleeps: a signal is acted on within 50 ms
+            time.sleep(0.05)
         return original(*a)
     b._compile = counted
 """)

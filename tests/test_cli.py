@@ -86,7 +86,7 @@ def test_generate_writes_into_the_current_folder_and_guards_what_it_did_not_writ
     assert main(["generate", "my_model.toml", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert Path(info["folder"]).resolve() == (tmp_path / "generated" / "double_pendulum")
-    assert "1.62" in (tmp_path / "generated" / "double_pendulum" / "equations.txt").read_text()
+    assert "1.62" in (tmp_path / "generated" / "double_pendulum" / "metadata.json").read_text()
     assert main(["generate", "my_model.toml"]) == 0      # its own folder: rewritten
     capsys.readouterr()
     assert main(["generate", "my_model.toml", "--out", str(installed.parent)]) == 1

@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "chain4"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "997c72017296b167ed365275bf031a9cefa96830ee7f013d779d4b8fb8545b85"
+#define KG_SOURCES_SHA256 "c712aeeec76f0170ce8a9a9132417650dcad3f78f56ee3a05c9a6aeab0e38314"
 
 #define KG_NB 4          /* bodies */
 #define KG_NQ 12          /* free generalized coordinates */

@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "double_pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "3b6f519450a855b2efbf0f4c70f5ae05b9406d2d925da63d1ba99dc1de7c713c"
+#define KG_SOURCES_SHA256 "ba43cd6592896d00fe121bdc33b426761067cbdd37ea6d4174798ef021be604c"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 2          /* free generalized coordinates */

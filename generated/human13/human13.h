@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "human13"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "6c5a378933b181597076b7a44296e621579ec0a1ffb31d2800cf88c8ce537341"
+#define KG_SOURCES_SHA256 "ab9b13f1c8c29bb619f58628454a49cba9672fb941472d0ee32f9fc68113b472"
 
 #define KG_NB 13          /* bodies */
 #define KG_NQ 78          /* free generalized coordinates */

@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "a3012e9c0f76d55776e22f0df3b9e3f50e1fb70d686af04978cf55fed54be5a0"
+#define KG_SOURCES_SHA256 "6d301bd40ba4ab22191af44665721f70e9bf1fbd92637e818c23d4beda911c42"
 
 #define KG_NB 1          /* bodies */
 #define KG_NQ 1          /* free generalized coordinates */

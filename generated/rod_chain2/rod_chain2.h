@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "rod_chain2"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "7a4fdff1c75849885afd9952b908316454f42670de21b7190dc7184ed85f492f"
+#define KG_SOURCES_SHA256 "20e4d989f21c286779063b813acbf41881ebb988745bd18d4cca599eddd4d926"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 24          /* free generalized coordinates */

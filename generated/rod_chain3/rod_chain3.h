@@ -13,7 +13,7 @@
 #define KG_MODEL_NAME "rod_chain3"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "e779de85f07684a177d27e352993f5d2cf3f08af1af7c0208c7c76fd81609197"
+#define KG_SOURCES_SHA256 "da9de9f190a7241c14e6ef04b75f799961b6d0147517eee68cfca1c75af2093c"
 
 #define KG_NB 3          /* bodies */
 #define KG_NQ 36          /* free generalized coordinates */

@@ -175,8 +175,16 @@ def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", CLI, "build", str(path)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_compile(counter, proc)
+    ignored = int(next(line.split()[1] for line in open(f"/proc/{proc.pid}/status")
+                       if line.startswith("SigIgn")), 16)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f"no exit after SIGINT (SIGINT ignored: {bool(ignored & 2)}); "
+                             f"stdout {out[-500:]!r} stderr {err[-2000:]!r}") from None
     assert proc.returncode == 130, (out, err)
     assert "interrupted" in err and "Traceback" not in err
     assert not list(cache.glob(".*.tmp*"))

@@ -172,8 +172,11 @@ def test_ctrl_c_during_a_build_says_so_and_leaves_the_cache_clean(tmp_path):
     counter = tmp_path / "count"
     env = dict(os.environ, KANEGEN_CACHE=str(cache), KG_TEST_COUNTER=str(counter),
                KG_TEST_COMPILE_DELAY="60")
+    # a terminal's Ctrl-C: SIGINT at its default in the child, whatever the test runner's
+    # worker set (a disposition of "ignored" is inherited, and Python then never raises)
     proc = subprocess.Popen([sys.executable, "-c", CLI, "build", str(path)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _wait_for_compile(counter, proc)
     ignored = int(next(line.split()[1] for line in open(f"/proc/{proc.pid}/status")
                        if line.startswith("SigIgn")), 16)

@@ -151,14 +151,26 @@ def channels_from(model, data, pv, inputs, linear, x0):
 
 
 def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None, noise=0.0,
-                          seed=0, linear=None, path=None) -> Measurement:
+                          seed=0, linear=None, path=None, frf=False) -> Measurement:
     """A measurement made with a model: its ``channels`` (coordinates or ``[[output]]`` names)
     simulated on the uniform grid ``t`` (s) from ``x0`` (a state array, a dict of coordinates
     and ``<coordinate>_rate`` speeds with the others at the equilibrium, or None: rest there),
     driven by ``inputs`` (name -> samples on t, kept as measured input columns), plus white
     noise of ``noise`` times each channel's standard deviation (fixed ``seed``). Written as a
     time-domain CSV when ``path`` is given. For testing a model-vs-measurement workflow on data
-    whose truth is known."""
+    whose truth is known.
+
+    ``frf=True`` makes a frequency-domain record instead, as :func:`read_measurement` returns
+    one: ``t`` is then the frequencies f (Hz, >= 0, increasing), each channel a transfer
+    function named ``OUTPUT/INPUT`` (or ``OUTPUT`` for a one-input model; OUTPUT a coordinate,
+    its rate or an ``[[output]]``, INPUT a model input), its samples the complex response of
+    the model linearised at its equilibrium for ``params`` (output unit per input unit: m/N,
+    rad/(N m), (m/s^2)/(m/s^2), ...), plus complex white noise of ``noise`` times the
+    channel's rms magnitude (real and imaginary parts each of variance 1/2 of that, fixed
+    ``seed``). ``path`` writes the CSV ``f,<channel>.re,<channel>.im,...``; ``inputs``,
+    ``x0`` and ``linear`` do not apply."""
+    if frf:
+        return _synthetic_frf(model, t, channels, inputs, x0, params, noise, seed, linear, path)
     t = np.asarray(t, dtype=float)
     known = channel_names(model)
     for c in channels:
@@ -180,7 +192,36 @@ def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None,
     return data
 
 
+def _synthetic_frf(model, f, channels, inputs, x0, params, noise, seed, linear, path):
+    """The frequency-domain record of :func:`synthetic_measurement` (``frf=True``)."""
+    src = "synthetic_measurement"
+    if inputs or x0 is not None or linear is not None:
+        raise InputError(f"{src}: an FRF record (frf=True) takes no inputs, x0 or linear: "
+                         "it is the linearised model's response")
+    f = np.asarray(f, dtype=float)
+    if f.ndim != 1 or np.any(f < 0) or np.any(np.diff(f) <= 0):
+        raise InputError(f"{src}: FRF frequencies must be >= 0 Hz and increase strictly")
+    blank = Measurement("frequency", f, {c: f for c in channels}, {}, src)
+    clean = model_frfs(model, blank, params)   # checks the OUTPUT/INPUT names
+    rng = np.random.default_rng(seed)
+    noisy = {}
+    for c in channels:
+        H = clean[c]
+        scale = noise * np.sqrt(np.mean(np.abs(H) ** 2)) / np.sqrt(2)
+        re = rng.normal(size=len(f))
+        noisy[c] = H + scale * (re + 1j * rng.normal(size=len(f)))
+    data = Measurement("frequency", f, noisy, {}, str(path) if path else "synthetic")
+    if path is not None:
+        cols = [f] + [part for H in noisy.values() for part in (H.real, H.imag)]
+        header = ["f"] + [f"{c}.{p}" for c in noisy for p in ("re", "im")]
+        np.savetxt(path, np.column_stack(cols), delimiter=",", comments="",
+                   header=",".join(header))
+    return data
+
+
 def model_frfs(model, data: Measurement, params=None):
+    """The model's transfer function of each FRF channel of ``data`` at its frequencies (the
+    model linearised for ``params``): {channel: complex samples}."""
     from ..analysis.response import frf
     lin = model.linearize(p=params)
     out = {}

@@ -31,7 +31,9 @@ PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness"
 @dataclass
 class Candidate:
     """One fitted candidate (an effect, or a pair 'a+b'): its mean NRMSE ``error``, the
-    ``improvement`` factor over the baseline, its fitted ``parameters`` (SI units)."""
+    ``improvement`` factor over the baseline, its fitted ``parameters`` (SI units), the
+    ``evidence`` sentence and its numbers as data, ``quantities`` (name -> value, the names
+    and units of :data:`.evidence.QUANTITIES`)."""
     effect: str
     error: float
     improvement: float
@@ -43,10 +45,12 @@ class Candidate:
     negligible: bool = False    # its own fitted parameters are ~0: it explains nothing itself
     x0: object = field(default=None, repr=False)             # fitted initial state
     model: dict = field(default_factory=dict, repr=False)   # channel -> fitted model samples
+    quantities: dict = field(default_factory=dict)          # the evidence's numbers by name
 
     def to_dict(self):
         return {"effect": self.effect, "error": self.error, "improvement": self.improvement,
                 "parameters": self.parameters, "evidence": self.evidence,
+                "quantities": self.quantities,
                 "per_channel": self.per_channel, "refitted": self.refitted,
                 "refit_shift": self.shift}
 

@@ -128,8 +128,11 @@ def format_params(params):
 
 def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -> Path:
     """A before/after report in ``folder``: report.md, overlay.png (measurement, the model,
-    the model with the candidate) and errors.png (error per channel before and after). The
-    'after' numbers are those of ``compare`` on the written model file when one is given (an
+    the model with the candidate), errors.png (error per channel before and after) and
+    report.json (the table's numbers as data: ``channels`` {channel: {"before", "after"}},
+    ``mean`` {"before", "after"}, NRMSEs, "after" None without a candidate; the ``verdict``,
+    the ``effect`` and the ``after_source``: the written file's name or "fit"). The 'after'
+    numbers are those of ``compare`` on the written model file when one is given (an
     independent check that the file reproduces the fit), else the candidate's own."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -181,6 +184,13 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -
     lines.append(f"\n({d.seconds:.1f} s, {d.simulations} simulations)")
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n")
+    table = {"verdict": d.verdict, "effect": cand.effect if cand else None,
+             "after_source": (Path(fixed_model_file).name if fixed_model_file else "fit")
+             if cand else None,
+             "channels": {ch: {"before": v["error"], "after": after_err[ch] if cand else None}
+                          for ch, v in d.baseline["per_channel"].items()},
+             "mean": {"before": d.baseline["error"], "after": after_total if cand else None}}
+    (folder / "report.json").write_text(json.dumps(table, indent=1) + "\n")
     return path
 
 

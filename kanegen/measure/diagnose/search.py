@@ -243,7 +243,7 @@ class Search:
         """Each candidate's evidence sentence (and where its per-coordinate effects act)."""
         f = features(self.data, self.baseline, self.refit_residual)
         for c in results:
-            c.evidence = evidence(c, f, self.e0, data=self.data, baseline=self.baseline,
-                                  variants=self.variants, base_p=self.base_p,
-                                  without=self.without)
+            c.evidence, c.quantities = evidence(
+                c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
+                base_p=self.base_p, without=self.without)
             c.evidence = with_location(c, self.located)

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import OSCILLATOR
 
 import kanegen
 from kanegen.errors import InputError
@@ -11,52 +12,33 @@ from kanegen.measure import synthetic_measurement
 from kanegen.measure.diagnose import apply_candidate, diagnose
 from kanegen.models import turntable
 
-BASE = """
-name = "osc"
-[parameters]
-m = { value = 2.0, unit = "kg" }
-k = { value = 800.0, unit = "N/m" }
-c = { value = 2.0, unit = "N s/m" }
-[[body]]
-name = "cart"
-parent = "ground"
-joint = "prismatic"
-axis = "x"
-mass = "m"
-[body.dof]
-cart_tx = { stiffness = "k", damping = "c" }
-"""
 NOISE = 0.005
 
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("diagnose")
-    (d / "osc.toml").write_text(BASE)
+    (d / "osc.toml").write_text(OSCILLATOR)   # the user's model: 2 kg, 800 N/m, 2 N s/m
     return d
 
 
-# the 'true' oscillator of every 1-DOF case: the hidden joint laws are parameters (zero by
-# default), so one compiled model serves every case
-TRUTH = BASE.replace('damping = "c" }', 'damping = "c", friction = "Fc", friction_velocity = '
-                     '0.05, cubic_stiffness = "k3" }').replace(
-    'name = "osc"', 'name = "truth_osc"').replace(
-    '[[body]]', 'Fc = { value = 0.0, unit = "N" }\nk3 = { value = 0.0, unit = "N/m^3" }\n[[body]]')
+# the 'true' oscillator of every 1-DOF case is the shared rig (conftest's ``oscillator``): its
+# hidden joint laws (Coulomb friction Fc, cubic spring k3) are parameters, zero by default, so
+# one compiled model serves every case
 
 
-def measure(build_model, workdir, name, params=None):
+def measure(oscillator, workdir, name, params=None):
     """Free decay from 5 cm of the 'true' system with ``params``, 0.5 % noise, fixed seed."""
-    model = build_model(TRUTH, "truth_osc")
     path = workdir / f"{name}.csv"
-    synthetic_measurement(model, np.arange(0, 3, 1 / 200), ["cart_tx"], x0={"cart_tx": 0.05},
+    synthetic_measurement(oscillator, np.arange(0, 3, 1 / 200), ["cart_tx"], x0={"cart_tx": 0.05},
                           params=params, noise=NOISE, seed=1, path=path)
     return path
 
 
 @pytest.fixture(scope="module")
-def friction(build_model, workdir):
+def friction(oscillator, workdir):
     """The friction record and its diagnosis, shared by the tests that read them."""
-    data = measure(build_model, workdir, "friction", params={"Fc": 3.0})
+    data = measure(oscillator, workdir, "friction", params={"Fc": 3.0})
     return data, diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache")
 
 
@@ -76,11 +58,11 @@ def test_hidden_coulomb_friction(workdir, friction):
     from kanegen.measure import compare
     fixed = kanegen.load(out)
     assert compare(fixed, data).error < 2 * NOISE
-    assert (workdir / "osc.toml").read_text() == BASE
+    assert (workdir / "osc.toml").read_text() == OSCILLATOR
 
 
-def test_hidden_cubic_stiffness(build_model, workdir):
-    data = measure(build_model, workdir, "cubic", params={"k3": 1.0e5})
+def test_hidden_cubic_stiffness(oscillator, workdir):
+    data = measure(oscillator, workdir, "cubic", params={"k3": 1.0e5})
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
     best = d.candidates[0]
     assert best.effect == "cubic_stiffness"
@@ -89,22 +71,22 @@ def test_hidden_cubic_stiffness(build_model, workdir):
     assert "frequency depends on amplitude" in best.evidence
 
 
-def test_model_with_noise_is_adequate(build_model, workdir):
-    data = measure(build_model, workdir, "none")
+def test_model_with_noise_is_adequate(oscillator, workdir):
+    data = measure(oscillator, workdir, "none")
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
     assert d.adequate and d.verdict.startswith("adequate")
 
 
-def test_wrong_parameter_is_a_refit(build_model, workdir):
-    data = measure(build_model, workdir, "wrongk", params={"k": 900.0})
+def test_wrong_parameter_is_a_refit(oscillator, workdir):
+    data = measure(oscillator, workdir, "wrongk", params={"k": 900.0})
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
     assert d.verdict.startswith("refit")
     assert d.refit["parameters"]["k"] == pytest.approx(900.0, rel=0.01)
 
 
-def test_diagnose_cli_json(build_model, workdir, capsys):
+def test_diagnose_cli_json(oscillator, workdir, capsys):
     from kanegen.cli import main
-    data = measure(build_model, workdir, "friction2", params={"Fc": 3.0})
+    data = measure(oscillator, workdir, "friction2", params={"Fc": 3.0})
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--candidates", "frict"]) == 1
     assert main(["diagnose", str(workdir / "osc.toml"), str(data), "--report",
                  str(workdir / "r")]) == 1
@@ -120,9 +102,9 @@ def test_diagnose_cli_json(build_model, workdir, capsys):
     assert (workdir / "cli_report" / "report.md").read_text().count("coulomb_friction") >= 2
 
 
-def test_hidden_viscous_damping(build_model, workdir):
-    (workdir / "osc_undamped.toml").write_text(BASE.replace(', damping = "c"', ""))
-    data = measure(build_model, workdir, "damping", params={"c": 12.0})
+def test_hidden_viscous_damping(oscillator, workdir):
+    (workdir / "osc_undamped.toml").write_text(OSCILLATOR.replace(', damping = "c"', ""))
+    data = measure(oscillator, workdir, "damping", params={"c": 12.0})
     d = diagnose(workdir / "osc_undamped.toml", data, cache_dir=workdir / "cache", pairs=False)
     best = d.candidates[0]
     assert best.effect == "viscous_damping"
@@ -130,13 +112,13 @@ def test_hidden_viscous_damping(build_model, workdir):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
 
 
-def test_two_hidden_effects_found_one_after_the_other(build_model, workdir):
+def test_two_hidden_effects_found_one_after_the_other(oscillator, workdir):
     """Damping and a cubic spring hidden at once, each of which helps alone: the first
     diagnose finds one (not yet at the noise level), --apply writes it, and a second diagnose
     of the written model finds the other; both values end near the truth."""
-    (workdir / "osc_bare.toml").write_text(BASE.replace(', damping = "c"', "").replace(
+    (workdir / "osc_bare.toml").write_text(OSCILLATOR.replace(', damping = "c"', "").replace(
         'name = "osc"', 'name = "osc_bare"'))
-    data = measure(build_model, workdir, "two", params={"k3": 1.0e5, "c": 12.0})
+    data = measure(oscillator, workdir, "two", params={"k3": 1.0e5, "c": 12.0})
     first = diagnose(workdir / "osc_bare.toml", data, cache_dir=workdir / "cache", pairs=False)
     one = first.best
     assert one.effect in ("viscous_damping", "cubic_stiffness")
@@ -202,7 +184,8 @@ def test_hidden_coriolis(workdir, spin_data):
     peaks = spectral_peaks(data[steady, 1], data[steady, 0])
     np.testing.assert_allclose(peaks, (np.sqrt(400.0) + np.array([-5.0, 5.0])) / (2 * np.pi),
                                rtol=0.01)
-    split = float(best.evidence.split("; split ")[1].split(" Hz")[0])
+    split = best.quantities["mode_split_hz"]
+    assert f"split {split:.3f} Hz" in best.evidence
     assert split == pytest.approx(peaks[1] - peaks[0], abs=0.005)
     assert split == pytest.approx(2 * 5.0 / (2 * np.pi), rel=0.01)
 
@@ -264,7 +247,8 @@ def test_hidden_large_motion(build_model, workdir):
     from scipy.special import ellipk
     exact = 2 * ellipk(np.sin(0.6) ** 2) / np.pi
     assert "lengthens at large amplitude" in best.evidence
-    ratio = float(best.evidence.split("the measured period is ")[1].split(" x")[0])
+    ratio = best.quantities["period_ratio"]
+    assert f"the measured period is {ratio:.3f} x the model's" in best.evidence
     assert ratio == pytest.approx(exact, rel=0.02)
 
 
@@ -325,7 +309,7 @@ def test_add_effect_cli_writes_a_new_file_and_builds_it(workdir, capsys):
     (a 2 kg mass on 800 N/m with c = 2 + 12 N s/m: damping ratio 14 / (2 sqrt(k m)))."""
     from kanegen.cli import main
     src = workdir / "osc_for_add.toml"
-    src.write_text(BASE.replace('name = "osc"', 'name = "osc_add"').replace(
+    src.write_text(OSCILLATOR.replace('name = "osc"', 'name = "osc_add"').replace(
         ', damping = "c"', ""))
     out = workdir / "osc_damped.toml"
     assert main(["add-effect", str(src), "viscous_damping", "--param", "c_cart_tx=14",
@@ -365,9 +349,14 @@ def test_report_and_python_api(workdir, friction):
     fixed = apply_candidate(d, workdir / "osc_friction_report.toml")
     report = write_report(d, workdir / "report", fixed_model_file=fixed)
     text = report.read_text()
-    assert "coulomb_friction" in text and "| cart_tx |" in text
+    table = json.loads((workdir / "report" / "report.json").read_text())
+    assert table["effect"] == "coulomb_friction" and table["after_source"] == fixed.name
+    before = table["channels"]["cart_tx"]["before"]
+    assert before == d.baseline["per_channel"]["cart_tx"]["error"]
     # the 'after' column is compare on the written file: it reproduces the fitted error
-    after = float(text.split("| cart_tx |")[1].split("|")[1])
+    after = table["channels"]["cart_tx"]["after"]
+    assert "coulomb_friction" in text and f"| cart_tx | {before:.4f} | {after:.4f} |" in text
+    assert after == pytest.approx(kanegen.compare(fixed, data).error, rel=1e-9)
     assert after == pytest.approx(d.best.error, abs=0.002) and after < 2 * NOISE
     for png in ("overlay.png", "errors.png"):
         assert (workdir / "report" / png).stat().st_size > 10000
@@ -384,15 +373,10 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
         '[[load]]\nname = "push"\nbody = "slider"\ndirection = "x"\nlaw = { type = "constant", ' \
         'value = 0.0 }\n'
     truth = build_model(text.replace('name = "turntable"', 'name = "truth_frf"'), "truth_frf")
-    from kanegen.analysis import frf
     f = np.linspace(1.0, 6.0, 400)
-    H = frf(truth, f, "push", "slider_tx").response
-    rng = np.random.default_rng(4)
-    H = H + NOISE * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.normal(size=len(f)) +
-                                                        1j * rng.normal(size=len(f))) / np.sqrt(2)
     data = workdir / "frf.csv"
-    np.savetxt(data, np.column_stack([f, H.real, H.imag]), delimiter=",", comments="",
-               header="f,slider_tx/push.re,slider_tx/push.im")
+    record = synthetic_measurement(truth, f, ["slider_tx/push"], noise=NOISE, seed=4, path=data,
+                                   frf=True)
     model = workdir / "turntable_frf.toml"
     model.write_text(text.replace('name = "turntable"', 'name = "turntable_frf"\neffects = '
                                   '["large_motion", "centrifugal", "viscous_damping"]'))
@@ -403,8 +387,7 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
     assert any("not identifiable from frequency-domain data" in n for n in d.notes)
     assert "mode pairs split in the rotating frame" in best.evidence
     from kanegen.measure.diagnose import frf_peaks
-    np.testing.assert_allclose(frf_peaks(np.loadtxt(data, delimiter=",", skiprows=1)[:, 1] +
-                                         1j * np.loadtxt(data, delimiter=",", skiprows=1)[:, 2], f),
+    np.testing.assert_allclose(frf_peaks(record.channels["slider_tx/push"], f),
                                (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)
 
 
@@ -412,7 +395,6 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
 def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
     """Seed 001's elastic rod turning at 150 rad/s (three assumed modes a field), its measured
     tip-force FRF near the first resonances; the model file leaves the centrifugal terms out."""
-    from kanegen.analysis import frf
     from kanegen.model import to_toml
     from kanegen.models.rods import rod_chain
     (workdir / "rod_truth.toml").write_text(to_toml(rod_chain(1, modes=3,
@@ -421,14 +403,9 @@ def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
                      effects=("large_motion", "coriolis", "viscous_damping"))
     (workdir / "rod_user.toml").write_text(to_toml(user.to_dict()))
     truth = kanegen.load(workdir / "rod_truth.toml")
-    f = np.linspace(300.0, 500.0, 400)
-    H = frf(truth, f, "F", "rod1_u1").response
-    rng = np.random.default_rng(5)
-    H = H + NOISE * np.sqrt(np.mean(np.abs(H) ** 2)) * (rng.normal(size=len(f)) +
-                                                        1j * rng.normal(size=len(f))) / np.sqrt(2)
     data = workdir / "rod_frf.csv"
-    np.savetxt(data, np.column_stack([f, H.real, H.imag]), delimiter=",", comments="",
-               header="f,rod1_u1/F.re,rod1_u1/F.im")
+    synthetic_measurement(truth, np.linspace(300.0, 500.0, 400), ["rod1_u1/F"], noise=NOISE,
+                          seed=5, path=data, frf=True)
     d = diagnose(workdir / "rod_user.toml", data, cache_dir=workdir / "cache")
     best = d.candidates[0]
     assert best.effect == "centrifugal" and d.verdict == "missing effect: centrifugal"

@@ -2,14 +2,13 @@
 the FRF of the same ports (one complex solve of the second-order matrices per frequency) and
 scipy's own frequency response, the roots of det(M s^2 + C s + K) and the damped modes, the
 closed-form step and impulse responses of a 1-DOF oscillator, and the reduction of the same
-TransferFunction. Models: the damped 5-mass chain of test_reduction and the base-excited
-oscillator of test_analysis.
+TransferFunction. Models: the shared damped 5-mass chain and the shared oscillator rig at the
+base-excited oscillator's values (conftest).
 """
 import numpy as np
 import pytest
+from conftest import BAND, SDOF, TIP_IN, TIP_OUT
 from scipy import signal
-from test_analysis import SDOF
-from test_reduction import BAND, CHAIN, TIP_IN, TIP_OUT
 
 from kanegen.analysis import LinearSystem, frf, linear_system, modes
 from kanegen.analysis.reduction import (
@@ -35,13 +34,8 @@ F = np.array([0.0, 0.7, 2.3, 5.1, 9.8])
 
 
 @pytest.fixture(scope="module")
-def chain(build_model):
-    return build_model(CHAIN, "reduction_chain")
-
-
-@pytest.fixture(scope="module")
-def sdof(build_model):
-    return build_model(SDOF, "sdof")
+def sdof(oscillator):
+    return oscillator
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +81,7 @@ def test_step_and_impulse_of_the_oscillator_closed_form(sdof):
     wn, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
     wd = wn * np.sqrt(1 - zeta ** 2)
     t = np.linspace(0, 1, 501)
-    sys = linear_system(sdof, "shaker", ["mass_tz", "mass_tz.velocity"])
+    sys = linear_system(sdof, "drive", ["cart_tx", "cart_tx.velocity"], p=SDOF)
     step = sys.step(t)
     assert step.shape == (len(t), 2, 1)
     decay = np.exp(-zeta * wn * t)
@@ -97,7 +91,7 @@ def test_step_and_impulse_of_the_oscillator_closed_form(sdof):
     np.testing.assert_allclose(step[:, 1, 0], v, atol=1e-9 * np.abs(v).max())
     imp = sys.impulse(t)
     np.testing.assert_allclose(imp[:, 0, 0], v, atol=1e-9 * np.abs(v).max())
-    acc = linear_system(sdof, "shaker", "mass_tz.acceleration")
+    acc = linear_system(sdof, "drive", "cart_tx.acceleration", p=SDOF)
     assert acc.D[0, 0] == pytest.approx(1 / m)
     with pytest.raises(InputError, match="Dirac"):
         acc.impulse(t)

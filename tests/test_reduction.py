@@ -5,8 +5,8 @@ Truth independent of the reduction code: a continued fraction assembled from cho
 coefficients (the Routh array must give them back exactly), the uniform spring-mass chain whose
 Cauer form about infinity in lambda = s^2 is the chain itself (m, 1/k, m, 1/k, ...), the
 moments / Markov parameters / frequency response of the full model computed from its matrices,
-and the balanced-truncation bound. One compiled model (a 5-mass chain with ground motion),
-used undamped and damped through its parameters.
+and the balanced-truncation bound. One compiled model (the shared 5-mass chain with ground
+motion, conftest's ``chain``), used undamped and damped through its parameters.
 """
 import argparse
 import json
@@ -15,6 +15,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from conftest import BAND, K_VAL, M_VAL, N_MASS, TIP_IN, TIP_OUT
 
 from kanegen.analysis.reduction import (
     ReductionError,
@@ -32,36 +33,6 @@ from kanegen.analysis.reduction import (
     series_quotient,
     transfer_function,
 )
-
-N_MASS, M_VAL, K_VAL = 5, 1.5, 900.0
-CHAIN = """
-name = "reduction_chain"
-description = "five equal masses in a fixed-free chain of equal springs; damper i is i*c"
-[parameters]
-m = { value = 1.5, unit = "kg" }
-k = { value = 900.0, unit = "N/m" }
-c = { value = 2.0, unit = "N s/m" }
-[ground_motion]
-direction = "x"
-acceleration = { type = "harmonic", amplitude = 0.0, frequency = 1.0 }
-""" + "".join(f"""
-[[body]]
-name = "m{i}"
-parent = "{'ground' if i == 1 else f'm{i - 1}'}"
-joint = "prismatic"
-axis = "x"
-mass = "m"
-[body.dof]
-m{i}_tx = {{ stiffness = "k", damping = "{i}*c" }}
-""" for i in range(1, N_MASS + 1))
-
-TIP_IN, TIP_OUT = "force:m5:x", "m5.displacement.x"
-BAND = np.linspace(0.2, 12.0, 300)
-
-
-@pytest.fixture(scope="module")
-def chain(build_model):
-    return build_model(CHAIN, "reduction_chain")
 
 
 @pytest.fixture(scope="module")

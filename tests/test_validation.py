@@ -1,65 +1,41 @@
 """Model vs measurement: compare, formats and their errors."""
 import numpy as np
 import pytest
+from conftest import OSCILLATOR_RIG, SDOF
 
 import kanegen
 from kanegen.errors import InputError
-from kanegen.measure import compare, read_measurement
+from kanegen.measure import compare, read_measurement, synthetic_measurement
 
-OSC = """
-name = "oscillator"
-description = "a mass on a spring and damper, driven by a measured force"
-[parameters]
-m = { value = 2.0, unit = "kg" }
-k = { value = 800.0, unit = "N/m" }
-c = { value = 4.0, unit = "N s/m" }
-[[body]]
-name = "cart"
-parent = "ground"
-joint = "prismatic"
-axis = "x"
-mass = "m"
-[body.dof]
-cart_tx = { stiffness = "k", damping = "c" }
-[[load]]
-name = "drive"
-body = "cart"
-direction = "x"
-law = { type = "constant", value = 0.0 }
-[[output]]
-name = "cart_acc"
-body = "cart"
-quantity = "acceleration"
-axis = "x"
-"""
+# the shared oscillator rig (conftest) as 'a mass on a spring and damper, driven by a measured
+# force': 2 kg, 800 N/m, 4 N s/m
+C = {"c": 4.0}
 
 
 @pytest.fixture(scope="module")
-def osc(build_model):
-    return build_model(OSC, "oscillator")
+def osc(oscillator):
+    return oscillator
 
 
 def make_data(model, path, params=None, noise=0.0, seed=0, t_end=4.0, fs=200):
+    """A driven record: 5 N at 2 Hz on 'drive' for 3 s (a measured input column), the cart's
+    position with ``noise`` x its standard deviation."""
     t = np.arange(0, t_end, 1 / fs)
     drive = 5 * np.sin(2 * np.pi * 2.0 * t) * (t < 3)
-    res = kanegen.simulate(model, (0, t[-1]), params=params, t_eval=t,
-                           inputs={"drive": lambda tk: float(np.interp(tk, t, drive))})
-    rng = np.random.default_rng(seed)
-    x = res["cart_tx"] + noise * np.std(res["cart_tx"]) * rng.normal(size=len(t))
-    np.savetxt(path, np.column_stack([t, drive, x]), delimiter=",", header="t,drive,cart_tx",
-               comments="")
-    return t, x
+    data = synthetic_measurement(model, t, ["cart_tx"], {"drive": drive},
+                                 params={**C, **(params or {})}, noise=noise, seed=seed, path=path)
+    return t, drive, data.channels["cart_tx"]
 
 
 def test_model_agrees_with_its_own_data(osc, tmp_path):
     make_data(osc, tmp_path / "d.csv", noise=0.01)
-    cmp = compare(osc, tmp_path / "d.csv")
+    cmp = compare(osc, tmp_path / "d.csv", params=C)
     assert cmp.per_channel["cart_tx"]["error"] == pytest.approx(0.01, rel=0.15)
 
 
 def test_wrong_stiffness_shows_up(osc, tmp_path):
     make_data(osc, tmp_path / "d.csv", params={"k": 1000.0})
-    cmp = compare(osc, tmp_path / "d.csv")
+    cmp = compare(osc, tmp_path / "d.csv", params=C)
     assert cmp.error > 0.3
     d = cmp.to_dict()
     assert d["failures"][0]["channel"] == "cart_tx"
@@ -69,14 +45,56 @@ def test_wrong_stiffness_shows_up(osc, tmp_path):
 
 
 def test_output_channels_and_cli_json(osc, tmp_path, capsys):
-    t, _ = make_data(osc, tmp_path / "d.csv")
+    t, drive, x = make_data(osc, tmp_path / "d.csv")
+    # the record (the fits' integrator on the sampled input) is the adaptive simulation's
+    res = kanegen.simulate(osc, (0, t[-1]), params=C, t_eval=t,
+                           inputs={"drive": lambda tk: float(np.interp(tk, t, drive))})
+    assert np.sqrt(np.mean((x - res["cart_tx"]) ** 2)) < 1e-3 * np.sqrt(np.mean(x ** 2))
     from kanegen.cli import main
     toml = tmp_path / "oscillator.toml"
-    toml.write_text(OSC)
-    assert main(["compare", str(toml), str(tmp_path / "d.csv"), "--json"]) == 0
+    toml.write_text(OSCILLATOR_RIG)
+    assert main(["compare", str(toml), str(tmp_path / "d.csv"), "--param", "c=4", "--json"]) == 0
     import json
     out = json.loads(capsys.readouterr().out)
     assert out["baseline"]["error"] < 1e-3 and "cart_tx" in out["baseline"]["per_channel"]
+
+
+def test_synthetic_frf_record(osc, tmp_path):
+    """synthetic_measurement(frf=True) at the base-excited oscillator's values: the receptance
+    1 / (k - w^2 m + i w c) (m/N) and the transmissibility (k + i w c) / (k - w^2 m + i w c) of
+    the absolute acceleration, as read_measurement reads the file back; complex noise of the
+    given fraction of each channel's rms magnitude."""
+    m, k, c = SDOF["m"], SDOF["k"], SDOF["c"]
+    f = np.linspace(0.5, 30.0, 200)
+    w = 2 * np.pi * f
+    path = tmp_path / "frf.csv"
+    names = ["cart_tx/drive", "cart_acc/ground_acceleration"]
+    rec = synthetic_measurement(osc, f, names, params=SDOF, path=path, frf=True)
+    assert rec.kind == "frequency" and list(rec.channels) == names and rec.source == str(path)
+    Z = k - w ** 2 * m + 1j * w * c
+    np.testing.assert_allclose(rec.channels["cart_tx/drive"], 1 / Z, rtol=1e-10)
+    np.testing.assert_allclose(rec.channels["cart_acc/ground_acceleration"], (k + 1j * w * c) / Z,
+                               rtol=1e-10)
+    back = read_measurement(path, osc)
+    assert back.kind == "frequency" and np.array_equal(back.x, f)
+    for name in names:
+        np.testing.assert_array_equal(back.channels[name], rec.channels[name])
+    assert compare(osc, path, params=SDOF).error < 1e-9
+    noisy = synthetic_measurement(osc, f, names, params=SDOF, noise=0.05, seed=3, frf=True)
+    for name in names:
+        H, Hn = rec.channels[name], noisy.channels[name]
+        rel = np.sqrt(np.mean(np.abs(Hn - H) ** 2) / np.mean(np.abs(H) ** 2))
+        assert rel == pytest.approx(0.05, rel=0.15)
+        re, im = (Hn - H).real, (Hn - H).imag
+        assert np.std(re) == pytest.approx(np.std(im), rel=0.3)   # both parts alike
+    again = synthetic_measurement(osc, f, names, params=SDOF, noise=0.05, seed=3, frf=True)
+    assert np.array_equal(again.channels[names[0]], noisy.channels[names[0]])
+    with pytest.raises(InputError, match="takes no inputs, x0"):
+        synthetic_measurement(osc, f, names, x0={"cart_tx": 0.1}, frf=True)
+    with pytest.raises(InputError, match="unknown input 'shaker'"):
+        synthetic_measurement(osc, f, ["cart_tx/shaker"], frf=True)
+    with pytest.raises(InputError, match="increase strictly"):
+        synthetic_measurement(osc, f[::-1], names, frf=True)
 
 
 @pytest.mark.parametrize("text, words", [

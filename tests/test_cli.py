@@ -76,8 +76,9 @@ def test_generate_writes_into_the_current_folder_and_guards_what_it_did_not_writ
     kanegen did not write is left alone."""
     from pathlib import Path
 
-    import kanegen
     import kanegen.generated as gen
+
+    import kanegen
     text = (Path(kanegen.__file__).parent / "models" / "double_pendulum.toml").read_text()
     (tmp_path / "my_model.toml").write_text(text.replace("value = 9.81", "value = 1.62"))
     monkeypatch.chdir(tmp_path)

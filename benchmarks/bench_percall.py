@@ -4,8 +4,9 @@
     python3 benchmarks/bench_percall.py [--quick] [--sympy-limit SECONDS]
 
 Models: N-link 3D pendulum chains (``kanegen.models.chain(n)``: uniform rods, spherical joints as
-body-fixed x-y-z rotations, 3n DOF) for n = 1, 2, 3, 4 (n = 8 for kanegen and Pinocchio only), and
-the 78-DOF seated human ``human13`` (13 bodies on six-DOF joints).
+body-fixed x-y-z rotations, 3n DOF) for n = 1, 2, 3, 4, 8, 16, 32, 64 (n = 4 is the bundled
+``chain4``; the plain-SymPy and PyDy baselines for n <= 4 only), and the 78-DOF seated human
+``human13`` (13 bodies on six-DOF joints, linear joint springs and dampers).
 
 Baselines (each optional; a missing package gives a "not installed" entry):
 
@@ -15,13 +16,28 @@ Baselines (each optional; a missing package gives a "not installed" entry):
   timed instead (marked in the table).
 * PyDy's Cython backend: ``generate_ode_function(..., generator='cython')`` on a ``KanesMethod``
   of the same chain built the usual PyDy way (``orient_body_fixed``, ``v2pt_theory``).
-* Pinocchio: the same kinematic trees (each rotation / translation primitive of a kanegen joint as
-  one RX/RY/RZ/PX/PY/PZ joint, massless intermediate bodies; the joint's location and fixed
-  orientation as the placement of its first primitive), checked against kanegen first: crba = M,
-  nonLinearEffects = -(gravity + velocity terms of F), aba(tau = the other terms of F) = rhs.
+* Pinocchio, built from the same ModelDescription: one ``JointModelComposite`` per body of the
+  body's primitives (RX/RY/RZ/PX/PY/PZ, or the unaligned kinds), placed at the joint's location
+  and fixed orientation, the body's inertia on it -- the build with as many Pinocchio joints and
+  bodies as kanegen has bodies. aba is timed bare (tau fixed) and with the joint laws
+  (tau = -k (q - rest) - c v by numpy in the same Python call); the old build (one 1-DOF joint
+  per coordinate, massless intermediate bodies) is timed beside it for comparison.
+* MuJoCo, from an MJCF text generated from the same ModelDescription: nested bodies in
+  depth-first order, one hinge/slide joint per DOF in order (MuJoCo applies a body's joints one
+  after the other in the moving frame: body-fixed sequences), the inertia as ``<inertial pos
+  mass fullinertia>``, the joint springs and dampers as joint ``stiffness``/``springref`` and
+  ``damping`` (so its passive forces are the same joint laws), no geoms, the constraint,
+  contact, actuation and sensor stages disabled. ``mj_forward`` on a prepared MjData; beside it
+  ``mj_fwdPosition + mj_fwdVelocity`` (M factorised, bias and passive forces: MuJoCo's M + F).
+
+Before timing, each peer is checked against kanegen on a random state (q rotations +-1 rad,
+translations +-2 cm, u +-1, t = 0): M (crba, mj_fullM), the bias forces with the joint laws
+excluded (-(gravity + velocity terms of F) against nonLinearEffects and qfrc_bias), the joint
+laws (spring + damper terms against MuJoCo's qfrc_passive) and qdd (rhs against aba, qacc).
 
 Every number is the best of several repeats of a loop of >= 0.2 s (--quick: 0.05 s) of one
-Python call; the machine is small and shared, so read the ratios (same run) rather than the
+Python call, as wall time and as thread CPU time (time.thread_time) of the same loops; the
+machine is small and shared, so read the ratios (same run, taken on CPU time) rather than the
 absolute times. BLAS threads are limited to one.
 """
 from __future__ import annotations
@@ -33,6 +49,8 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import datetime  # noqa: E402
+import gc  # noqa: E402
+import itertools  # noqa: E402
 import platform  # noqa: E402
 import shutil  # noqa: E402
 import signal  # noqa: E402
@@ -40,7 +58,6 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
-import timeit  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -50,24 +67,51 @@ from kanegen.model import read_model, to_toml  # noqa: E402
 from kanegen.models import chain, model_path  # noqa: E402
 
 US = 1e6
-CHAINS = (1, 2, 3, 4, 8)       # kanegen and Pinocchio
-BASELINE_CHAINS = (1, 2, 3, 4) # lambdify, PyDy
+CHAINS = (1, 2, 3, 4, 8, 16, 32, 64)   # kanegen, Pinocchio, MuJoCo
+BASELINE_CHAINS = (1, 2, 3, 4)          # lambdify, PyDy
+BUNDLED_CHAIN = 4                       # chain(4) is the bundled chain4: load that
 
 
 # ---------------------------------------------------------------------------------------------
 # helpers
 # ---------------------------------------------------------------------------------------------
+class Timed(float):
+    """A per-call wall time (s) carrying the thread CPU time (s) of the same loops as ``cpu``;
+    sums keep both."""
+    def __new__(cls, wall, cpu):
+        obj = super().__new__(cls, wall)
+        obj.cpu = cpu
+        return obj
+
+    def __add__(self, other):
+        return Timed(float(self) + float(other), self.cpu + getattr(other, "cpu", float(other)))
+
+    __radd__ = __add__
+
+
 def per_call(f, min_time, repeats):
-    """Best time of one call of f (s): loops of >= min_time s, best of ``repeats``."""
-    timer = timeit.Timer(f)
+    """Best time of one call of f (s, a Timed: wall, and thread CPU as .cpu): loops of >= min_time
+    s wall, best of ``repeats`` (each clock's best), the garbage collector off as in timeit."""
+    def loop(number):
+        it = itertools.repeat(None, number)
+        gc_was = gc.isenabled()
+        gc.disable()
+        try:
+            w0, c0 = time.perf_counter(), time.thread_time()
+            for _ in it:
+                f()
+            return time.perf_counter() - w0, time.thread_time() - c0
+        finally:
+            if gc_was:
+                gc.enable()
     number = 1
     while True:
-        elapsed = timer.timeit(number)
-        if elapsed >= min_time:
+        elapsed = loop(number)
+        if elapsed[0] >= min_time:
             break
-        number = int(number * min(100.0, 1.3 * min_time / max(elapsed, 1e-9))) + 1
-    times = [elapsed] + timer.repeat(repeats - 1, number)
-    return min(times) / number
+        number = int(number * min(100.0, 1.3 * min_time / max(elapsed[0], 1e-9))) + 1
+    times = [elapsed] + [loop(number) for _ in range(repeats - 1)]
+    return Timed(min(w for w, _ in times) / number, min(c for _, c in times) / number)
 
 
 class TimeLimit(Exception):
@@ -133,6 +177,11 @@ def machine_info():
         vers.append(f"pinocchio {pinocchio.__version__}")
     except ImportError:
         vers.append("pinocchio not installed")
+    try:
+        import mujoco
+        vers.append(f"mujoco {mujoco.__version__}")
+    except ImportError:
+        vers.append("mujoco not installed")
     return {"date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
             "nproc": nproc, "cpu": cpu, "versions": ", ".join(vers),
             "platform": platform.platform(),
@@ -172,6 +221,17 @@ def kanegen_chain(n, workdir):
     t0 = time.perf_counter()
     model = kanegen.load(path)
     return model, read_model(path), time.perf_counter() - t0
+
+
+def load_bundled(name):
+    """(CompiledModel, load seconds) of a bundled model from its committed generated sources
+    (``kanegen/generated/<name>``, compiled into the build cache on first use): the same
+    sources ``kanegen.load(name)`` builds when the installed extension is stale, but independent
+    of what is installed (``kanegen.load(name)`` of aba@7b977ac fails with an AttributeError when
+    the editable install provides no extension for the model)."""
+    t0 = time.perf_counter()
+    model = kanegen.load(Path(kanegen.__file__).parent / "generated" / name)
+    return model, time.perf_counter() - t0
 
 
 def random_state(desc, rng):
@@ -315,41 +375,59 @@ def depth_first(desc):
     return out
 
 
-def pinocchio_model(desc, dfs=True):
+def _joint_frame(b, par):
+    """(R, location) of a body's joint frame in its parent (fixed x-y-z body-fixed orientation)."""
+    loc = np.array([_num(c, par) for c in b.location])
+    ang = [_num(a, par) for a in b.orientation]
+    return _rot(0, ang[0]) @ _rot(1, ang[1]) @ _rot(2, ang[2]), loc
+
+
+def _primitive(pin, d):
+    """The Pinocchio 1-DOF joint of one kanegen primitive (axis in the frame before it)."""
+    ax = tuple(float(a) for a in d.axis)
+    i = {(1.0, 0.0, 0.0): 0, (0.0, 1.0, 0.0): 1, (0.0, 0.0, 1.0): 2}.get(ax)
+    if d.kind == "r":
+        return ([pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ][i]() if i is not None
+                else pin.JointModelRevoluteUnaligned(*ax))
+    return ([pin.JointModelPX, pin.JointModelPY, pin.JointModelPZ][i]() if i is not None
+            else pin.JointModelPrismaticUnaligned(*ax))
+
+
+def pinocchio_model(desc, dfs=True, composite=True):
     """(pinocchio.Model, perm) of a kanegen ModelDescription; Pinocchio's v = kanegen's u[perm].
 
-    Bodies are added depth-first. Each joint: placement = (fixed x-y-z body-fixed orientation,
-    location in the parent), then one 1-DOF Pinocchio joint per primitive (translation along /
-    rotation about an axis of the frame left by the previous primitive), the body's inertia
-    (mass centre, inertia about it, body axes) on the last one. So every kanegen coordinate is
-    one Pinocchio joint of the same name, and ``perm`` maps the orders one-to-one.
-    ``dfs=False`` adds the bodies in kanegen's order instead (to show why that is wrong)."""
+    Bodies are added depth-first. ``composite``: each body is one Pinocchio joint (a
+    JointModelComposite of the body's primitives, each translating along / rotating about an axis
+    of the frame left by the previous one; a one-primitive body gets the primitive itself)
+    placed at (fixed x-y-z body-fixed orientation, location in the parent), and the body's
+    inertia (mass centre, inertia about it, body axes) on it. ``composite=False``: one 1-DOF
+    Pinocchio joint per primitive, massless intermediate bodies, the inertia on the last one
+    (the build before issue 13, 1.8x slower). Either way the coordinates are kanegen's, and
+    ``perm`` maps the orders one-to-one. ``dfs=False`` adds the bodies in kanegen's order
+    instead (to show why that is wrong)."""
     import pinocchio as pin
     par = desc.parameters
     model = pin.Model()
     joint_of = {"ground": 0}
-    unit = {(1.0, 0.0, 0.0): 0, (0.0, 1.0, 0.0): 1, (0.0, 0.0, 1.0): 2}
+    order = []
     for b in (depth_first(desc) if dfs else desc.bodies):
         if any(d.prescribed is not None for d in b.dofs):
             raise NotImplementedError(f"prescribed DOF in body {b.name}")
-        loc = np.array([_num(c, par) for c in b.location])
-        ang = [_num(a, par) for a in b.orientation]
-        R = _rot(0, ang[0]) @ _rot(1, ang[1]) @ _rot(2, ang[2])
-        placement = pin.SE3(R, loc)
-        parent = joint_of[b.parent]
         if not b.dofs:
             raise NotImplementedError(f"fixed joint of body {b.name}")
-        for d in b.dofs:
-            ax = tuple(float(a) for a in d.axis)
-            i = unit.get(ax)
-            if d.kind == "r":
-                jm = ([pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ][i]() if i is not None
-                      else pin.JointModelRevoluteUnaligned(*ax))
-            else:
-                jm = ([pin.JointModelPX, pin.JointModelPY, pin.JointModelPZ][i]() if i is not None
-                      else pin.JointModelPrismaticUnaligned(*ax))
-            parent = model.addJoint(parent, jm, placement, d.name)
-            placement = pin.SE3.Identity()
+        R, loc = _joint_frame(b, par)
+        placement = pin.SE3(R, loc)
+        parent = joint_of[b.parent]
+        if composite and len(b.dofs) > 1:
+            jc = pin.JointModelComposite(len(b.dofs))
+            for d in b.dofs:
+                jc.addJoint(_primitive(pin, d), pin.SE3.Identity())
+            parent = model.addJoint(parent, jc, placement, b.name)
+        else:
+            for d in b.dofs:
+                parent = model.addJoint(parent, _primitive(pin, d), placement, d.name)
+                placement = pin.SE3.Identity()
+        order += [d.name for d in b.dofs]
         mass = _num(b.mass, par)
         c = np.array([_num(x, par) for x in b.mass_centre])
         Ic = np.array([[_num(x, par) for x in row] for row in b.inertia])
@@ -357,42 +435,218 @@ def pinocchio_model(desc, dfs=True):
         joint_of[b.name] = parent
     g = np.array([_num(x, par) for x in desc.gravity]) if "gravity" in desc.effects else np.zeros(3)
     model.gravity = pin.Motion(g, np.zeros(3))
-    names = [model.names[j] for j in range(1, model.njoints)]
-    assert model.nv == model.nq == len(desc.coordinates) == len(names)
-    assert all(model.joints[j].idx_v == j - 1 for j in range(1, model.njoints))
-    perm = np.array([desc.coordinates.index(nm) for nm in names])
+    assert model.nv == model.nq == len(desc.coordinates) == len(order)
+    assert model.njoints - 1 == (len(desc.bodies) if composite else len(order))
+    perm = np.array([desc.coordinates.index(nm) for nm in order])
     return model, perm
 
 
+def joint_laws(desc):
+    """(k, c, rest) per coordinate (kanegen's order) of the linear joint springs -k (q - rest)
+    and dampers -c u (zero where the effect viscous_damping is off); NotImplementedError for the
+    laws the peers are not given (cubic springs, friction)."""
+    par = desc.parameters
+    dofs = [d for b in desc.bodies for d in b.dofs if d.prescribed is None]
+    for d in dofs:
+        if _num(d.cubic_stiffness, par) != 0 or _num(d.friction, par) != 0:
+            raise NotImplementedError(f"cubic spring or friction on {d.name}")
+    damp = "viscous_damping" in desc.effects
+    return (np.array([_num(d.stiffness, par) for d in dofs]),
+            np.array([_num(d.damping, par) if damp else 0.0 for d in dofs]),
+            np.array([_num(d.rest, par) for d in dofs]))
+
+
+def kanegen_split(kg, q, u):
+    """kanegen's F split as the peers see it: (bias = gravity + velocity terms, joint laws =
+    spring + damper terms, other = the rest: base motion, applied loads)."""
+    terms = kg.forcing_terms(q, u)
+    n = kg.n
+    bias = terms["gravity"] + terms.get("velocity", np.zeros(n))
+    laws = terms.get("spring", np.zeros(n)) + terms.get("damper", np.zeros(n))
+    other = sum((v for k, v in terms.items()
+                 if k not in ("gravity", "velocity", "spring", "damper")), np.zeros(n))
+    return bias, laws, other
+
+
+TOL = 1e-12          # M, bias forces, joint laws, residuals |M qdd - F| / |F|
+TOL_QDD_COND = 1e-15  # qdd against kanegen's: max(TOL, TOL_QDD_COND * cond(M))
+
+
+class Reference:
+    """kanegen's M, F and qdd at (q, u, t = 0), in a peer's order ``perm``; the qdd tolerance
+    max(1e-12, 1e-15 cond(M)) (two correct solvers differ by up to about eps cond(M)); and the
+    residual |M qdd - F| / |F| of any qdd, which says which of two disagreeing answers is wrong."""
+    def __init__(self, kg, q, u, perm):
+        n = kg.n
+        self.M = kg.mass_matrix(q)[np.ix_(perm, perm)]
+        self.F = kg.forcing(q, u)[perm]
+        self.qdd = kg.rhs(0.0, np.concatenate([q, u]))[n:][perm]
+        self.cond = float(np.linalg.cond(self.M))
+        self.tol_qdd = max(TOL, TOL_QDD_COND * self.cond)
+
+    def residual(self, qdd):
+        return float(np.max(np.abs(self.M @ qdd - self.F)) / np.max(np.abs(self.F)))
+
+    def check(self, qdd):
+        """(relative error against kanegen's qdd, residual, passes both)."""
+        e, r = rel_err(qdd, self.qdd), self.residual(qdd)
+        return e, r, e <= self.tol_qdd and r <= TOL
+
+
 def verify_and_time_pinocchio(kg, desc, q, u, cfg):
-    """Verification errors and per-call times of crba, nonLinearEffects and aba."""
+    """Agreement with kanegen and per-call times of crba, nonLinearEffects and aba (bare and
+    with the joint laws) of the composite build, and of aba of the 1-DOF-joint build. crba and
+    aba take a frame convention (LOCAL, the default, or WORLD): each is checked, the ones that
+    pass are timed and the faster kept; if none passes, LOCAL is timed and marked failed."""
     import pinocchio as pin
     pm, perm = pinocchio_model(desc)
-    data = pm.createData()
-    n = kg.n
+    pm1, perm1 = pinocchio_model(desc, composite=False)
+    assert np.array_equal(perm1, perm)
+    data, data1 = pm.createData(), pm1.createData()
+    ref = Reference(kg, q, u, perm)
     qp, up = np.ascontiguousarray(q[perm]), np.ascontiguousarray(u[perm])
-    Mp = np.array(pin.crba(pm, data, qp))
-    Mp = np.triu(Mp) + np.triu(Mp, 1).T         # crba guarantees the upper triangle
-    nle = np.array(pin.nonLinearEffects(pm, data, qp, up))
-    terms = kg.forcing_terms(q, u)
-    gv = terms["gravity"] + terms.get("velocity", 0.0)
-    tau = sum((v for k, v in terms.items() if k not in ("gravity", "velocity")), np.zeros(n))
-    taup = np.ascontiguousarray(tau[perm])
-    qdd_p = np.array(pin.aba(pm, data, qp, up, taup))
-    qdd_k = kg.rhs(0.0, np.concatenate([q, u]))[n:]
-    err = {"M": rel_err(Mp, kg.mass_matrix(q)[np.ix_(perm, perm)]),
-           "nle": rel_err(-nle, gv[perm]), "aba": rel_err(qdd_p, qdd_k[perm]),
-           "identity": bool(np.all(perm == np.arange(n)))}
-    if not err["identity"]:     # the same tree with joints added in kanegen's (non-DFS) order
+    bias, laws_k, other = kanegen_split(kg, q, u)
+    k, c, rest = (a[perm] for a in joint_laws(desc))
+    kr, otherp = k * rest + other[perm], np.ascontiguousarray(other[perm])
+    has_laws = bool(np.any(k) or np.any(c))
+
+    def laws(qv, v):    # the joint laws in Python, as an ODE callable around aba would
+        return kr - k * qv - c * v
+    tau = laws(qp, up) if has_laws else otherp
+    conv = {"LOCAL": pin.Convention.LOCAL, "WORLD": pin.Convention.WORLD}
+
+    def sym(A):
+        A = np.array(A)
+        return np.triu(A) + np.triu(A, 1).T     # crba guarantees the upper triangle
+    err = {"cond": ref.cond, "tol_qdd": ref.tol_qdd, "kg_res": ref.residual(ref.qdd),
+           "M": max(rel_err(sym(pin.crba(pm, data, qp, cv)), ref.M) for cv in conv.values()),
+           "nle": rel_err(-np.array(pin.nonLinearEffects(pm, data, qp, up)), bias[perm]),
+           "laws": rel_err(laws(qp, up) - otherp, laws_k[perm]) if has_laws else None,
+           "other": float(np.max(np.abs(other)))}
+    if not np.all(perm == np.arange(kg.n)):     # the same tree with joints added in model order
         pm2, perm2 = pinocchio_model(desc, dfs=False)
-        M2 = np.array(pin.crba(pm2, pm2.createData(), q[perm2]))
-        M2 = np.triu(M2) + np.triu(M2, 1).T
-        err["M_model_order"] = rel_err(M2, kg.mass_matrix(q)[np.ix_(perm2, perm2)])
-    t = {"crba": per_call(lambda: pin.crba(pm, data, qp), *cfg),
-         "nle": per_call(lambda: pin.nonLinearEffects(pm, data, qp, up), *cfg),
-         "aba": per_call(lambda: pin.aba(pm, data, qp, up, taup), *cfg)}
+        err["M_model_order"] = rel_err(sym(pin.crba(pm2, pm2.createData(), q[perm2])),
+                                       kg.mass_matrix(q)[np.ix_(perm2, perm2)])
+    for build, (mdl, dat) in (("comp", (pm, data)), ("1dof", (pm1, data1))):
+        for nm, cv in conv.items():
+            err[f"aba_{build}_{nm}"] = ref.check(np.array(pin.aba(mdl, dat, qp, up, tau, cv)))
+
+    def best(make, ok=lambda nm: True):
+        names = [nm for nm in conv if ok(nm)]
+        times = {nm: per_call(make(conv[nm]), *cfg) for nm in (names or ["LOCAL"])}
+        nm = min(times, key=lambda k: times[k].cpu)
+        return times[nm], nm + ("" if names else " (failed)")
+    t = {"nle": per_call(lambda: pin.nonLinearEffects(pm, data, qp, up), *cfg)}
+    t["crba"], t["crba_conv"] = best(lambda cv: lambda: pin.crba(pm, data, qp, cv))
+    t["aba"], t["aba_conv"] = best(lambda cv: lambda: pin.aba(pm, data, qp, up, tau, cv),
+                                   lambda nm: err[f"aba_comp_{nm}"][2])
+    t["aba_1dof"], t["aba_1dof_conv"] = best(
+        lambda cv: lambda: pin.aba(pm1, data1, qp, up, tau, cv),
+        lambda nm: err[f"aba_1dof_{nm}"][2])
+    cv = conv[t["aba_conv"].split()[0]]
+    t["aba+laws"] = (per_call(lambda: pin.aba(pm, data, qp, up, laws(qp, up), cv), *cfg)
+                     if has_laws else t["aba"])
     t["crba+nle"] = t["crba"] + t["nle"]
     return err, t
+
+
+# ---------------------------------------------------------------------------------------------
+# MuJoCo: MJCF generated from the same ModelDescription
+# ---------------------------------------------------------------------------------------------
+def _v(a):
+    return " ".join(f"{float(x):.17g}" for x in a)
+
+
+def mujoco_xml(desc):
+    """(MJCF text, perm) of a kanegen ModelDescription; MuJoCo's qpos = kanegen's q[perm].
+
+    Bodies nested as in the tree (so MuJoCo numbers the DOFs depth-first, like Pinocchio); body
+    pos = the joint location, xyaxes = the fixed orientation's first two columns; one hinge or
+    slide joint per primitive, in order, at the body origin (MuJoCo applies a body's joints in
+    turn, each about its axis in the frame the previous ones left: body-fixed sequences); the
+    mass, mass centre and inertia about it (body axes) as <inertial>; the linear joint laws as
+    stiffness / springref / damping; gravity as in the file; no geoms. The pipeline stages the
+    model has no use for (constraints, contacts, actuation, sensors) are disabled."""
+    par = desc.parameters
+    k, c, rest = joint_laws(desc)
+    idx = {nm: i for i, nm in enumerate(desc.coordinates)}
+    children = {}
+    for b in desc.bodies:
+        if any(d.prescribed is not None for d in b.dofs):
+            raise NotImplementedError(f"prescribed DOF in body {b.name}")
+        children.setdefault(b.parent, []).append(b)
+    order, lines = [], []
+
+    def body(b, ind):
+        R, loc = _joint_frame(b, par)
+        lines.append(f'{ind}<body name="{b.name}" pos="{_v(loc)}" '
+                     f'xyaxes="{_v(R[:, 0])} {_v(R[:, 1])}">')
+        I = [[_num(x, par) for x in row] for row in b.inertia]
+        full = [I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]
+        lines.append(f'{ind}  <inertial pos="{_v(_num(x, par) for x in b.mass_centre)}" '
+                     f'mass="{_num(b.mass, par):.17g}" fullinertia="{_v(full)}"/>')
+        for d in b.dofs:
+            i = idx[d.name]
+            kind = "hinge" if d.kind == "r" else "slide"
+            lines.append(f'{ind}  <joint name="{d.name}" type="{kind}" pos="0 0 0" '
+                         f'axis="{_v(d.axis)}" stiffness="{k[i]:.17g}" '
+                         f'springref="{rest[i]:.17g}" damping="{c[i]:.17g}"/>')
+            order.append(d.name)
+        for ch in children.get(b.name, []):
+            body(ch, ind + "  ")
+        lines.append(f"{ind}</body>")
+    for b in children.get("ground", []):
+        body(b, "    ")
+    g = [_num(x, par) for x in desc.gravity] if "gravity" in desc.effects else [0, 0, 0]
+    flags = " ".join(f'{f}="disable"' for f in ("constraint", "contact", "equality", "limit",
+                                                 "frictionloss", "actuation", "sensor"))
+    xml = "\n".join([f'<mujoco model="{desc.name}">',
+                     '  <compiler angle="radian" inertiafromgeom="false" balanceinertia="false"/>',
+                     f'  <option gravity="{_v(g)}" integrator="Euler" timestep="0.001">',
+                     f"    <flag {flags}/>", "  </option>", "  <worldbody>", *lines,
+                     "  </worldbody>", "</mujoco>"])
+    return xml, np.array([idx[nm] for nm in order])
+
+
+def verify_and_time_mujoco(kg, desc, q, u, cfg):
+    """Verification errors and per-call times of mj_forward and of its position + velocity
+    stages (mj_fwdPosition + mj_fwdVelocity), on an MjData holding the state."""
+    import mujoco
+    xml, perm = mujoco_xml(desc)
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    n = kg.n
+    assert m.nq == m.nv == n and [m.joint(j).name for j in range(m.njnt)] == \
+        [desc.coordinates[i] for i in perm]
+    bias, laws_k, other = kanegen_split(kg, q, u)
+    d.qpos[:], d.qvel[:] = q[perm], u[perm]
+    d.qfrc_applied[:] = other[perm]       # base motion and loads: zero at t = 0 here
+    mujoco.mj_forward(m, d)
+    Mm = np.zeros((n, n))
+    mujoco.mj_fullM(m, d, Mm)            # MuJoCo >= 3.3 (before: mj_fullM(m, Mm, d.qM))
+    ref = Reference(kg, q, u, perm)
+    err = {"M": rel_err(Mm, ref.M), "bias": rel_err(-np.array(d.qfrc_bias), bias[perm]),
+           "laws": rel_err(np.array(d.qfrc_passive), laws_k[perm]) if np.any(laws_k) else None,
+           "qacc": ref.check(np.array(d.qacc))}
+    t = {"forward": per_call(lambda: mujoco.mj_forward(m, d), *cfg),
+         "pos+vel": per_call(lambda: (mujoco.mj_fwdPosition(m, d), mujoco.mj_fwdVelocity(m, d)),
+                             *cfg)}
+    return err, t
+
+
+def run_peers(name, kg, desc, q, u, cfg, row, have_pin, have_mj):
+    """Pinocchio and MuJoCo on one model: agreement with kanegen into row["agree_pin"] /
+    row["agree_mj"], times into row["pin"] / row["mj"] (or the reason there are none)."""
+    for key, have, label, fn in (("pin", have_pin, "Pinocchio", verify_and_time_pinocchio),
+                                 ("mj", have_mj, "MuJoCo", verify_and_time_mujoco)):
+        if not have:
+            row[key] = "not installed"
+            continue
+        log(f"{name}: {label}")
+        try:
+            row["agree_" + key], row[key] = fn(kg, desc, q, u, cfg)
+        except Exception as exc:    # noqa: BLE001 - recorded in the table
+            row[key] = short_error(exc)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -404,6 +658,8 @@ def main(argv=None):
     ap.add_argument("--sympy-limit", type=float, default=None,
                     help="time limit (s) of one plain-SymPy derivation (default 120, quick 10)")
     ap.add_argument("--seed", type=int, default=2)
+    ap.add_argument("--chains", type=int, nargs="+", default=list(CHAINS), metavar="N",
+                    help=f"chain lengths (default {' '.join(map(str, CHAINS))})")
     args = ap.parse_args(argv)
     cfg = (0.05, 3) if args.quick else (0.2, 5)
     limit = args.sympy_limit if args.sympy_limit is not None else (10.0 if args.quick else 120.0)
@@ -422,16 +678,25 @@ def main(argv=None):
         have_pin = True
     except ImportError:
         have_pin = False
+    try:
+        import mujoco  # noqa: F401
+        have_mj = True
+    except ImportError:
+        have_mj = False
 
     work = Path(tempfile.mkdtemp(prefix="kanegen_bench_"))
     rows, verif, setup = [], [], []
     try:
         sympy_over = None   # first n whose reference derivation was over the limit
-        for n in CHAINS:
+        for n in args.chains:
             name = f"chain{n}"
             log(f"{name}: kanegen build")
             try:
-                kg, desc, t_build = kanegen_chain(n, work)
+                if n == BUNDLED_CHAIN:     # the bundled file is chain(4)'s
+                    (kg, t_build), desc = load_bundled(name), read_model(model_path(name))
+                    assert desc.bodies == chain(n).describe().bodies
+                else:
+                    kg, desc, t_build = kanegen_chain(n, work)
             except Exception as exc:    # noqa: BLE001 - recorded in the table, go on
                 rows.append({"model": name, "dof": 3 * n, "kg": short_error(exc)})
                 continue
@@ -440,7 +705,9 @@ def main(argv=None):
             p = kg.param_vector()
             rhs_k = kg.rhs(0.0, x)
             row = {"model": name, "dof": kg.n, "kg": time_kanegen(kg, q, u, cfg)}
-            setup.append((name, "kanegen derive + generate + compile (compile skipped on a cache hit)", t_build))
+            setup.append((name, "kanegen load (bundled sources)" if n == BUNDLED_CHAIN else
+                          "kanegen derive + generate + compile (compile skipped on a cache hit)",
+                          t_build))
             baseline = n in BASELINE_CHAINS
 
             # -- plain SymPy (reference derivation) + lambdify
@@ -493,18 +760,8 @@ def main(argv=None):
                 except Exception as exc:    # noqa: BLE001 - recorded in the table
                     row["pydy"] = short_error(exc)
 
-            # -- Pinocchio
-            if not have_pin:
-                row["pin"] = "not installed"
-            else:
-                log(f"{name}: Pinocchio")
-                try:
-                    err, row["pin"] = verify_and_time_pinocchio(kg, desc, q, u, cfg)
-                    verif.append((name, "Pinocchio crba vs kanegen M", err["M"]))
-                    verif.append((name, "Pinocchio nle vs -(kanegen F gravity+velocity)", err["nle"]))
-                    verif.append((name, "Pinocchio aba vs kanegen rhs", err["aba"]))
-                except Exception as exc:    # noqa: BLE001
-                    row["pin"] = short_error(exc)
+            # -- Pinocchio, MuJoCo
+            run_peers(name, kg, desc, q, u, cfg, row, have_pin, have_mj)
             rows.append(row)
 
     finally:
@@ -512,39 +769,42 @@ def main(argv=None):
 
     # -- the 78-DOF seated human
     log("human13: kanegen")
-    t0 = time.perf_counter()
     try:
-        kg = kanegen.load("human13")
+        kg, t_load = load_bundled("human13")
     except Exception as exc:    # noqa: BLE001 - recorded in the table
         rows.append({"model": "human13", "dof": 78, "kg": short_error(exc)})
         kg = None
     if kg is not None:
-        setup.append(("human13", "kanegen load (bundled, compiled at install)",
-                      time.perf_counter() - t0))
+        setup.append(("human13", "kanegen load (bundled sources)", t_load))
         desc = read_model(model_path("human13"))
         assert desc.coordinates == kg.coordinates
         q, u = random_state(desc, rng)
         row = {"model": "human13", "dof": kg.n, "kg": time_kanegen(kg, q, u, cfg),
                "lam": "not run (78 DOF)", "pydy": "not run (78 DOF)"}
-        if not have_pin:
-            row["pin"] = "not installed"
-        else:
-            log("human13: Pinocchio")
-            try:
-                err, row["pin"] = verify_and_time_pinocchio(kg, desc, q, u, cfg)
-                verif.append(("human13", "Pinocchio crba vs kanegen M", err["M"]))
-                verif.append(("human13", "Pinocchio nle vs -(kanegen F gravity+velocity)",
-                              err["nle"]))
-                verif.append(("human13", "Pinocchio aba vs kanegen rhs", err["aba"]))
-                if "M_model_order" in err:
-                    verif.append(("human13", "(info) Pinocchio crba with joints added in kanegen's "
-                                  "non-depth-first body order", err["M_model_order"]))
-            except Exception as exc:    # noqa: BLE001
-                row["pin"] = short_error(exc)
+        run_peers("human13", kg, desc, q, u, cfg, row, have_pin, have_mj)
         rows.append(row)
 
     report(rows, verif, setup, info, cfg, limit, time.perf_counter() - t_start, args)
     return 0
+
+
+def fmt_cw(v):
+    """'CPU (wall)' of a Timed, in µs."""
+    if isinstance(v, Timed):
+        return f"{fmt_us(v.cpu)} ({fmt_us(float(v))})"
+    return fmt_us(v)
+
+
+def best_passing_aba(t):
+    """The faster of Pinocchio's composite and 1-DOF-joint aba among those that pass the checks
+    (None if neither does); for the models with joint laws, the composite's with the laws."""
+    ok = [t[k] for k, c in (("aba+laws", "aba_conv"), ("aba_1dof", "aba_1dof_conv"))
+          if not t[c].endswith("(failed)")]
+    return min(ok, key=lambda v: v.cpu) if ok else None
+
+
+def cpu_ratio(a, b):
+    return a.cpu / b.cpu if isinstance(a, Timed) and isinstance(b, Timed) else None
 
 
 def report(rows, verif, setup, info, cfg, limit, wall, args):
@@ -552,24 +812,86 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
     P("# kanegen per-call benchmark\n")
     P(f"- date: {info['date']}")
     P(f"- machine: {info['cpu']}, nproc = {info['nproc']} ({info['platform']})")
-    P(f"- load average at start: {info['load']}")
+    P(f"- load average at start: {info['load']}, at the end: "
+      f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     P(f"- software: {info['versions']}")
     P(f"- timing: best of {cfg[1]} loops of >= {cfg[0]} s, one Python call each "
       f"(`{'--quick' if args.quick else 'full'}` run); SymPy derivation limit {limit:.0f} s; "
       f"BLAS threads {os.environ.get('OPENBLAS_NUM_THREADS')}\n")
 
-    P("## Per-call time (µs)\n")
+    P("## Against Pinocchio and MuJoCo (µs per call: thread CPU (wall))\n")
+    P("kanegen rhs: the raw kernel `rhs_inputs(t, x, p, inputs, out)` into a preallocated array; "
+      "Rhs(): the `kernels.Rhs(p)` callable (what `model.rhs_function()` returns, solve_ivp-style, "
+      "allocates its result); M + F: `mass_matrix` + `forcing`, raw. Pinocchio (composite joints, "
+      "one per body): `aba(model, data, q, v, tau)` with tau = the joint laws by numpy in the "
+      "same call (models without joint laws: tau fixed); crba + nle: `crba` + "
+      "`nonLinearEffects`. MuJoCo: `mj_forward(m, d)` on a prepared MjData (joint laws as its "
+      "passive forces); fwdPosition + fwdVelocity: M factorised, bias and passive forces. "
+      "Ratios by thread CPU time.\n")
+    P("| model | DOF | kanegen rhs | kanegen Rhs() | Pinocchio aba | Pinocchio crba + nle | "
+      "MuJoCo mj_forward | kanegen M + F | MuJoCo fwdPosition + fwdVelocity | rhs / aba | "
+      "Rhs() / aba | rhs / mj_forward | Rhs() / mj_forward | (M + F) / (crba + nle) |")
+    P("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    ratios = {}
+    for r in rows:
+        kg = r["kg"]
+        if isinstance(kg, str):
+            P(f"| {r['model']} | {r['dof']} | kanegen {kg} |" + " |" * 12)
+            continue
+        pin_, mj = r.get("pin"), r.get("mj")
+        pin_ok, mj_ok = isinstance(pin_, dict), isinstance(mj, dict)
+        rr = {"dof": r["dof"], "rhs": kg["rhs"], "Rhs": kg["Rhs"],
+              "aba": cpu_ratio(kg["rhs"], pin_["aba+laws"]) if pin_ok else None,
+              "Rhs_aba": cpu_ratio(kg["Rhs"], pin_["aba+laws"]) if pin_ok else None,
+              "mj": cpu_ratio(kg["rhs"], mj["forward"]) if mj_ok else None,
+              "Rhs_mj": cpu_ratio(kg["Rhs"], mj["forward"]) if mj_ok else None,
+              "mf": cpu_ratio(kg["M+F"], pin_["crba+nle"]) if pin_ok else None,
+              "aba_bare": cpu_ratio(kg["rhs"], pin_["aba"]) if pin_ok else None,
+              "Rhs_aba_bare": cpu_ratio(kg["Rhs"], pin_["aba"]) if pin_ok else None,
+              "aba_ok": cpu_ratio(kg["rhs"], best_passing_aba(pin_)) if pin_ok else None,
+              "Rhs_aba_ok": cpu_ratio(kg["Rhs"], best_passing_aba(pin_)) if pin_ok else None}
+        ratios[r["model"]] = rr
+        failed = pin_ok and pin_["aba_conv"].endswith("(failed)")
+        pcols = ([fmt_cw(pin_["aba+laws"]) + (" †" if failed else ""), fmt_cw(pin_["crba+nle"])]
+                 if pin_ok else [pin_ or "–", ""])
+        mcols = ([fmt_cw(mj["forward"])] if mj_ok else [mj or "–"])
+        P(f"| {r['model']} | {r['dof']} | {fmt_cw(kg['rhs'])} | {fmt_cw(kg['Rhs'])} | "
+          + " | ".join(pcols + mcols) + f" | {fmt_cw(kg['M+F'])} | "
+          f"{fmt_cw(mj['pos+vel']) if mj_ok else '–'} | "
+          + " | ".join(fmt_ratio(rr[k]) for k in ("aba", "Rhs_aba", "mj", "Rhs_mj", "mf")) + " |")
+
+    if any(isinstance(r.get("pin"), dict) and r["pin"]["aba_conv"].endswith("(failed)")
+           for r in rows):
+        P("\n† Pinocchio's composite aba fails the qdd check in both conventions on this model "
+          "(see the agreement table): the time is of a wrong answer.")
+    P("\n## Pinocchio builds (µs per call: thread CPU (wall))\n")
+    P("aba of the composite build with tau fixed and with the joint laws computed in the call; "
+      "aba of the build with one 1-DOF joint per coordinate (massless intermediate bodies, the "
+      "script's build before issue 13), tau fixed; crba and aba timed in the frame conventions "
+      "(LOCAL, the default, and WORLD) whose result passes the checks, the faster kept.\n")
+    P("| model | DOF | aba composite | aba composite + joint laws | aba 1-DOF joints | "
+      "1-DOF / composite | convention (aba, crba, aba 1-DOF) |")
+    P("|---|---:|---:|---:|---:|---:|---|")
+    for r in rows:
+        pin_ = r.get("pin")
+        if not isinstance(pin_, dict):
+            continue
+        P(f"| {r['model']} | {r['dof']} | {fmt_cw(pin_['aba'])} | {fmt_cw(pin_['aba+laws'])} | "
+          f"{fmt_cw(pin_['aba_1dof'])} | {fmt_ratio(cpu_ratio(pin_['aba_1dof'], pin_['aba']))} | "
+          f"{pin_['aba_conv']}, {pin_['crba_conv']}, {pin_['aba_1dof_conv']} |")
+
+    P("\n## Against plain SymPy and PyDy (µs per call, wall)\n")
     P("kanegen M, F, rhs: the raw kernels `mass_matrix(q,p,t,out)`, `forcing(q,u,t,p,inputs,out)`, "
       "`rhs_inputs(t,x,p,inputs,out)` into preallocated arrays; Rhs(): the `kernels.Rhs(p)` "
       "callable (solve_ivp-style, allocates its result). lambdify rhs = (u, numpy.linalg.solve(M, "
       "F)); PyDy rhs: `f(x, t, p)` of the Cython backend.\n")
     P("| model | DOF | kanegen M | kanegen F | kanegen rhs | kanegen Rhs() | lambdify M | "
-      "lambdify F | lambdify rhs | PyDy rhs | Pinocchio crba | Pinocchio nle | Pinocchio aba |")
+      "lambdify F | lambdify rhs | PyDy rhs | lambdify rhs / kanegen Rhs() | "
+      "PyDy rhs / kanegen Rhs() | PyDy rhs / kanegen rhs (raw) |")
     P("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         kg = r["kg"]
         if isinstance(kg, str):
-            P(f"| {r['model']} | {r['dof']} | kanegen {kg} |" + " |" * 11)
             continue
         lam = r.get("lam")
         mark = ""
@@ -583,50 +905,93 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
             lcols = [fmt_us(lam["M"]) + mark, fmt_us(lam["F"]) + mark, fmt_us(lam["rhs"]) + mark]
         pyd = r.get("pydy")
         pcol = "–" if pyd is None else (pyd if isinstance(pyd, str) else fmt_us(pyd["rhs"]))
-        pin_ = r.get("pin")
-        if isinstance(pin_, dict):
-            pincols = [fmt_us(pin_["crba"]), fmt_us(pin_["nle"]), fmt_us(pin_["aba"])]
-        else:
-            pincols = [pin_ or "–", "", ""]
+        lam_r = lam["rhs"] / kg["Rhs"] if isinstance(lam, dict) else None
+        py_r = pyd["rhs"] / kg["Rhs"] if isinstance(pyd, dict) else None
+        py_raw = pyd["rhs"] / kg["rhs"] if isinstance(pyd, dict) else None
+        ratios.setdefault(r["model"], {}).update(lam=lam_r, lam_alt="lam_alt" in r, pydy=py_r,
+                                                 pydy_raw=py_raw)
         P(f"| {r['model']} | {r['dof']} | {fmt_us(kg['M'])} | {fmt_us(kg['F'])} | "
           f"{fmt_us(kg['rhs'])} | {fmt_us(kg['Rhs'])} | " + " | ".join(lcols) + f" | {pcol} | "
-          + " | ".join(pincols) + " |")
+          f"{fmt_ratio(lam_r)}{mark} | {fmt_ratio(py_r)} | {fmt_ratio(py_raw)} |")
     if any("lam_alt" in r for r in rows):
         P(f"\n‡ `kanegen.derive.reference.kanes_method` took longer than {limit:.0f} s; lambdify of the "
           "PyDy-style KanesMethod derivation (the expressions PyDy compiles) instead.")
 
-    P("\n## Ratios (same run)\n")
-    P("| model | DOF | lambdify rhs / kanegen Rhs() | PyDy rhs / kanegen Rhs() | "
-      "PyDy rhs / kanegen rhs (raw) | kanegen (M+F) / Pinocchio (crba+nle) | "
-      "kanegen rhs / Pinocchio aba |")
-    P("|---|---:|---:|---:|---:|---:|---:|")
-    ratios = {}
-    for r in rows:
-        kg = r["kg"]
-        if isinstance(kg, str):
-            continue
-        lam = r.get("lam_alt") if "lam_alt" in r else r.get("lam")
-        lam_r = lam["rhs"] / kg["Rhs"] if isinstance(lam, dict) else None
-        pyd = r.get("pydy")
-        py_r = pyd["rhs"] / kg["Rhs"] if isinstance(pyd, dict) else None
-        py_raw = pyd["rhs"] / kg["rhs"] if isinstance(pyd, dict) else None
-        pin_ = r.get("pin")
-        mf = kg["M+F"] / pin_["crba+nle"] if isinstance(pin_, dict) else None
-        ab = kg["rhs"] / pin_["aba"] if isinstance(pin_, dict) else None
-        ratios[r["model"]] = {"lam": lam_r, "lam_alt": "lam_alt" in r, "pydy": py_r,
-                              "pydy_raw": py_raw, "mf": mf, "aba": ab}
-        P(f"| {r['model']} | {r['dof']} | {fmt_ratio(lam_r)}{' ‡' if 'lam_alt' in r else ''} | "
-          f"{fmt_ratio(py_r)} | {fmt_ratio(py_raw)} | {fmt_ratio(mf)} | {fmt_ratio(ab)} |")
+    P("\n## Agreement with the peers (max |difference| / max |reference|, same random state)\n")
+    P("Pinocchio's joints and MuJoCo's bodies are added depth-first; for the chains that is "
+      "kanegen's order, for human13 (legs listed before the arms hanging off the upper torso) "
+      "the peers' v is a fixed permutation of kanegen's u, and the comparison maps one onto the "
+      f"other. Tolerances: M, bias forces (-(gravity + velocity terms of F) against nle / "
+      f"qfrc_bias) and joint laws (spring + damper terms of F against the numpy laws fed to aba "
+      f"/ MuJoCo's qfrc_passive) {TOL:.0e}; qdd (aba, qacc against kanegen's rhs) "
+      f"max({TOL:.0e}, {TOL_QDD_COND:.0e} cond(M)), since two correct solvers differ by up to "
+      f"about eps cond(M); every qdd also as its residual |M qdd - F| / |F| with kanegen's M "
+      f"and F (tolerance {TOL:.0e}), which says which side is wrong when two disagree. qdd "
+      f"cells: error / residual; ✗ = over a tolerance. Pinocchio's M: both conventions.\n")
+    P("| model | DOF | cond(M) | qdd tol | kanegen rhs residual | Pinocchio M | nle | joint laws "
+      "| aba composite LOCAL | aba composite WORLD | aba 1-DOF LOCAL | aba 1-DOF WORLD | "
+      "MuJoCo M | qfrc_bias | qfrc_passive | qacc |")
+    P("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
-    P("\n## Verification (max |difference| / max |reference|, same random state)\n")
-    P("Pinocchio's joints are added depth-first, one per kanegen coordinate and of the same "
-      "name; for the chains that is kanegen's order, for human13 (legs listed before the arms "
-      "hanging off the upper torso) Pinocchio's v is a fixed permutation of kanegen's u, and the "
-      "comparison maps one onto the other.\n")
-    P("| model | check | relative error |")
-    P("|---|---|---:|")
-    for m, what, e in verif:
-        P(f"| {m} | {what} | {fmt_err(e)} |")
+    def e1(v, tol=TOL):
+        if v is None:
+            return "–"
+        return f"{v:.1e}" + ("" if v <= tol else " ✗")
+
+    def e2(v):
+        e, r, ok = v
+        return f"{e:.1e} / {r:.1e}" + ("" if ok else " ✗")
+    info_rows, fails = [], []
+    for r in rows:
+        ap, am = r.get("agree_pin"), r.get("agree_mj")
+        if ap is None and am is None:
+            continue
+        ref = ap or {}
+        cells = [f"{ref['cond']:.1e}" if ap else "–", f"{ref['tol_qdd']:.0e}" if ap else "–",
+                 e1(ref.get("kg_res")) if ap else "–"]
+        if ap:
+            cells += [e1(ap["M"]), e1(ap["nle"]), e1(ap["laws"])]
+            cells += [e2(ap[f"aba_{b}_{c}"]) for b in ("comp", "1dof") for c in ("LOCAL", "WORLD")]
+            if max(ap["M"], ap["nle"], ap["laws"] or 0) > TOL:
+                fails.append(f"{r['model']}: Pinocchio M, nle or joint laws")
+            if ap["kg_res"] > TOL:
+                fails.append(f"{r['model']}: kanegen's own residual")
+            pt = r.get("pin") if isinstance(r.get("pin"), dict) else {}
+            for what, conv_key, build in (("aba (composite)", "aba_conv", "comp"),
+                                          ("aba (1-DOF joints)", "aba_1dof_conv", "1dof")):
+                if pt.get(conv_key, "").endswith("(failed)"):
+                    fails.append(f"{r['model']}: Pinocchio {what} in both conventions, so the "
+                                 f"timed one is wrong")
+                elif pt:
+                    bad = [c for c in ("LOCAL", "WORLD") if not ap[f"aba_{build}_{c}"][2]]
+                    if bad:
+                        info_rows.append(f"{r['model']}: Pinocchio {what} fails in the {bad[0]} "
+                                         f"convention (not timed)")
+            if "M_model_order" in ap:
+                info_rows.append(f"{r['model']}: Pinocchio crba with the joints added in kanegen's "
+                                 f"(not depth-first) body order differs from M by "
+                                 f"{ap['M_model_order']:.1e} (why the builds go depth-first)")
+            if ap["other"]:
+                info_rows.append(f"{r['model']}: other terms of F (base motion, loads) up to "
+                                 f"{ap['other']:.1e}, given to both peers")
+        else:
+            cells += [r.get("pin", "–")] + [""] * 6
+        if am:
+            cells += [e1(am["M"]), e1(am["bias"]), e1(am["laws"]), e2(am["qacc"])]
+            if max(am["M"], am["bias"], am["laws"] or 0) > TOL or not am["qacc"][2]:
+                fails.append(f"{r['model']}: MuJoCo")
+        else:
+            cells += [r.get("mj", "–"), "", "", ""]
+        P(f"| {r['model']} | {r['dof']} | " + " | ".join(cells) + " |")
+    P("\nEvery check within tolerance on every model: "
+      + ("yes" if not fails else "NO -- " + "; ".join(fails)) + "".join(f"\n- {t}" for t in info_rows))
+
+    if verif:
+        P("\n## Agreement of the SymPy and PyDy baselines\n")
+        P("| model | check | relative error |")
+        P("|---|---|---:|")
+        for m, what, e in verif:
+            P(f"| {m} | {what} | {fmt_err(e)} |")
 
     P("\n## Setup cost (s, not per call)\n")
     P("| model | step | seconds |")
@@ -643,7 +1008,7 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
           f"raw kernel {fmt_ratio(c4['pydy_raw'])})")
     else:
         P("- rhs at least as fast as PyDy's Cython rhs, 12-DOF chain: not measured (PyDy unavailable)")
-    lam = [(m, v["lam"], v["lam_alt"]) for m, v in ratios.items() if v["lam"] is not None]
+    lam = [(m, v["lam"], v["lam_alt"]) for m, v in ratios.items() if v.get("lam") is not None]
     if lam:
         worst = min(lam, key=lambda t: t[1])
         ok = worst[1] >= 20
@@ -656,10 +1021,31 @@ def report(rows, verif, setup, info, cfg, limit, wall, args):
     h = ratios.get("human13", {})
     if h.get("mf") is not None:
         P(f"- M + F within 3x of Pinocchio (crba + nle), 78-DOF tree: "
-          f"{'MET' if h['mf'] <= 3 else 'NOT MET'} (ratio {fmt_ratio(h['mf'])}; "
-          f"rhs / aba {fmt_ratio(h['aba'])})")
-    else:
-        P("- M + F within 3x of Pinocchio, 78-DOF tree: not measured (Pinocchio unavailable)")
+          f"{'MET' if h['mf'] <= 3 else 'NOT MET'} (ratio {fmt_ratio(h['mf'])})")
+    for peer, key in (("Pinocchio aba (+ joint laws)", "aba"), ("MuJoCo mj_forward", "mj")):
+        rk, rc = h.get(key), h.get("Rhs_" + key)
+        if rk is None:
+            P(f"- 78-DOF human13 rhs <= 1.0x {peer}: not measured")
+            continue
+        bare = (f"; against bare aba (tau fixed, laws not computed) raw "
+                f"{fmt_ratio(h['aba_bare'])}, Rhs() {fmt_ratio(h['Rhs_aba_bare'])}"
+                if key == "aba" else "")
+        P(f"- 78-DOF human13 rhs <= 1.0x {peer} (issue 13): raw kernel "
+          f"{'MET' if rk <= 1 else 'NOT MET'} ({fmt_ratio(rk)}), Rhs() callable "
+          f"{'MET' if rc <= 1 else 'NOT MET'} ({fmt_ratio(rc)}){bare}")
+    ch = sorted(((v["dof"], m, v) for m, v in ratios.items()
+                 if m.startswith("chain") and v.get("aba") is not None and v["dof"] >= 12))
+    if ch:
+        worst = max(v["aba"] for _, _, v in ch)
+        P(f"- chain(n) rhs / aba <= 1.5 at every n up to 192 DOF (issue 13): "
+          f"{'MET' if worst <= 1.5 else 'NOT MET'} (raw rhs / aba "
+          + ", ".join(f"{m} {fmt_ratio(v['aba'])}" for _, m, v in ch) + "; Rhs() / aba "
+          + ", ".join(f"{fmt_ratio(v['Rhs_aba'])}" for _, _, v in ch) + ")")
+        P("- the same against the faster Pinocchio build whose aba passes the checks: "
+          + ", ".join(f"{m} {fmt_ratio(v['aba_ok'])} (Rhs() {fmt_ratio(v['Rhs_aba_ok'])})"
+                      for _, m, v in ch))
+        P("- chain(n) rhs growing linearly: raw rhs CPU µs per DOF "
+          + ", ".join(f"{m} {v['rhs'].cpu * US / d:.3f}" for d, m, v in ch))
     P(f"\nTotal wall time of this run: {wall:.0f} s")
 
 

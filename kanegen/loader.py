@@ -124,7 +124,9 @@ def load(name_or_path, out_dir=None, rebuild=False):
         mod = None
     if mod is not None:
         from .codegen import sources_hash
-        if getattr(mod._kernels, "SOURCES_SHA256", None) == sources_hash(Path(mod.__file__).parent):
+        installed = getattr(mod, "_kernels", None)   # None: compiled from its sources at import
+        if installed is None or getattr(installed, "SOURCES_SHA256", None) == sources_hash(
+                Path(mod.__file__).parent):
             return mod.model
         return bundled_model(mod.__name__)    # stale since import: warns, builds the sources
     # running from a checkout without an installed build: compile the committed sources

@@ -12,8 +12,9 @@ from .version import __version__
 
 
 def load(name_or_path, **kwargs):
-    """A compiled model: bundled name ('double_pendulum'), a model TOML file, or a generated
-    folder. Builds (with a cache keyed on the generated code) when needed.
+    """A compiled model: bundled name ('double_pendulum'), a model TOML file, a
+    :class:`Model` built in Python, or a generated folder. Derives and builds (with a cache
+    keyed on the generated code) only when needed.
 
     >>> model = load("pendulum")
     >>> model.coordinates, model.parameters           # parameter defaults in SI units
@@ -39,24 +40,32 @@ def simulate(model, t, x0=None, inputs=None, params=None, method="auto", **kwarg
     True
     """
     from .simulation import simulate as _simulate
-    return _simulate(model, t, x0=x0, inputs=inputs, params=params, method=method, **kwargs)
+    return _simulate(_compiled(model), t, x0=x0, inputs=inputs, params=params, method=method,
+                     **kwargs)
+
+
+def _compiled(model):
+    """A compiled model from what a user may hand over: a compiled model, a bundled name, a
+    model file or a :class:`Model`."""
+    from .runtime import CompiledModel
+    return model if isinstance(model, CompiledModel) else load(model)
 
 
 def compare(model, data, params=None, linear=None):
     """Model against measurement: a :class:`kanegen.measure.Comparison` (NRMSE per channel,
     worst windows, octave bands, amplitude/time dependence; ``.plot()``). ``model``: a
-    compiled model, a bundled name or a model file; ``data``: a measurement CSV or
-    :class:`~kanegen.measure.Measurement`."""
+    compiled model, a bundled name, a model file or a :class:`Model`; ``data``: a
+    measurement CSV or :class:`~kanegen.measure.Measurement`."""
     from .measure.compare import compare as _compare
-    if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
-        model = load(model)
-    return _compare(model, data, params=params, linear=linear)
+    return _compare(_compiled(model), data, params=params, linear=linear)
 
 
 def diagnose(model, data, **kwargs):
     """Which effect the model lacks: a :class:`kanegen.measure.diagnose.Diagnosis` (candidates
     best first, verdict, ``.plot()``); ``model``: a model file or bundled model name (the file
-    is what gets transformed); keyword arguments as :func:`kanegen.measure.diagnose.diagnose`.
+    is what gets transformed), or a :class:`Model` (written as a model file into the build
+    cache first, named in the diagnosis); keyword arguments as
+    :func:`kanegen.measure.diagnose.diagnose`.
 
     A pendulum's own swing, with 0.5 % noise, needs nothing added:
 
@@ -68,11 +77,36 @@ def diagnose(model, data, **kwargs):
     'adequate'
     """
     from .measure.diagnose import diagnose as _diagnose
+    if isinstance(model, Model):
+        model = _model_file_of(model)
     if not (isinstance(model, str) or hasattr(model, "__fspath__")):
         raise InputError("diagnose needs the model file (a .toml path or a bundled name), not "
                          "a compiled model: effects are added to the file and rebuilt")
     from .models import model_file
     return _diagnose(model_file(model), data, **kwargs)
+
+
+def _model_file_of(model: Model):
+    """A Python-built model as a model file in the build cache, named by its content's hash
+    (written once; never a file of the user's)."""
+    import hashlib
+    import os
+    import tempfile
+
+    from .build import cache_root
+    from .model import to_toml
+    model.describe()          # checked first: its name becomes part of a file name
+    text = to_toml(model.to_dict())
+    folder = cache_root() / "models"
+    folder.mkdir(parents=True, exist_ok=True)
+    name = str(model.to_dict().get("name", "model"))
+    path = folder / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.toml"
+    if not path.is_file():
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    return path
 
 
 __all__ = ["Model", "read_model", "load", "simulate", "compare", "diagnose", "KanegenError",

@@ -97,24 +97,37 @@ def generated_is_current(folder, model) -> bool:
             and stamp is not None and stamp.group(1) == sources_hash(folder))
 
 
+def _from_description(model, out_dir, rebuild) -> CompiledModel:
+    """Generate (unless already there) and build a checked description. Keyed on its source's
+    hash: two model files (or Python models) naming the same model never overwrite each
+    other's sources."""
+    from .codegen import generate
+    out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
+    folder = out / model.name
+    if rebuild or not generated_is_current(folder, model):
+        folder = generate(model, out)
+    return compiled_from_folder(folder)
+
+
 def load(name_or_path, out_dir=None, rebuild=False):
     """A :class:`CompiledModel` from a bundled model name, a model file (.toml: read and
     checked, then derived and generated into ``out_dir`` or the cache unless that folder
-    already holds this file's generation, then built unless the build cache has it) or a
-    generated folder: the pipeline from a description to a running model, each stage called
-    in turn. ``rebuild=True`` derives and generates again regardless."""
-    target = Path(str(name_or_path))
+    already holds this file's generation, then built unless the build cache has it), a
+    :class:`~kanegen.model.Model` built with the Python API (checked and compiled the same
+    way) or a generated folder: the pipeline from a description to a running model, each
+    stage called in turn. ``rebuild=True`` derives and generates again regardless."""
+    from .model import Model
+    if isinstance(name_or_path, CompiledModel):
+        return name_or_path
+    if isinstance(name_or_path, Model):
+        return _from_description(name_or_path.describe(), out_dir, rebuild)
+    if not isinstance(name_or_path, (str, Path)) and not hasattr(name_or_path, "__fspath__"):
+        raise ModelError(f"load takes a bundled model's name, a model file, a generated folder "
+                         f"or a kanegen.Model, not {type(name_or_path).__name__}")
+    target = Path(name_or_path)
     if target.suffix == ".toml" or target.is_file():
-        from .codegen import generate
         from .model import read_model
-        model = read_model(target)
-        # keyed on the model file's hash: two different files naming the same model never
-        # overwrite each other's sources
-        out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
-        folder = out / model.name
-        if rebuild or not generated_is_current(folder, model):
-            folder = generate(model, out)
-        return compiled_from_folder(folder)
+        return _from_description(read_model(target), out_dir, rebuild)
     if target.is_dir():
         return compiled_from_folder(target)
     name = str(name_or_path)

@@ -90,3 +90,28 @@ def test_human_variants_are_edits_of_the_bundled_file():
     assert parents["upper_leg_a"] == parents["upper_arm_b"] == "ground"
     full = Model.from_file(model_path("human13")).describe()
     assert len(seated.coordinates) == len(full.coordinates) == 78
+
+
+def test_a_python_built_model_is_loaded_simulated_compared_and_diagnosed(tmp_path, monkeypatch):
+    """kanegen.load, simulate, compare and diagnose take a Model built in Python as they take
+    a model file (issue 16: load(Model(...)) said 'no bundled model named <Model object>')."""
+    import numpy as np
+
+    import kanegen
+    from kanegen.measure import synthetic_measurement
+    monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
+    m = kanegen.Model("py_pendulum", parameters={"m": 1.0, "l": 0.5, "g": 9.81},
+                      gravity=[0, 0, "-g"])
+    m.add_body("bob", parent="ground", joint="revolute", axis="y", mass="m",
+               mass_centre=[0, 0, "-l"])
+    compiled = kanegen.load(m)
+    assert compiled.coordinates == ["bob_ry"] and kanegen.load(compiled) is compiled
+    f_hz, _ = compiled.linearize().undamped_modes()
+    np.testing.assert_allclose(f_hz, np.sqrt(9.81 / 0.5) / (2 * np.pi), rtol=1e-12)
+    res = kanegen.simulate(m, (0, 1), x0={"bob_ry": 0.05})
+    data = synthetic_measurement(compiled, np.arange(0, 2, 0.01), ["bob_ry"], x0=[0.05, 0.0])
+    assert kanegen.compare(m, data).error < 1e-6
+    assert res["bob_ry"][0] == 0.05
+    assert kanegen.diagnose(m, data).verdict.startswith("adequate")
+    with pytest.raises(kanegen.ModelError, match="not int"):
+        kanegen.load(42)

@@ -224,13 +224,10 @@ def kanegen_chain(n, workdir):
 
 
 def load_bundled(name):
-    """(CompiledModel, load seconds) of a bundled model from its committed generated sources
-    (``kanegen/generated/<name>``, compiled into the build cache on first use): the same
-    sources ``kanegen.load(name)`` builds when the installed extension is stale, but independent
-    of what is installed (``kanegen.load(name)`` of aba@7b977ac fails with an AttributeError when
-    the editable install provides no extension for the model)."""
+    """(CompiledModel, load seconds) of a bundled model as a user gets it: ``kanegen.load(name)``,
+    the installed extension (or a fresh build of the committed sources when it is stale)."""
     t0 = time.perf_counter()
-    model = kanegen.load(Path(kanegen.__file__).parent / "generated" / name)
+    model = kanegen.load(name)
     return model, time.perf_counter() - t0
 
 

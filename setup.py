@@ -31,8 +31,11 @@ class BuildExt(build_ext):
 wrapper = cythonize([Extension("kanegen.kernel_wrapper", ["kanegen/kernel_wrapper.pyx"],
                                include_dirs=["templates"], extra_compile_args=["-O2"])],
                     compiler_directives={"language_level": 3}, quiet=True)
+HEADERS = sorted(str(p) for p in Path("templates").glob("kg_*.h"))
+# depends: a changed header (the model's own or a generic one) rebuilds the extension
 models = [Extension(f"kanegen.generated.{m}.{module}", [f"generated/{m}/{source}"],
-                    include_dirs=[f"generated/{m}", "templates"], extra_compile_args=args)
+                    include_dirs=[f"generated/{m}", "templates"], extra_compile_args=args,
+                    depends=[f"generated/{m}/{m}.h", f"generated/{m}/{m}_model.h"] + HEADERS)
           for m in MODELS
           for module, source, args in (("_kernels", f"{m}.c", REAL_ARGS),
                                        ("_kernels_cs", f"{m}_cs.c", COMPLEX_ARGS))]

@@ -52,3 +52,27 @@ def test_generated_code_names_and_header():
     assert "input_0" not in text
     listing = (REPO / "generated" / "human13" / "equations.txt").read_text()
     assert "[body head] parent neck" in listing
+
+
+def test_a_new_parameter_changes_only_the_index_lines():
+    """The kernels name parameters by index constants (KG_P_<name>): a parameter added at the
+    front of the list leaves the model's symbolic header untouched; <model>.h changes by the
+    enum lines (and its stamp), metadata.json by the new entry."""
+    import difflib
+    import tomllib
+
+    from kanegen.model import model_from_dict
+    path = REPO / "kanegen" / "models" / "double_pendulum.toml"
+    data = tomllib.loads(path.read_text())
+    before = render(derive(model_from_dict(data)))
+    data["parameters"] = {"extra": {"value": 1.0, "unit": "kg"}, **data["parameters"]}
+    after = render(derive(model_from_dict(data)))
+    assert after["double_pendulum_model.h"] == before["double_pendulum_model.h"]
+    changed = [line for line in difflib.unified_diff(
+        before["double_pendulum.h"].splitlines(), after["double_pendulum.h"].splitlines(), n=0)
+        if line[:1] in "+-" and not line.startswith(("+++", "---"))]
+    assert changed and all("KG_P_" in line or "KG_NP" in line or "KG_SOURCES_SHA256" in line
+                           for line in changed), changed
+    import re  # zeros are set once, not line by line
+    assert not re.search(r"^\s+(J->|out\[|Io\[|h\[|q\[)\S* = 0;$", after["double_pendulum_model.h"],
+                         re.M)

@@ -5,7 +5,7 @@
 
 Its description, parameter defaults and provenance are in metadata.json beside this file.
 """
-# 13 bodies, 78 coordinates, 63 parameters, effects: large_motion, gravity, viscous_damping
+# 13 bodies, 78 coordinates, effects: large_motion, gravity, viscous_damping
 from kanegen.loader import bundled_model as _bundled_model
 
 model = _bundled_model(__name__)

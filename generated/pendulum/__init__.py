@@ -5,7 +5,7 @@
 
 Its description, parameter defaults and provenance are in metadata.json beside this file.
 """
-# 1 bodies, 1 coordinates, 3 parameters, effects: large_motion, gravity
+# 1 bodies, 1 coordinates, effects: large_motion, gravity
 from kanegen.loader import bundled_model as _bundled_model
 
 model = _bundled_model(__name__)

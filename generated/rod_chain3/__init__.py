@@ -5,7 +5,7 @@
 
 Its description, parameter defaults and provenance are in metadata.json beside this file.
 """
-# 3 bodies, 36 coordinates, 12 parameters, effects: large_motion, centrifugal, coriolis, viscous_damping
+# 3 bodies, 36 coordinates, effects: large_motion, centrifugal, coriolis, viscous_damping
 from kanegen.loader import bundled_model as _bundled_model
 
 model = _bundled_model(__name__)

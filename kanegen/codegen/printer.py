@@ -98,8 +98,8 @@ def header_lines(model: ModelDescription, eqs: KaneEquations) -> list:
     provenance (source file hash, tool versions) and the parameter defaults are in
     metadata.json only, so editing a comment or a default in the model file changes no code
     file and recompiles nothing."""
-    return [f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, {len(model.parameters)} "
-            f"parameters, effects: {', '.join(model.effects) or 'none'}"]
+    return [f"{eqs.topology.n_bodies} bodies, {eqs.n} coordinates, effects: "
+            f"{', '.join(model.effects) or 'none'}"]
 
 
 def provenance(model: ModelDescription) -> dict:

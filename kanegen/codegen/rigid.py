@@ -9,7 +9,7 @@ import sympy as sp
 
 from ..derive.kane import FORCE_KINDS, KaneEquations
 from ..derive.kinematics import coordinate_symbols
-from ..model.expressions import safe_file_label
+from ..model.expressions import c_comment, safe_file_label
 from ..version import __version__
 from .printer import (
     KanegenCPrinter,
@@ -139,8 +139,9 @@ def _body_kinematics_blocks(eqs, sn, pr) -> str:
         pos = 0
         for fname, lst in fields:
             for i in range(len(lst)):
-                blocks += sn["body_assign"].substitute(field=fname, body=k, k=i,
-                                                       expr=pr.doprint(reduced[pos]))
+                if reduced[pos] != 0:          # zeros are set once (joint_kinematics' memset)
+                    blocks += sn["body_assign"].substitute(field=fname, body=k, k=i,
+                                                           expr=pr.doprint(reduced[pos]))
                 pos += 1
         blocks += sn["body_close"].template
     return blocks
@@ -156,10 +157,14 @@ def _mass_property_lines(eqs, sn, pr) -> tuple:
     inertia_lines = ""
     for k, bi in enumerate(eqs.inertia):
         inertia_lines += sn["assign"].substitute(lhs=f"mass[{k}]", expr=pr.doprint(bi.mass))
-        for a in range(3):
-            inertia_lines += sn["assign"].substitute(lhs=f"h[{k}][{a}]", expr=pr.doprint(bi.h[a]))
+        for a in range(3):           # zeros are set once (body_inertia's memset)
+            if bi.h[a] != 0:
+                inertia_lines += sn["assign"].substitute(lhs=f"h[{k}][{a}]",
+                                                         expr=pr.doprint(bi.h[a]))
         for a in range(9):
-            inertia_lines += sn["assign"].substitute(lhs=f"Io[{k}][{a}]", expr=pr.doprint(bi.Io[a]))
+            if bi.Io[a] != 0:
+                inertia_lines += sn["assign"].substitute(lhs=f"Io[{k}][{a}]",
+                                                         expr=pr.doprint(bi.Io[a]))
     return param_locals_i, inertia_lines
 
 
@@ -173,7 +178,9 @@ def _joint_force_lines(eqs, sn, pr, free_index) -> tuple:
     jf_lines = ""
     for r_i, kind in enumerate(JOINT_FORCE_ROWS):
         for i, e in enumerate(eqs.joint_forces[kind]):
-            jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][{i}]", expr=pr.doprint(e))
+            if e != 0:                          # zeros are set once (joint_forces' memset)
+                jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][KG_Q_{eqs.coordinates[i]}]",
+                                                    expr=pr.doprint(e))
     return param_locals_f, coord_u_lines, jf_lines, used_f
 
 
@@ -184,13 +191,14 @@ def _spring_energy_and_rest(eqs, sn, pr, free_index, used_f) -> tuple:
     spring_energy = sp.Integer(0)
     rest_lines = ""
     rest_exprs = []
-    for i, d in enumerate([d for b in model.bodies for d in b.dofs if d.prescribed is None]):
+    for d in [d for b in model.bodies for d in b.dofs if d.prescribed is None]:
         q = coordinate_symbols(d.name)[0]
         spring_energy += d.stiffness * (q - d.rest) ** 2 / 2
         if "cubic_stiffness" in model.effects:
             spring_energy += d.cubic_stiffness * (q - d.rest) ** 4 / 4
         rest_exprs.append(d.rest)
-        rest_lines += sn["assign"].substitute(lhs=f"q[{i}]", expr=pr.doprint(d.rest))
+        if d.rest != 0:                         # zeros are set once (rest_position's memset)
+            rest_lines += sn["assign"].substitute(lhs=f"q[KG_Q_{d.name}]", expr=pr.doprint(d.rest))
     param_locals_r = parameter_locals(sn, model, used_symbols(rest_exprs))
     used_e = used_symbols([spring_energy])
     coord_q_lines = "".join(sn["coordinate_local"].substitute(name=c, index=free_index[c])
@@ -285,6 +293,7 @@ def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadat
     tables, input_laws, bp_lines, n_break = inputs
     kind_codes = {k: i for i, k in enumerate(FORCE_KINDS)}
     name = model.name
+    sn = template_snippets()
     files = {f"{name}.h": Template(load_template("model.h.tmpl")).substitute(
         subs, n_bodies=topo.n_bodies, n_coordinates=eqs.n,
         n_parameters=max(len(model.parameters), 1), n_inputs_alloc=max(len(model.inputs), 1),
@@ -295,7 +304,12 @@ def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadat
         dof_count=", ".join(map(str, topo.dof_count)),
         dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
-        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, sources_hash="")}
+        n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, sources_hash="",
+        parameter_indices=index_constants(
+            sn, "KG_P_", list(model.parameters), [model.units.get(p, "") for p in model.parameters],
+            "KG_NP_NAMED"),
+        coordinate_indices=index_constants(sn, "KG_Q_", list(eqs.coordinates), None,
+                                           "KG_NQ_NAMED"))}
     files[f"{name}.c"] = Template(load_template("model.c.tmpl")).substitute(
         subs, kernel_includes=includes)
     files[f"{name}_cs.c"] = Template(load_template("model_cs.c.tmpl")).substitute(
@@ -306,6 +320,16 @@ def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadat
     files["equations.txt"] = Template(load_template("equations.txt.tmpl")).substitute(
         subs, header_txt="\n".join(f"# {h}" for h in header), body=listing_text)
     return files
+
+
+def index_constants(sn, prefix, names, units, count_name) -> str:
+    """Enumerator lines naming each parameter's (or coordinate's) index, then their count
+    (so the enum is never empty)."""
+    lines = "".join(sn["index_constant"].substitute(
+        prefix=prefix, name=n, index=i,
+        comment=f"  /* {c_comment(units[i]) or 'no unit'} */" if units is not None else "")
+        for i, n in enumerate(names))
+    return lines + f"    {count_name} = {len(names)}\n"
 
 
 def model_metadata(eqs: KaneEquations) -> dict:

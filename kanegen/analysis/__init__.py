@@ -4,9 +4,12 @@ flexibility, model reduction, ISO 2631 weighting, model updating, and the verifi
 (``kanegen check``). Frequencies in Hz unless a name says rad/s.
 """
 from .modes import (  # noqa: F401
+    CLASSES,
+    RIGID_TOL,
     Modes,
     modes,
     plot_mode_shapes,
+    stability,
 )
 from .ports import (  # noqa: F401
     AXIS,
@@ -18,9 +21,11 @@ from .ports import (  # noqa: F401
 )
 from .response import (  # noqa: F401
     FrequencyResponse,
+    ResponseWarning,
     frf,
     plot_frf,
     receptance_vector,
+    response_warnings,
     spectrum,
     spectrum_peaks,
     time_response,

@@ -7,7 +7,10 @@ Each rung is an independent truth about the equations, not the code compared wit
 3. energy balance: over a simulated motion, the change of kinetic + gravity + spring energy
    equals the work of the non-conservative generalized forces (dampers, friction, loads, base
    motion) -- Kane's velocity-product terms do no work;
-4. the linearised model and the nonlinear model agree at small amplitude (error O(amplitude^2));
+4. the linearised model and the nonlinear model agree at small amplitude: their difference,
+   relative to the amplitude, falls at least 5x from amplitude 1e-3 to 1e-4 (second order:
+   10x) and is below 1e-2 at 1e-4; at an unstable equilibrium the rung fails (the two motions
+   part exponentially, whatever the amplitude);
 5. optionally (``reference=True``, small models), M and F equal SymPy's own ``KanesMethod``.
 """
 from __future__ import annotations
@@ -124,24 +127,42 @@ def _energy_rung(model, rng, f_low):
                 f"largest imbalance {err:.1e} of the energy exchanged over {t_end:.3g} s")
 
 
+SMALL_AMPLITUDES = (1e-4, 1e-3)
+RATIO_MAX = 0.2      # relative difference at 1e-4 / at 1e-3: second order gives 0.1
+RELATIVE_MAX = 1e-2  # relative difference at 1e-4
+EXACT = 1e-8         # below this at 1e-3, linear and nonlinear are the same equations
+
+
 def _small_amplitude_rung(model, rng, lin, f_low):
     from ..simulation import simulate
+    from .modes import stability
+    name = "linear = nonlinear at small amplitude"
+    st = stability(lin)
+    if len(st["unstable"]):
+        return Rung(name, False, st["growth_rate"], 0.0,
+                    f"equilibrium unstable: growth rate {st['growth_rate']:.3g} 1/s (the linear "
+                    "and nonlinear motions part exponentially at any amplitude: no small-"
+                    "amplitude agreement to check)")
     t_end = min(2.0 / f_low, 3.0)
     t = np.linspace(0, t_end, 201)
     direction = rng.normal(size=model.n)
     errs = []
     quiet = np.zeros(len(model.inputs))   # free motion: the model's own loads switched off
-    for amp in (1e-4, 1e-3):
+    for amp in SMALL_AMPLITUDES:
         x0 = np.concatenate([lin.q0 + amp * direction, np.zeros(model.n)])
         a = simulate(model, (0, t_end), x0=x0, t_eval=t, linear=False, rtol=1e-11, atol=1e-14,
                      method="LSODA", inputs=lambda tk: quiet)
         b = simulate(model, (0, t_end), x0=x0, t_eval=t, linear=True, rtol=1e-11, atol=1e-14,
                      method="LSODA", inputs=lambda tk: quiet)
-        errs.append(np.abs(a.q - b.q).max() / amp)
-    # the difference must be small and shrink with the amplitude (O(amplitude^2) in absolute
-    # terms); a real mismatch between the two forms would not shrink
-    ok = errs[1] < 1e-8 or errs[0] < 0.2 * errs[1]
-    return Rung("linear = nonlinear at small amplitude", bool(ok), float(errs[0] / errs[1])
-                if errs[1] > 0 else 0.0, 0.2,
-                f"relative difference {errs[0]:.1e} at 1e-4, {errs[1]:.1e} at 1e-3 "
-                "(shrinks with the amplitude)")
+        errs.append(float(np.abs(a.q - b.q).max() / amp))
+    # the difference, relative to the amplitude, is O(amplitude): it must fall with the
+    # amplitude as the second order predicts and be small at the smallest one; a real mismatch
+    # between the two forms (or motions that part) would not
+    ratio = errs[0] / errs[1] if errs[1] > 0 else 0.0
+    exact = errs[1] < EXACT
+    ok = exact or (ratio < RATIO_MAX and errs[0] < RELATIVE_MAX)
+    detail = (f"relative difference {errs[0]:.1e} at 1e-4, {errs[1]:.1e} at 1e-3"
+              + (f" (below {EXACT:.0e}: the same equations)" if exact else
+                 f": falls {1 / ratio if ratio else np.inf:.3g}x with the amplitude (second "
+                 f"order: 10x; needs >= {1 / RATIO_MAX:.3g}x and < {RELATIVE_MAX:.0e} at 1e-4)"))
+    return Rung(name, bool(ok), float(ratio), RATIO_MAX, detail)

@@ -2,6 +2,7 @@
 to pulses and spectra of the small-oscillation model; frequencies in Hz, SI units."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -9,6 +10,7 @@ import scipy.linalg as sla
 
 from ..errors import InputError
 from ..linear import LinearModel
+from .modes import stability
 from .ports import resolve_ports
 from .system import linear_system
 
@@ -16,6 +18,34 @@ from .system import linear_system
 # ----------------------------------------------------------------------------------------
 # frequency response
 # ----------------------------------------------------------------------------------------
+class ResponseWarning(UserWarning):
+    """An FRF that is not what it seems: of an unstable equilibrium (not a steady state), or
+    near 0 Hz with a rigid-body mode (it grows without bound there)."""
+
+
+def response_warnings(lin: LinearModel, freqs_hz, name="") -> list:
+    """What a user must know before reading an FRF of ``lin`` over ``freqs_hz``: one sentence
+    an unstable equilibrium, and one when the band reaches near 0 Hz (below a tenth of the
+    lowest non-zero pole) and the model has rigid-body modes."""
+    st = stability(lin)
+    who = f"'{name}'" if name else "the model"
+    out = []
+    if len(st["unstable"]):
+        out.append(f"the equilibrium of {who} is unstable (growth rate {st['growth_rate']:.3g} "
+                   "1/s): its FRF is not a steady state (a harmonic input does not settle to "
+                   "it; any disturbance grows)")
+    f = np.asarray(freqs_hz, dtype=float)
+    if st["rigid"] and len(f):
+        lam = np.abs(st["poles"])
+        moving = lam[lam > 1e-6 * lam.max()] if lam.max() > 0 else lam[:0]
+        f_near = 0.1 * moving.min() / (2 * np.pi) if len(moving) else np.inf
+        if np.abs(f).min() <= f_near:
+            out.append(f"{who} has {st['rigid']} rigid-body mode{'s' if st['rigid'] > 1 else ''}"
+                       f" (a pole at 0 Hz): a response that sees it grows without bound as f -> 0"
+                       f" (the band starts at {np.abs(f).min():.3g} Hz)")
+    return out
+
+
 @dataclass
 class FrequencyResponse:
     """H(f) = output / input (complex) at frequencies f (Hz)."""
@@ -48,7 +78,8 @@ class FrequencyResponse:
                 "output_unit": self.output_unit,
                 "frequencies_hz": self.frequencies_hz.tolist(),
                 "magnitude": self.magnitude.tolist(), "phase_deg": self.phase_deg.tolist(),
-                "peaks": [{"frequency_hz": f, "magnitude": m} for f, m in self.peaks()]}
+                "peaks": [{"frequency_hz": f, "magnitude": m} for f, m in self.peaks()],
+                "warnings": list(self.info.get("warnings", []))}
 
     def plot(self, path=None, title=None, ax=None, label=None):
         return plot_frf([self], path, title=title, labels=[label] if label else None)
@@ -57,6 +88,9 @@ class FrequencyResponse:
 def frf(model, freqs_hz, input, output, lin: LinearModel | None = None, p=None, q0=None):
     """Frequency response between an input and an output of a compiled model (see module
     docstring for the specs). Uses one complex solve of (K - w^2 M + i w C) per frequency.
+    Warns (:class:`ResponseWarning`, also listed in ``info["warnings"]``) when the equilibrium
+    is unstable (the FRF is then not a steady state) and when the band reaches near 0 Hz with
+    rigid-body modes (the response grows without bound there): see :func:`response_warnings`.
 
     A horizontal force on the pendulum's bob (1 m below the pivot) turns it by -1/(m g)
     rad/N statically:
@@ -72,8 +106,11 @@ def frf(model, freqs_hz, input, output, lin: LinearModel | None = None, p=None, 
     H = receptance_vector(lin, f, inp.vector) @ out.vector
     w = 2 * np.pi * f
     H = H * (1j * w) ** out.order + feed[0, 0]
+    notes = response_warnings(lin, f, model.name)
+    for note in notes:
+        warnings.warn(note, ResponseWarning, stacklevel=2)
     return FrequencyResponse(f, H, input, output, inp.unit, out.unit,
-                             {"model": model.name, "q0": lin.q0.tolist()})
+                             {"model": model.name, "q0": lin.q0.tolist(), "warnings": notes})
 
 
 def receptance_vector(lin: LinearModel, freqs_hz, b) -> np.ndarray:
@@ -81,7 +118,10 @@ def receptance_vector(lin: LinearModel, freqs_hz, b) -> np.ndarray:
     out = np.empty((len(freqs_hz), lin.n), dtype=complex)
     for i, f in enumerate(freqs_hz):
         w = 2 * np.pi * f
-        out[i] = sla.solve(lin.K - w * w * lin.M + 1j * w * lin.C, b, check_finite=False)
+        try:
+            out[i] = sla.solve(lin.K - w * w * lin.M + 1j * w * lin.C, b, check_finite=False)
+        except np.linalg.LinAlgError:   # a pole on the axis (a rigid-body mode at 0 Hz)
+            out[i] = np.inf
     return out
 
 

@@ -135,7 +135,7 @@ def cmd_info(args):
 
 
 def cmd_modes(args):
-    from ..analysis.modes import modes, plot_mode_shapes
+    from ..analysis.modes import CLASSES, modes, plot_mode_shapes
     sample_count(args.count, "--count", minimum=1)
     plot_path = output_file(args.plot, "plot")
     model = load_model_arg(args.model)
@@ -148,27 +148,52 @@ def cmd_modes(args):
                          p=params, plane=tuple(args.plane))
     if args.json:
         print(to_json({"model": model.name, "proportional_damping": md.proportional,
-                          "modes": rows}, indent=1))
+                          "summary": _mode_summary(md),
+                          "counts": {c: md.count(c) for c in CLASSES}, "modes": rows},
+                      indent=1))
         return
-    n_osc = int(md.oscillatory.sum())
-    n_real = len(md.frequencies_hz) - n_osc
-    print(f"{model.name}: {n_osc} oscillatory modes"
-          + (f", {n_real} real roots of overdamped modes" if n_real else "")
+    print(f"{model.name}: {_mode_summary(md)}"
           + ("" if md.proportional else " (non-proportional damping: complex modes)"))
-    print(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'f_d (Hz)':>10}  dominant coordinate")
+    print(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'f_d (Hz)':>10}  {'dominant coordinate':<20} "
+          "class")
     for r in rows:
-        print(f"{r['mode']:>4} {r['frequency_hz']:>10.4f} {r['damping_ratio']:>8.4f} "
-              f"{r['damped_frequency_hz']:>10.4f}  {r['dominant_coordinate']}")
+        zeta = "-" if r["damping_ratio"] is None else f"{r['damping_ratio']:.4f}"
+        print(f"{r['mode']:>4} {r['frequency_hz']:>10.4f} {zeta:>8} "
+              f"{r['damped_frequency_hz']:>10.4f}  {r['dominant_coordinate']:<20} "
+              f"{r['description']}")
+
+
+def _mode_summary(md) -> str:
+    """'2 oscillatory modes, 1 rigid-body mode, 1 unstable mode (growth rate 4.43 1/s)'."""
+    def count(n, what):
+        return f"{n} {what}{'' if n == 1 else 's'}"
+    parts = [count(md.count("oscillatory"), "oscillatory mode")]
+    if md.count("overdamped"):
+        parts.append(count(md.count("overdamped"), "real root") + " of overdamped modes")
+    if md.count("rigid-body"):
+        parts.append(count(md.count("rigid-body"), "rigid-body mode"))
+    if md.count("unstable"):
+        rates = ", ".join(f"{g:.3g}" for g, c in zip(md.growth_rates, md.classes, strict=True)
+                          if c == "unstable")
+        parts.append(count(md.count("unstable"), "unstable mode") + f" (growth rate {rates} 1/s)")
+    return ", ".join(parts)
 
 
 def cmd_frf(args):
-    from ..analysis.response import frf, plot_frf
+    import sys
+    import warnings
+
+    from ..analysis.response import ResponseWarning, frf, plot_frf
     f = frequencies(args.f)
     plot_path = output_file(args.plot, "plot")
     model = load_model_arg(args.model)
     params = parse_params(args.param, model)
     lin = model.linearize(p=params)
-    responses = [frf(model, f, args.input, out, lin=lin, p=params) for out in args.output]
+    with warnings.catch_warnings():   # said once below, as one line each on stderr
+        warnings.simplefilter("ignore", ResponseWarning)
+        responses = [frf(model, f, args.input, out, lin=lin, p=params) for out in args.output]
+    for note in responses[0].info["warnings"]:
+        print(f"kanegen: warning: {note}", file=sys.stderr)
     if plot_path:
         plot_frf(responses, plot_path, title=f"{model.name}: response to {args.input}")
     if args.json:

@@ -227,3 +227,16 @@ def test_add_effect_values_meet_the_model_file_checks(tmp_path, capsys, monkeypa
     assert code == 1 and len(err.strip().splitlines()) == 1, err
     assert err.startswith("kanegen: error: neg.toml: body 'bob': key 'mass': mass must be >= 0")
     assert "neg.toml was not written" in err and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", [["modes"], ["frf", "--input", "F", "--output",
+                                                 "rod2_u1", "--f", "10:100:5"]])
+def test_modes_and_frf_refuse_rods_turning_relative_to_each_other(command, capsys):
+    """Issue 16 item 8: with the second rod turning relative to the first, the small-oscillation
+    equations are periodic in time; modes and frf refuse, as the receptance does, instead of
+    printing the modes of one frozen instant."""
+    from kanegen.cli import main
+    assert main(command[:1] + ["rod_chain2", "--param", "omega2=50"] + command[1:]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "turn relative to each other" in err and "\n" not in err
+    assert main(command[:1] + ["rod_chain2"] + command[1:]) == 0    # rod 1 alone spins: fine

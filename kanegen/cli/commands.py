@@ -134,12 +134,22 @@ def cmd_info(args):
 
 
 
+def _time_invariant(model, params):
+    """Modes and FRFs need time-invariant small-oscillation equations: rods turning relative
+    to each other make them periodic, which a frozen-time linearisation would hide (the same
+    refusal as the rod receptance's)."""
+    if model.rods:
+        from ..analysis.flexibility import check_time_invariant
+        check_time_invariant(model, params)
+
+
 def cmd_modes(args):
     from ..analysis.modes import CLASSES, modes, plot_mode_shapes
     sample_count(args.count, "--count", minimum=1)
     plot_path = output_file(args.plot, "plot")
     model = load_model_arg(args.model)
     params = parse_params(args.param, model)
+    _time_invariant(model, params)
     lin = model.linearize(p=params)
     md = modes(lin)
     rows = md.table(args.count)
@@ -188,6 +198,7 @@ def cmd_frf(args):
     plot_path = output_file(args.plot, "plot")
     model = load_model_arg(args.model)
     params = parse_params(args.param, model)
+    _time_invariant(model, params)
     lin = model.linearize(p=params)
     with warnings.catch_warnings():   # said once below, as one line each on stderr
         warnings.simplefilter("ignore", ResponseWarning)

@@ -30,6 +30,7 @@ from pathlib import Path
 from filelock import FileLock
 
 from .errors import BuildError, ModelError
+from .progress import stage
 from .version import __version__
 
 # No -ffast-math: it changes results (a trap Pinocchio users hit).
@@ -160,7 +161,8 @@ def build_folder(folder, part="real", name=None) -> Path:
         try:
             for fname in code_file_names(name) + ("metadata.json",):
                 shutil.copy2(sources / fname, tmp / fname)
-            _compile(tmp / _PART_SOURCE[part].format(name=name), tmp / so.name, name, part)
+            with stage(f"compiling {name} ({part} kernels)"):
+                _compile(tmp / _PART_SOURCE[part].format(name=name), tmp / so.name, name, part)
             manifest.setdefault("extensions", {})[so.name] = _file_sha256(tmp / so.name)
             if target.is_dir():              # a second part joins a published entry
                 (tmp / so.name).replace(so)

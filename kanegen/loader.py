@@ -18,6 +18,7 @@ from pathlib import Path
 from .build import build_folder, bundled_names, cache_root, import_extension
 from .errors import ModelError, did_you_mean
 from .kernel_wrapper import Kernels
+from .progress import stage
 from .runtime import CompiledModel
 
 
@@ -105,7 +106,8 @@ def _from_description(model, out_dir, rebuild) -> CompiledModel:
     out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
     folder = out / model.name
     if rebuild or not generated_is_current(folder, model):
-        folder = generate(model, out)
+        with stage(f"deriving and generating {model.name}"):
+            folder = generate(model, out)
     return compiled_from_folder(folder)
 
 

@@ -181,3 +181,31 @@ def test_check_with_json_keeps_stdout_one_document(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert json.loads(captured.out)[0]["passed"] is False
     assert captured.err.strip() == "kanegen: error: 1 check(s) failed for model 'pendulum'"
+
+
+def test_progress_lines_go_to_stderr_when_asked(tmp_path, capsys, monkeypatch):
+    """Long work says what it is doing (issue 16 item 4): stage names and times on stderr with
+    --progress (the default on a terminal), nothing with --quiet or when stderr is not a
+    terminal; stdout keeps the result alone."""
+    from conftest import OSCILLATOR
+
+    from kanegen import progress
+    monkeypatch.setenv("KANEGEN_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "osc.toml"
+    path.write_text(OSCILLATOR)
+    assert main(["build", str(path), "--json", "--progress"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["extensions"]
+    assert "kanegen: deriving and generating" in err and "kanegen: compiling" in err
+    assert "(real kernels): " in err and "(complex kernels): " in err
+    assert main(["build", str(path), "--progress", "--quiet"]) == 0     # cached, and quiet
+    assert capsys.readouterr().err == ""
+    assert main(["build", str(path)]) == 0       # stderr is not a terminal under pytest
+    assert capsys.readouterr().err == ""
+    assert not progress.enabled()                # main restores the setting it found
+    progress.enable()
+    try:
+        progress.step(2, 7, "fitting candidate gravity")
+    finally:
+        progress.enable(None)
+    assert capsys.readouterr().err == "kanegen: fitting candidate gravity (2 of 7)\n"

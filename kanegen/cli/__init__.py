@@ -136,6 +136,11 @@ def build_parser():
     i.add_argument("model", help="model TOML file or bundled model name")
     i.add_argument("--json", action="store_true", help=JSON_HELP)
     i.set_defaults(func=cmd_info)
+    for command in sub.choices.values():   # progress of long work (derive, compile, fits)
+        command.add_argument("--quiet", action="store_true",
+                             help="no progress lines on stderr")
+        command.add_argument("--progress", action="store_true",
+                             help="progress lines on stderr even when it is not a terminal")
     return ap
 
 
@@ -147,6 +152,15 @@ def main(argv=None):
     finally:
         ArgumentParser.json_errors = False
     as_json = bool(getattr(args, "json", False))
+    from ..progress import enable
+    previous = enable(not args.quiet and (args.progress or sys.stderr.isatty()))
+    try:
+        return _run(args, as_json)
+    finally:
+        enable(previous)
+
+
+def _run(args, as_json):
     try:
         args.func(args)
     except Reported as exc:       # the JSON result holds the failure already

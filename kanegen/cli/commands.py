@@ -58,8 +58,10 @@ def cmd_build(args):
     else:
         model = read_model(model_file_arg(args.model))
         from ..build import cache_root
-        folder = generate(model, out_folder(args.out, None)
-                          or cache_root() / "generated" / model.source_hash[:16])
+        from ..progress import stage
+        with stage(f"deriving and generating {model.name}"):
+            folder = generate(model, out_folder(args.out, None)
+                              or cache_root() / "generated" / model.source_hash[:16])
     built = [str(build_folder(folder, part)) for part in ("real", "complex")]
     if args.json:
         print(to_json({"folder": str(folder), "extensions": built}))

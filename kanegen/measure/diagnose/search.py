@@ -13,6 +13,7 @@ import sympy as sp
 from ...errors import InputError, did_you_mean
 from ...inputs import SampledInputs
 from ...model.reader import model_from_dict
+from ...progress import step
 from ...simulation import integrate
 from ..compare import compare
 from .candidates import COMPILED, NONLINEAR, PER_DOF, Candidate
@@ -196,7 +197,9 @@ class Search:
         """Every candidate alone, ranked best first (the rotation variants last: their builds
         overlap the other fits)."""
         results = []
-        for eff in sorted(cands, key=lambda e: e in COMPILED):
+        order = sorted(cands, key=lambda e: e in COMPILED)
+        for k, eff in enumerate(order):
+            step(k + 1, len(order), f"fitting candidate {eff}")
             if eff in PER_DOF and len(self.new_params.get(eff, {})) > 1 and not self.frequency:
                 results.append(self.fit_located(eff, floor))
             else:
@@ -209,6 +212,7 @@ class Search:
         self.variants.prepare([tuple(e for e in c if e in COMPILED) for c in combos[:2]])
         results = list(results)
         for k, combo in enumerate(combos):
+            step(k + 1, len(combos), f"fitting the pair {' + '.join(combo)}")
             cand = self.fit(combo)
             results.append(cand)
             if closes_gap(cand, floor):

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "chain4"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "0f5b37cc1a01edd2ac5dcb6061a68f5d8ce30a146b7e215869b8989499da0212"
+#define KG_SOURCES_SHA256 "5e86b3ce897765c82f89fb61b680ffe435500cc89bc92820f2455e49720357b6"
 
 #define KG_NB 4          /* bodies */
 #define KG_NQ 12          /* free generalized coordinates */

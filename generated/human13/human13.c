@@ -22,14 +22,5 @@
 #include "kg_equations.h"
 #include "kg_rhs.h"
 
-/* adaptive time integration in C (real kernels) */
-#include "kg_integrate.h"
-
-static const kg_real_table KG_TABLE = {
-    KG_ABI, KG_NQ, KG_NB, KG_NP, KG_NIN, KG_NKIND, KG_NBREAK, KG_SOURCES_SHA256,
-    kg_inputs, kg_mass_matrix, kg_forcing, kg_forcing_terms, kg_rhs, kg_body_states,
-    kg_breakpoints, kg_energy, kg_rest_position, kg_integrate, kg_integrate_laws,
-};
-#define KG_MODULE _kernels
-#define KG_CAPSULE "kanegen.kg_real_table"
-#include "kg_module.h"
+/* the integrators, the table and the module `_kernels` */
+#include "kg_real_part.h"

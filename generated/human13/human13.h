@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "human13"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "076a85631bd0b8c0045e9bd68fc2d2934ed4eb96050c143f7b6185a08bd9e695"
+#define KG_SOURCES_SHA256 "514ae570ee18aa649e394673db2962be64bb42df4592a454cefa1bf9934760ca"
 
 #define KG_NB 13          /* bodies */
 #define KG_NQ 78          /* free generalized coordinates */

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain2"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "b76a8a65d71394c4023dccd4f4f6b8ace9a374cb0c5162a3ee61eb692d70f90f"
+#define KG_SOURCES_SHA256 "fbc48cbdd35266b6c4ddda6ca0fcc4b3e28b046b0aebcf9d889a7c243bf17732"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 24          /* free generalized coordinates */

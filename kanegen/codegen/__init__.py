@@ -14,9 +14,10 @@ Writes ``<out>/<model>/``::
     equations.txt      readable per-body listing of every symbolic quantity (review diffs)
 
 The generic parts -- the tree assembly (kg_tree.h, kg_equations.h or kg_explicit.h for rod
-models, kg_rhs.h, kg_laws.h), the integrators (kg_integrate.h) and the extension interface
-(kg_table.h, kg_module.h) -- are included from templates/ at build time, not copied; the
-one Python wrapper of every model is kanegen.kernel_wrapper.
+models, kg_rhs.h, kg_laws.h, kg_aba.h), the integrators (kg_integrate.h), the exact
+derivatives and the extension interface (kg_real_part.h, kg_complex_part.h, kg_table.h,
+kg_module.h) -- are included from templates/ at build time, not copied; the one Python wrapper
+of every model is kanegen.kernel_wrapper.
 
 Output is byte-for-byte deterministic (no set or dict iteration on unordered data, symbols
 named after the model's own names, CSE per body).
@@ -35,6 +36,7 @@ from .files import (  # noqa: F401
     is_model_folder,
     render,
     sources_hash,
+    stamped_hash,
     written_by_kanegen,
 )
 from .printer import (  # noqa: F401

@@ -10,7 +10,6 @@ import sympy as sp
 from ..derive.kane import FORCE_KINDS, KaneEquations
 from ..derive.kinematics import coordinate_symbols
 from ..model.expressions import c_comment, safe_file_label
-from ..version import __version__
 from .printer import (
     KanegenCPrinter,
     cse_block,
@@ -338,9 +337,6 @@ def model_metadata(eqs: KaneEquations) -> dict:
         "name": model.name,
         "description": model.description,
         "provenance": provenance(model),
-        "source": safe_file_label(model.source),
-        "source_hash": model.source_hash,
-        "kanegen_version": __version__,
         "coordinates": list(eqs.coordinates),
         "coordinate_kinds": [d.kind for b in model.bodies for d in b.dofs if d.prescribed is None],
         "coordinate_bodies": [b.name for b in model.bodies for d in b.dofs if d.prescribed is None],

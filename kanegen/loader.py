@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import re
 import warnings
 from pathlib import Path
 
@@ -50,19 +49,24 @@ def compiled_from_folder(folder) -> CompiledModel:
     return CompiledModel(Kernels(import_extension(real_so, name), meta, complex_part))
 
 
+def _installed_is_current(extension, folder) -> bool:
+    """An installed extension was built from the sources now in ``folder``."""
+    from .codegen import sources_hash
+    return getattr(extension, "SOURCES_SHA256", None) == sources_hash(folder)
+
+
 def bundled_model(package: str) -> CompiledModel:
     """The :class:`CompiledModel` of an installed bundled model package
     (``kanegen.generated.<name>``): its extensions as installed, or a fresh build of its
     sources when they changed since the installed extensions were built (never the stale
     build)."""
-    from .codegen import sources_hash
     folder = Path(importlib.import_module(package).__file__).parent
     name = package.rsplit(".", 1)[-1]
     try:
         real = importlib.import_module(f"{package}._kernels")
     except ImportError:
         real = None
-    if real is None or getattr(real, "SOURCES_SHA256", None) != sources_hash(folder):
+    if real is None or not _installed_is_current(real, folder):
         if real is not None:
             warnings.warn(f"bundled model '{name}': the generated sources in {folder} changed "
                           "since its installed extension was built; using a fresh build of the "
@@ -83,32 +87,32 @@ def generated_is_current(folder, model) -> bool:
     SymPy (the provenance in its metadata.json) and its C sources still hash to the stamp they
     were written with (not edited, not damaged): then deriving again would write the same
     bytes, and :func:`load` skips it."""
-    from .codegen import is_model_folder, sources_hash, written_by_kanegen
+    from .codegen import is_model_folder, sources_hash, stamped_hash, written_by_kanegen
     from .codegen.printer import provenance
     folder = Path(folder)
     if not (is_model_folder(folder) and written_by_kanegen(folder)):
         return False
     try:
-        meta = json.loads((folder / "metadata.json").read_text())
-        header = (folder / f"{folder.name}.h").read_text()
-    except (OSError, ValueError):
+        meta = _read_metadata(folder)
+    except ModelError:
         return False
-    stamp = re.search(r'^#define KG_SOURCES_SHA256 "([0-9a-f]+)"$', header, re.M)
-    return (isinstance(meta, dict) and meta.get("provenance") == provenance(model)
-            and stamp is not None and stamp.group(1) == sources_hash(folder))
+    stamp = stamped_hash(folder)
+    return (meta.get("provenance") == provenance(model) and stamp is not None
+            and stamp == sources_hash(folder))
 
 
-def _from_description(model, out_dir, rebuild) -> CompiledModel:
-    """Generate (unless already there) and build a checked description. Keyed on its source's
-    hash: two model files (or Python models) naming the same model never overwrite each
-    other's sources."""
+def generated_folder(model, out_dir=None, rebuild=False) -> Path:
+    """The generated folder of a checked description: ``out_dir/<model>`` or, by default, in
+    the cache under its source's hash (two model files, or Python models, naming the same
+    model never overwrite each other's sources); derived and generated only when that folder
+    does not already hold this generation (``rebuild=True``: regardless)."""
     from .codegen import generate
     out = Path(out_dir) if out_dir else cache_root() / "generated" / model.source_hash[:16]
     folder = out / model.name
     if rebuild or not generated_is_current(folder, model):
         with stage(f"deriving and generating {model.name}"):
             folder = generate(model, out)
-    return compiled_from_folder(folder)
+    return folder
 
 
 def load(name_or_path, out_dir=None, rebuild=False):
@@ -122,14 +126,15 @@ def load(name_or_path, out_dir=None, rebuild=False):
     if isinstance(name_or_path, CompiledModel):
         return name_or_path
     if isinstance(name_or_path, Model):
-        return _from_description(name_or_path.describe(), out_dir, rebuild)
+        return compiled_from_folder(generated_folder(name_or_path.describe(), out_dir,
+                                                     rebuild))
     if not isinstance(name_or_path, (str, Path)) and not hasattr(name_or_path, "__fspath__"):
         raise ModelError(f"load takes a bundled model's name, a model file, a generated folder "
                          f"or a kanegen.Model, not {type(name_or_path).__name__}")
     target = Path(name_or_path)
     if target.suffix == ".toml" or target.is_file():
         from .model import read_model
-        return _from_description(read_model(target), out_dir, rebuild)
+        return compiled_from_folder(generated_folder(read_model(target), out_dir, rebuild))
     if target.is_dir():
         return compiled_from_folder(target)
     name = str(name_or_path)
@@ -138,10 +143,8 @@ def load(name_or_path, out_dir=None, rebuild=False):
     except ImportError:
         mod = None
     if mod is not None:
-        from .codegen import sources_hash
         installed = getattr(mod, "_kernels", None)   # None: compiled from its sources at import
-        if installed is None or getattr(installed, "SOURCES_SHA256", None) == sources_hash(
-                Path(mod.__file__).parent):
+        if installed is None or _installed_is_current(installed, Path(mod.__file__).parent):
             return mod.model
         return bundled_model(mod.__name__)    # stale since import: warns, builds the sources
     # running from a checkout without an installed build: compile the committed sources

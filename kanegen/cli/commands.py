@@ -50,18 +50,14 @@ def cmd_generate(args):
 
 def cmd_build(args):
     from ..build import build_folder
-    from ..codegen.files import generate
+    from ..loader import generated_folder
     from ..model.reader import read_model
     target = Path(args.model)
     if target.is_dir():
         folder = target
-    else:
-        model = read_model(model_file_arg(args.model))
-        from ..build import cache_root
-        from ..progress import stage
-        with stage(f"deriving and generating {model.name}"):
-            folder = generate(model, out_folder(args.out, None)
-                              or cache_root() / "generated" / model.source_hash[:16])
+    else:       # the path load() takes: derived and generated only when not already there
+        folder = generated_folder(read_model(model_file_arg(args.model)),
+                                  out_folder(args.out, None))
     built = [str(build_folder(folder, part)) for part in ("real", "complex")]
     if args.json:
         print(to_json({"folder": str(folder), "extensions": built}))

@@ -122,6 +122,7 @@ def _code_files(folder: Path, name=None) -> dict:
 
 
 _SOURCES_LINE = re.compile(r'^#define KG_SOURCES_SHA256 "[0-9a-f]*"$', re.M)
+_STAMP = re.compile(r'^#define KG_SOURCES_SHA256 "([0-9a-f]+)"$', re.M)
 
 
 def _hash_files(files: dict) -> str:
@@ -142,6 +143,18 @@ def _hash_files(files: dict) -> str:
     for path in template_headers():
         h.update(b"templates/" + path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
+
+
+def stamped_hash(folder, name=None) -> str | None:
+    """The sources hash recorded in ``<model>.h`` when it was generated (None: no header or
+    no stamp); equal to :func:`sources_hash` while the C sources are as kanegen wrote them."""
+    folder = Path(folder)
+    try:
+        header = (folder / f"{name or folder.name}.h").read_text(errors="replace")
+    except OSError:
+        return None
+    found = _STAMP.search(header)
+    return found.group(1) if found else None
 
 
 def sources_hash(folder, name=None) -> str:

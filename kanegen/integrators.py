@@ -40,7 +40,7 @@ class Diverged(InputError):
 
 
 DOPRI_MAX_STEPS = 3000    # explicit steps in one sample interval before the system counts as stiff
-DOPRI_CHUNK = 32    # samples handed to the C integrator a call
+DOPRI_CHUNK = 128    # samples handed to the C integrator a call
 # rhs evaluations a sample (7 a step) beyond which a trial counts as stiff: the implicit method
 # (LSODA) is then the faster one (the double pendulum of tests/test_diagnose.py: 17 a sample
 # on average over the fits of one diagnosis)

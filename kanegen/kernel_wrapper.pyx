@@ -259,6 +259,26 @@ cdef class Kernels:
                                       <double (*)[3]>&pos[k, 0, 0], <double (*)[9]>&R[k, 0, 0],
                                       <double (*)[6]>&vel[k, 0, 0], <double (*)[6]>&acc[k, 0, 0])
 
+    def forcing_terms_trajectory(self, const double[::1] t, const double[:, ::1] q,
+                                 const double[:, ::1] u, const double[::1] p,
+                                 const double[:, ::1] inp, double[:, :, ::1] out):
+        """forcing_terms at every sample k of a trajectory (rows of q, u and inp), in one C
+        loop: out[k] is the (kinds x n) table of sample k."""
+        cdef Py_ssize_t k, m = t.shape[0]
+        cdef int n = self.real.nq
+        _shape("q", q.shape[0], q.shape[1], m, n)
+        _shape("u", u.shape[0], u.shape[1], m, n)
+        _length("p", p.shape[0], self.n_p)
+        _shape("inputs", inp.shape[0], inp.shape[1], m, self.n_in)
+        if out.shape[0] != m or out.shape[1] != self.real.nkind or out.shape[2] != n:
+            raise ValueError(f"terms need shape ({m}, {self.real.nkind}, {n}), got {out.shape}")
+        if m == 0:
+            return
+        with nogil:
+            for k in range(m):
+                self.real.forcing_terms(&q[k, 0], &u[k, 0], t[k], &p[0], &inp[k, 0],
+                                        &out[k, 0, 0])
+
     def rhs_trajectory(self, const double[::1] t, const double[:, ::1] x, const double[::1] p,
                        const double[:, ::1] inp, double[:, ::1] out):
         """rhs at every sample k of a trajectory (rows of x and inp), in one C loop."""

@@ -184,6 +184,14 @@ class CompiledModel:
                                        np.ascontiguousarray(u, dtype=float), 0.0, pv, zero_in,
                                        out)
             return out[laws].sum(axis=0)
+
+        def F_along(Q, U):   # the laws at every row of (Q, U): one C loop, no Python per sample
+            Q = np.ascontiguousarray(Q, dtype=float)
+            terms = np.empty((len(Q), len(self.kinds), n))
+            self.kernels.forcing_terms_trajectory(
+                np.zeros(len(Q)), Q, np.ascontiguousarray(U, dtype=float), pv,
+                np.zeros((len(Q), self._n_in)), terms)
+            return terms[:, laws].sum(axis=1)
         F0 = F(q0, np.zeros(n)).copy()
         # the laws are diagonal: one central difference moving every coordinate at once
         hq = 1e-6 * (1.0 + np.abs(q0))
@@ -195,7 +203,7 @@ class CompiledModel:
         if not len(active):
             return None
 
-        return JointLawRemainder(F, active, q0, F0, kd, cd)
+        return JointLawRemainder(F, active, q0, F0, kd, cd, F_along)
 
     def rhs(self, t, x, p=None, inputs=None) -> np.ndarray:
         """dx/dt for x = (q, u): (u, M^-1 F)."""
@@ -513,8 +521,16 @@ class JointLawRemainder:
     kd: np.ndarray
     cd: np.ndarray
 
+    laws_along: object = None   # (Q, U) -> F_laws at every row: a trajectory in one call
+
     def __call__(self, q, u):
         return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
+
+    def along(self, Q, U):
+        """g at every row of the trajectory (Q, U) (samples x n)."""
+        F = self.laws_along(Q, U) if self.laws_along is not None else \
+            np.array([self.laws(q, u) for q, u in zip(Q, U, strict=False)])
+        return F - self.F0 - (np.asarray(Q) - self.q0) * self.kd - np.asarray(U) * self.cd
 
 
 _BLAS = {"limited": False}

@@ -116,11 +116,12 @@ def measured_inputs(data):
     return SampledInputs(data.x, data.inputs) if data.inputs else None
 
 
-def channels_from(model, data, pv, inputs, linear, x0):
-    """The model's samples of every data channel, simulated from x0; body-point outputs along
-    the whole trajectory in one C loop."""
+def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8):
+    """The model's samples of every data channel, simulated from x0 (to the relative tolerance
+    ``rtol`` where the integrator is adaptive); body-point outputs along the whole trajectory
+    in one C loop."""
     t = data.x
-    res = integrate(model, t, x0, pv, inputs, linear)
+    res = integrate(model, t, x0, pv, inputs, linear, rtol=rtol)
     out = {}
     need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
                    for n in data.channels)
@@ -135,7 +136,7 @@ def channels_from(model, data, pv, inputs, linear, x0):
             rhs += w @ lin.B.T
         law = model.joint_law_remainder(pv, lin.q0)   # the laws in full, as integrated
         if law is not None:
-            rhs += np.array([law(q, u) for q, u in zip(res.q, res.u, strict=False)])
+            rhs += law.along(res.q, res.u)
         qdd = np.linalg.solve(lin.M, rhs.T).T
     elif need_acc:
         qdd = model.accelerations(t, res.q, res.u, pv, inputs)

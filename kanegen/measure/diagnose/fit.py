@@ -22,6 +22,64 @@ from .candidates import parameter_bounds
 
 FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
 
+# The fits' integration tolerance: a relative error of 1e-6 is a thousandth of a 0.1 % noise
+# level, and 1.3x cheaper than simulate's 1e-8 (3-DOF chain, 60,000 samples at 1 kHz)
+FIT_RTOL = 1e-6
+# Least-squares stopping tolerances: the errors compared are NRMSEs of 1e-3 and more, and with
+# scipy's 1e-8 a refit took 24 Jacobians where 12 reach the same error to 1e-7
+LSQ_TOL = 1e-6
+# A record sampled this much faster than its content is fitted on every D-th sample first
+# (see coarse_record); the fits then end on the whole record at full rate
+SAMPLES_PER_CYCLE = 16
+MAX_DECIMATION = 8
+COARSE_MIN_SAMPLES = 4000    # shorter records are fitted as they are
+POLISH_NFEV = 4              # evaluations of the whole-record least squares after a coarse fit
+
+
+def content_frequency(data, share=0.999) -> float:
+    """The frequency (Hz) below which ``share`` of the energy of every channel and measured
+    input lies, above the noise floor (the median power of the upper half of the spectrum,
+    taken off each line): the band a coarse record must keep."""
+    dt = float(data.x[1] - data.x[0])
+    f = np.fft.rfftfreq(len(data.x), dt)
+    top = 0.0
+    for v in list(data.channels.values()) + list(data.inputs.values()):
+        P = np.abs(np.fft.rfft(np.real(v) - np.mean(np.real(v)))) ** 2
+        P = np.clip(P - np.median(P[len(P) // 2:]), 0.0, None)
+        total = P.sum()
+        if total > 0:
+            top = max(top, float(f[min(np.searchsorted(np.cumsum(P), share * total),
+                                       len(f) - 1)]))
+    return top
+
+
+def coarse_record(data):
+    """(record, D): the measurement on every D-th sample when it is sampled at least
+    SAMPLES_PER_CYCLE x D times faster than its content (:func:`content_frequency`), else
+    (data, 1). Channels are taken at the kept samples (the model is simulated exactly there);
+    measured inputs are low-passed below the new Nyquist frequency first (zero-phase), since the
+    integrators hold them linear between samples. What a scan and the least-squares iterations
+    need, at a fraction of the cost: the step count of an adaptive integrator that ends every
+    step on a sample halves with the samples (3-DOF chain: 2.4x cheaper at D = 2)."""
+    n = len(data.x)
+    if data.kind != "time" or n < COARSE_MIN_SAMPLES:
+        return data, 1
+    dt = float(data.x[1] - data.x[0])
+    if np.max(np.abs(np.diff(data.x) - dt)) > 1e-6 * dt:
+        return data, 1
+    f_top = content_frequency(data)
+    if not f_top > 0:
+        return data, 1
+    D = int(min(MAX_DECIMATION, np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top))))
+    if D < 2:
+        return data, 1
+    from scipy.signal import butter, sosfiltfilt
+    sos = butter(8, 0.8 / D, output="sos")    # 0.8 of the coarse Nyquist frequency
+    inputs = {k: sosfiltfilt(sos, np.asarray(v, dtype=float))[::D] for k, v in
+              data.inputs.items()}
+    channels = {k: np.asarray(v)[::D] for k, v in data.channels.items()}
+    return type(data)(data.kind, data.x[::D], channels, inputs, data.source), D
+
 
 def threaded_jacobian(fun, diff_step, lo, hi, pool):
     """A forward-difference Jacobian of ``fun`` for scipy's least_squares, its columns
@@ -67,8 +125,8 @@ class TimeResidual:
     # linearly, kinks at every sample: with 1e-5 a cubic-spring fit stalled at 13x the noise)
     diff_step = 1e-3
 
-    def __init__(self, data):
-        self.data = data
+    def __init__(self, data, rtol=FIT_RTOL):
+        self.data, self.rtol = data, rtol
         self.n_res = sum(len(v) for v in data.channels.values())
         self.inputs = measured_inputs(data)
         self.x_start = None      # initial state refined on the baseline
@@ -92,7 +150,7 @@ class TimeResidual:
             eq[idx] = x[idx]
             x = eq
         self.simulations += 1   # (not a trial whose equilibrium failed)
-        sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x)
+        sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol)
         return stacked_residuals(sim, self.data), sim
 
     def start(self, model, params, linear):
@@ -188,42 +246,77 @@ class FrequencyResidual:
 
 class Fitter:
     """Least-squares fits of parameters (and, for time-domain data, the measured coordinates'
-    initial state) to a measurement."""
+    initial state) to a measurement.
+
+    An oversampled record is fitted in two levels: the scans and least-squares iterations on
+    :func:`coarse_record`'s decimation, then a few least-squares steps (``polish``) on the
+    whole record at full rate; every fit returns the whole record's residual."""
 
     def __init__(self, data, max_nfev):
         self.data, self.max_nfev = data, max_nfev
-        self.kind = FrequencyResidual(data) if data.kind == "frequency" else TimeResidual(data)
+        self.decimation = 1
         self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
+        if data.kind == "frequency":
+            self.full = self.kind = FrequencyResidual(data)
+            return
+        coarse, self.decimation = coarse_record(data)
+        self.full = TimeResidual(data)
+        self.kind = self.full if coarse is data else TimeResidual(coarse)
 
     @property
     def simulations(self):
         """How many simulations (or transfer-function evaluations) the fits ran."""
-        return self.kind.simulations
+        return self.kind.simulations + (self.full.simulations if self.full is not self.kind
+                                        else 0)
 
     @property
     def x_start(self):
         """The initial state refined on the baseline (None for frequency data)."""
-        return self.kind.x_start
+        return self.full.x_start
 
     @property
     def motion(self):
         """The baseline's coordinates, samples x n (None for frequency data)."""
-        return self.kind.motion
+        return self.full.motion
+
+    def describe(self) -> str:
+        """How the fits use the record (a note), or "" when they fit it whole."""
+        if self.decimation == 1:
+            return ""
+        return (f"the scans and least-squares iterations ran on every {self.decimation}th "
+                "sample (inputs low-passed), each fit then a few steps on the whole record; "
+                "every error reported is on the whole record at full rate")
 
     def start(self, model, params, linear):
-        """Initial states from the data and the baseline (time-domain data)."""
-        return self.kind.start(model, params, linear)
+        """Initial states from the data and the baseline (time-domain data), estimated on the
+        coarse record (the same initial time)."""
+        out = self.kind.start(model, params, linear)
+        if self.full is not self.kind:
+            self.full.x_start, self.full.x_data, self.full.motion = \
+                self.kind.x_start, self.kind.x_data, self.kind.motion
+        return out
 
-    def residual(self, model, params, linear, x0=None):
-        """(stacked residual, channel samples) of the model at ``params`` from ``x0``."""
-        return self.kind.residual(model, params, linear, x0)
+    def full_state(self, model, params, x):
+        """x with the unmeasured coordinates at rest at the equilibrium (as the residual
+        takes it)."""
+        idx = self.full.indices(model)
+        if len(idx) == model.n * 2:
+            return np.array(x, dtype=float)
+        eq = np.concatenate([model.equilibrium(model.param_vector(params)), np.zeros(model.n)])
+        eq[idx] = np.asarray(x)[idx]
+        return eq
+
+    def residual(self, model, params, linear, x0=None, whole=False):
+        """(stacked residual, channel samples) of the model at ``params`` from ``x0``, on the
+        coarse record, or on the whole one (``whole``)."""
+        return (self.full if whole else self.kind).residual(model, params, linear, x0)
 
     def close(self):
         self.pool.shutdown(wait=False)
 
     def sq(self, model, params, linear, x0=None):
-        """The sum of squares of the residual; inf for an unstable trial (e.g. a negative cubic
-        spring)."""
+        """The sum of squares of the (coarse) residual; inf for an unstable trial (e.g. a
+        negative cubic spring)."""
         with np.errstate(all="ignore"):
             try:
                 r = self.residual(model, params, linear, x0)[0]
@@ -252,30 +345,23 @@ class Fitter:
                     best_p, best_e = trial, e
         return best_p, changed
 
-    def least_squares(self, fun, z0, lo, hi):
+    def least_squares(self, fun, z0, lo, hi, max_nfev=None):
         """scipy's trust-region least squares from ``z0`` within (lo, hi)."""
         from scipy.optimize import least_squares
+        max_nfev = max_nfev or self.max_nfev
+        tol = {"ftol": LSQ_TOL, "xtol": LSQ_TOL, "x_scale": "jac"}
         if self.kind.threaded:
             f, j = threaded_jacobian(fun, self.kind.diff_step, lo, hi, self.pool)
-            return least_squares(f, z0, jac=j, bounds=(lo, hi), max_nfev=self.max_nfev,
-                                 method="trf", x_scale=1.0).x
+            return least_squares(f, z0, jac=j, bounds=(lo, hi), max_nfev=max_nfev,
+                                 method="trf", **tol).x
         return least_squares(fun, z0, bounds=(lo, hi), method="trf",
-                             diff_step=self.kind.diff_step, max_nfev=self.max_nfev).x
+                             diff_step=self.kind.diff_step, max_nfev=max_nfev, **tol).x
 
-    def run(self, model, names, fixed, linear, logs, scales):
-        """Fit ``names`` (log scale for the uncertain parameters in ``logs``, the others in
-        units of their probe scale ``scales``) and the measured initial state; returns (params,
-        residual, channel samples, x0)."""
-        fixed = dict(fixed)
-        fresh = [n for n in names if n not in logs]
-        if fresh:
-            fixed, changed = self.scan(model, fresh, fixed, linear, scales)
-            if not changed:   # the new parameters do not touch the measured channels
-                names = [n for n in names if n in logs]
-                fresh = []
-        x_start = self.kind.initial_state(model, fixed, linear, self.sq)
-        idx = self.kind.indices(model)
-        ic_scale = self.kind.state_scales(model, idx)
+    def _problem(self, kind, model, names, fixed, logs, scales, x_start):
+        """(unpack, z0, lo, hi) of a fit of ``names`` and ``kind``'s initial-state indices
+        from ``x_start`` (None: no state fitted)."""
+        idx = kind.indices(model) if x_start is not None else []
+        ic_scale = kind.state_scales(model, idx)
         n_p = len(names)
 
         def unpack(z):
@@ -287,23 +373,42 @@ class Fitter:
             x0 = x_start.copy()
             x0[idx] = x_start[idx] + z[n_p:] * ic_scale
             return p, x0
-
-        def res(z):
-            p, x0 = unpack(z)
-            with np.errstate(all="ignore"):
-                try:
-                    r = self.residual(model, p, linear, x0)[0]
-                except FAILURES:
-                    r = np.full(self.kind.n_res, 1e3)
-            return np.where(np.isfinite(r), r, 1e3)
         z0 = np.array([np.log(fixed[n]) if n in logs else fixed[n] / scales[n] for n in names] +
                       [0.0] * len(idx))
         lo = np.array([-np.inf if n in logs else parameter_bounds(n)[0] for n in names] +
                       [-np.inf] * len(idx))
         hi = np.array([np.inf if n in logs else parameter_bounds(n)[1] for n in names] +
                       [np.inf] * len(idx))
-        z0 = np.clip(z0, lo, hi)
-        if self.kind.staged and fresh and len(fresh) < len(names):
+        return unpack, np.clip(z0, lo, hi), lo, hi
+
+    def _residual_of(self, kind, model, linear, unpack):
+        def res(z):
+            p, x0 = unpack(z)
+            with np.errstate(all="ignore"):
+                try:
+                    r = kind.residual(model, p, linear, x0)[0]
+                except FAILURES:
+                    r = np.full(kind.n_res, 1e3)
+            return np.where(np.isfinite(r), r, 1e3)
+        return res
+
+    def run(self, model, names, fixed, linear, logs, scales, polish=True):
+        """Fit ``names`` (log scale for the uncertain parameters in ``logs``, the others in
+        units of their probe scale ``scales``) and the measured initial state; returns (params,
+        residual, channel samples, x0) -- the residual and samples of the whole record."""
+        fixed = dict(fixed)
+        fresh = [n for n in names if n not in logs]
+        if fresh:
+            fixed, changed = self.scan(model, fresh, fixed, linear, scales)
+            if not changed:   # the new parameters do not touch the measured channels
+                names = [n for n in names if n in logs]
+                fresh = []
+        kind = self.kind
+        x_start = kind.initial_state(model, fixed, linear, self.sq)
+        unpack, z0, lo, hi = self._problem(kind, model, names, fixed, logs, scales, x_start)
+        res = self._residual_of(kind, model, linear, unpack)
+        n_p = len(names)
+        if kind.staged and fresh and len(fresh) < len(names):
             # stage 1: the new parameters (and the initial state) alone, so an uncertain
             # stiffness cannot absorb (badly) what a missing effect explains; stage 2 frees all
             sel = [names.index(n) for n in fresh] + list(range(n_p, len(z0)))
@@ -315,5 +420,18 @@ class Fitter:
             z0[sel] = self.least_squares(res1, z0[sel], lo[sel], hi[sel])
         z = self.least_squares(res, z0, lo, hi) if len(z0) else z0
         p, x0 = unpack(z)
-        r, sim = self.residual(model, p, linear, x0)
+        if kind is not self.full:
+            p, x0 = self.finish(model, names, p, x0, linear, logs, scales, polish)
+        r, sim = self.full.residual(model, p, linear, x0)
         return p, r, sim, x0
+
+    def finish(self, model, names, p, x0, linear, logs, scales, polish=True):
+        """A coarse fit's end on the whole record: with ``polish`` a few least-squares steps
+        of the parameters and the initial state on the whole record at full rate. Returns
+        (params, x0)."""
+        x0 = self.full_state(model, p, x0 if x0 is not None else self.full.x_start)
+        if not polish or not (names or self.full.indices(model)):
+            return p, x0
+        unpack, z0, lo, hi = self._problem(self.full, model, names, p, logs, scales, x0)
+        res = self._residual_of(self.full, model, linear, unpack)
+        return unpack(self.least_squares(res, z0, lo, hi, POLISH_NFEV))

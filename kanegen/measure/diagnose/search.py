@@ -239,7 +239,7 @@ class Search:
         linear = self.linear_base and "large_motion" not in keep
         try:
             m = self.variants.get(tuple(e for e in keep if e in COMPILED))
-            return self.fitter.residual(m, params, linear, cand.x0)[1]
+            return self.fitter.residual(m, params, linear, cand.x0, whole=True)[1]
         except FAILURES:
             return None
 

@@ -51,13 +51,16 @@ def _compiled(model):
     return model if isinstance(model, CompiledModel) else load(model)
 
 
-def compare(model, data, params=None, linear=None):
+def compare(model, data, params=None, linear=None, x0=None, fit_x0=True):
     """Model against measurement: a :class:`kanegen.measure.Comparison` (NRMSE per channel,
     worst windows, octave bands, amplitude/time dependence; ``.plot()``). ``model``: a
     compiled model, a bundled name, a model file or a :class:`Model`; ``data``: a
-    measurement CSV or :class:`~kanegen.measure.Measurement`."""
+    measurement CSV or :class:`~kanegen.measure.Measurement`; ``x0``: known initial values
+    {coordinate: q, <coordinate>_rate: u} used as given (the other measured ones fitted to the
+    record), ``fit_x0=False`` to fit none."""
     from .measure.compare import compare as _compare
-    return _compare(_compiled(model), data, params=params, linear=linear)
+    return _compare(_compiled(model), data, params=params, linear=linear, x0=x0,
+                    fit_x0=fit_x0)
 
 
 def diagnose(model, data, **kwargs):

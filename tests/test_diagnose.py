@@ -27,6 +27,24 @@ def workdir(tmp_path_factory):
 # one compiled model serves every case
 
 
+def consistent(cand, kind=None):
+    """The candidate's evidence never contradicts it unsaid: every item that speaks against
+    the effect is rendered as "against: ..." in the sentence; with ``kind``, the supporting
+    item of that feature (returned)."""
+    for it in cand.items:
+        assert set(it) == {"kind", "value", "expected_with_effect", "expected_without",
+                           "supports", "text"}
+        if it["supports"] is False:
+            assert "against: " + it["text"] in cand.evidence
+        else:
+            assert it["text"] in cand.evidence and "against: " + it["text"] not in cand.evidence
+    if kind is None:
+        return None
+    found = [it for it in cand.items if it["kind"] == kind]
+    assert found and found[0]["supports"] is True, (kind, cand.items)
+    return found[0]
+
+
 def measure(oscillator, workdir, name, params=None):
     """Free decay from 5 cm of the 'true' system with ``params``, 0.5 % noise, fixed seed."""
     path = workdir / f"{name}.csv"
@@ -48,7 +66,7 @@ def test_hidden_coulomb_friction(workdir, friction):
     assert best.effect == "coulomb_friction" and d.verdict.startswith("missing effect")
     assert best.parameters["Fc_cart_tx"] == pytest.approx(3.0, rel=0.05)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
-    assert "linear" in best.evidence
+    assert consistent(best, "decay_envelope")["value"] == "linear"
     # --apply writes a new file (never the user's), and compare on it shows the error falling
     out = apply_candidate(d, workdir / "osc_friction.toml")
     with pytest.raises(InputError, match="refusing to overwrite"):
@@ -68,7 +86,7 @@ def test_hidden_cubic_stiffness(oscillator, workdir):
     assert best.effect == "cubic_stiffness"
     assert best.parameters["k3_cart_tx"] == pytest.approx(1.0e5, rel=0.15)
     assert best.error < d.baseline["error"] / 3
-    assert "frequency depends on amplitude" in best.evidence
+    assert consistent(best, "period_drift")["value"] > 0.01   # hardening: slower as it decays
 
 
 def test_model_with_noise_is_adequate(oscillator, workdir):
@@ -77,11 +95,48 @@ def test_model_with_noise_is_adequate(oscillator, workdir):
     assert d.adequate and d.verdict.startswith("adequate")
 
 
+def assert_refit_first(d):
+    """A refit verdict: the JSON's first candidate is the refit, no physical effect ranked,
+    every fitted candidate in not_supported with its reason."""
+    out = json.loads(d.to_json())
+    assert d.verdict.startswith("refit") and out["verdict_kind"] == "refit"
+    assert out["candidates"][0]["effect"] == "refit"
+    assert out["candidates"][0]["parameters"] == d.refit["parameters"]
+    assert d.candidates == [] and len(out["candidates"]) == 1
+    assert out["not_supported"] and all(c["reason"] for c in out["not_supported"])
+    return out
+
+
 def test_wrong_parameter_is_a_refit(oscillator, workdir):
+    """Only the stiffness is wrong (900 N/m, the model says 800): the refit is the answer,
+    and every effect fitted on top of it gains nothing significant."""
     data = measure(oscillator, workdir, "wrongk", params={"k": 900.0})
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", pairs=False)
-    assert d.verdict.startswith("refit")
     assert d.refit["parameters"]["k"] == pytest.approx(900.0, rel=0.01)
+    # a free decay of one DOF tells k/m, not k and m: the mass is left out of the refit
+    assert "m" not in d.refit["parameters"]
+    assert any("m left out: its effect on the channels is that of k" in n for n in d.notes)
+    out = assert_refit_first(d)
+    for c in out["not_supported"]:
+        assert c["likelihood_ratio"] < 30 or "about zero" in c["reason"], c
+
+
+def test_wrong_mass_in_frequency_data_is_a_refit(oscillator, workdir):
+    """The cart is 2.3 kg, the model says 2: its measured receptance (force -> displacement,
+    1 % noise) shows the mass itself (the mass line above resonance), so the default refit
+    takes it in and recovers it -- a refit, not an effect."""
+    f = np.linspace(1.0, 12.0, 300)
+    data = synthetic_measurement(oscillator, f, ["cart_tx/drive"], params={"m": 2.3},
+                                 noise=0.01, seed=6, frf=True, path=workdir / "wrongm_frf.csv")
+    (workdir / "osc_driven.toml").write_text(
+        OSCILLATOR.replace('name = "osc"', 'name = "osc_driven"') + '[[load]]\nname = "drive"\n'
+        'body = "cart"\ndirection = "x"\nlaw = { type = "constant", value = 0.0 }\n')
+    d = diagnose(workdir / "osc_driven.toml", workdir / "wrongm_frf.csv",
+                 cache_dir=workdir / "cache", pairs=False)
+    assert data.kind == "frequency"
+    assert_refit_first(d)
+    assert d.refit["parameters"]["m"] == pytest.approx(2.3, rel=0.01)
+    assert d.refit["parameters"]["k"] == pytest.approx(800.0, rel=0.01)
 
 
 def test_diagnose_cli_json(oscillator, workdir, capsys):
@@ -110,6 +165,7 @@ def test_hidden_viscous_damping(oscillator, workdir):
     assert best.effect == "viscous_damping"
     assert best.parameters["c_cart_tx"] == pytest.approx(12.0, rel=0.05)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    assert consistent(best, "decay_ratio")["value"] < best.quantities["decay_model"]
 
 
 def test_two_hidden_effects_found_one_after_the_other(oscillator, workdir):
@@ -165,7 +221,8 @@ def test_hidden_centrifugal_and_coriolis_need_the_pair(workdir, spin_data):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     singles = {c.effect: c.error for c in d.candidates if "+" not in c.effect}
     assert singles["centrifugal"] > 10 * NOISE and singles["coriolis"] > 10 * NOISE
-    assert "split in the rotating frame" in best.evidence and "sit high" in best.evidence
+    assert consistent(best, "mode_split_hz")["value"] > 0
+    assert consistent(best, "resonance_gap_percent")["value"] > 0    # they sit high
     assert best.refitted["k"] == pytest.approx(800.0, rel=0.005)
 
 
@@ -177,7 +234,7 @@ def test_hidden_coriolis(workdir, spin_data):
     best = d.candidates[0]
     assert best.effect == "coriolis" and d.verdict == "missing effect: coriolis"
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
-    assert "mode pairs split in the rotating frame" in best.evidence
+    consistent(best, "mode_split_hz")
     # the split the sentence reports is the closed form's: sqrt(k/m) -+ W at full spin
     data = np.loadtxt(spin_data, delimiter=",", skiprows=1)
     steady = data[:, 0] >= 2.0
@@ -199,7 +256,8 @@ def test_hidden_centrifugal(workdir, spin_data):
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     # the spin rate changes over the record, so no constant spring can stand in for it
     assert d.refit["error"] > 3 * best.error
-    assert "resonances sit high" in best.evidence and "grows with the spin rate" in best.evidence
+    assert consistent(best, "resonance_gap_percent")["value"] > 0     # they sit high
+    consistent(best, "early_resonance_gap_percent")                  # and grow with the spin
 
 
 PENDULUM = """
@@ -246,7 +304,7 @@ def test_hidden_large_motion(build_model, workdir):
     # the period ratio in the sentence against the exact pendulum period, 2K(sin(a/2))/pi
     from scipy.special import ellipk
     exact = 2 * ellipk(np.sin(0.6) ** 2) / np.pi
-    assert "lengthens at large amplitude" in best.evidence
+    assert consistent(best, "period_ratio")["value"] > 1.005          # it lengthens
     ratio = best.quantities["period_ratio"]
     assert f"the measured period is {ratio:.3f} x the model's" in best.evidence
     assert ratio == pytest.approx(exact, rel=0.02)
@@ -290,7 +348,8 @@ lower_ry = { stiffness = "k2", damping = "c2" }
 @pytest.mark.slow   # a diagnosis study of 20-120 s
 def test_hidden_gravity(build_model, workdir):
     """A sprung double pendulum measured hanging in gravity, modelled without it: refitting
-    the two joint springs cannot make up gravity's coupling stiffness."""
+    the springs, masses and lengths the data identify cannot make up gravity's coupling
+    stiffness."""
     truth = build_model(DOUBLE.replace('name = "dps"', 'name = "truth_dps"\ngravity = [0, 0, '
                                        '-9.81]'), "truth_dps")
     data = record(truth, workdir / "dps.csv", {"upper_ry": 0.3, "lower_ry": -0.2},
@@ -301,7 +360,8 @@ def test_hidden_gravity(build_model, workdir):
     assert best.effect == "gravity" and d.verdict == "missing effect: gravity"
     assert best.parameters["g_fit"] == pytest.approx(9.81, rel=0.01)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
-    assert d.refit["error"] > 10 * best.error
+    assert d.refit["error"] > 3 * best.error and best.likelihood_ratio > 1e3
+    consistent(best)
 
 
 def test_add_effect_cli_writes_a_new_file_and_builds_it(workdir, capsys):
@@ -385,7 +445,7 @@ def test_frequency_domain_hidden_coriolis(build_model, workdir):
     assert best.effect == "coriolis" and d.verdict.startswith("missing effect: coriolis")
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert any("not identifiable from frequency-domain data" in n for n in d.notes)
-    assert "mode pairs split in the rotating frame" in best.evidence
+    consistent(best, "mode_split_hz")
     from kanegen.measure.diagnose import frf_peaks
     np.testing.assert_allclose(frf_peaks(record.channels["slider_tx/push"], f),
                                (20.0 + np.array([-3.0, 3.0])) / (2 * np.pi), rtol=0.01)
@@ -408,10 +468,13 @@ def test_rotating_rod_frf_with_the_centrifugal_term_hidden(workdir):
                           seed=5, path=data, frf=True)
     d = diagnose(workdir / "rod_user.toml", data, cache_dir=workdir / "cache")
     best = d.candidates[0]
-    assert best.effect == "centrifugal" and d.verdict == "missing effect: centrifugal"
+    assert best.effect == "centrifugal" and d.verdict.startswith("missing effect: centrifugal")
+    # at one spin rate a stiffer, shorter rod (the refit moves the rod's own properties) fits
+    # the band as well: the verdict says so, and keeps the effect with the model's own values
+    assert "the data cannot tell them apart" in d.verdict and best.shift <= 0.01
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert d.noise_level == pytest.approx(NOISE, rel=0.4)   # robust to the sharp resonances
-    assert "resonances sit" in best.evidence and "150.00 rad/s" in best.evidence
+    assert "150.00 rad/s" in consistent(best, "resonance_gap_percent")["text"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -439,11 +502,12 @@ def test_seated_human_hidden_nonlinear_spine_spring(build_model, workdir):
                  uncertain=["k_lumbar_z", "k_thoracic_z"])
     best = d.best
     assert best.effect == "cubic_stiffness" and d.verdict == "missing effect: cubic_stiffness"
-    assert best.evidence.startswith("located at center_torso_tz")   # the lumbar joint
+    assert best.items[0]["kind"] == "location"
+    assert best.items[0]["value"] == ["center_torso_tz"]   # the lumbar joint
     assert best.parameters["k3_center_torso_tz"] == pytest.approx(K3_LUMBAR, rel=0.1)
     assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
     assert d.refit["error"] > 2 * best.error    # a stiffer linear spring is not enough
-    assert "grows faster than the response" in best.evidence
+    assert consistent(best, "residual_exponent")["value"] > 1.3
     # --apply puts the spring where it was found, and compare on the file confirms the fit
     out = apply_candidate(d, workdir / "trunk_spine.toml")
     text = out.read_text()

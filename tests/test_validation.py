@@ -124,3 +124,40 @@ def test_angle_in_degrees_is_caught(tmp_path):
                delimiter=",", header="t,bob_ry", comments="")
     with pytest.raises(InputError, match="were degrees written"):
         read_measurement(path, model)
+
+
+def test_known_initial_state_is_used_as_given(tmp_path):
+    """The pendulum released from rest at 1.22 rad: compare with x0 known and nothing fitted
+    reproduces simulate() from that state exactly (the 'model as given' overlay starts at
+    1.22 rad, where a fitted start on a noisy record need not); with the angle known and the
+    rate fitted, the angle still starts as given. Unknown names and frequency data refuse."""
+    from kanegen.measure import compare
+    model = kanegen.load("pendulum")
+    t = np.arange(0, 4, 1 / 100)
+    start = {"bob_ry": 1.22, "bob_ry_rate": 0.0}
+    data = synthetic_measurement(model, t, ["bob_ry"], x0=start, noise=0.02, seed=3)
+    exact = kanegen.simulate(model, t, x0=start, method="dopri")   # the fits' engine
+    cmp = compare(model, data, x0=start, fit_x0=False)
+    np.testing.assert_allclose(cmp.model["bob_ry"], exact["bob_ry"], rtol=0, atol=1e-12)
+    assert cmp.error == pytest.approx(0.02, rel=0.2)       # the noise alone
+    part = compare(model, data, x0={"bob_ry": 1.22})       # its rate fitted
+    assert part.model["bob_ry"][0] == 1.22
+    with pytest.raises(InputError, match="'bob_rx' is not a coordinate.*bob_ry"):
+        compare(model, data, x0={"bob_rx": 1.0})
+    with pytest.raises(InputError, match="not a number"):
+        compare(model, data, x0={"bob_ry": "one"})
+
+
+def test_known_initial_state_from_the_cli(tmp_path, capsys):
+    import json
+
+    from kanegen.cli import main
+    model = kanegen.load("pendulum")
+    path = tmp_path / "swing.csv"
+    synthetic_measurement(model, np.arange(0, 2, 1 / 100), ["bob_ry"], x0={"bob_ry": 1.22},
+                          noise=0.0, path=path)
+    assert main(["compare", "pendulum", str(path), "--x0", "bob_ry=1.22,bob_ry_rate=0",
+                 "--fit-x0", "no", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["baseline"]["error"] < 1e-6
+    assert main(["compare", "pendulum", str(path), "--x0", "bob_ry:1.22"]) == 1
+    assert "--x0: expected NAME=VALUE" in capsys.readouterr().err

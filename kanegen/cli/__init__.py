@@ -29,6 +29,17 @@ SIMULATION_METHODS = ["auto", "exact", "exponential", "dopri", "lsoda", "LSODA",
                       "DOP853", "Radau", "BDF"]   # kanegen.simulation.METHODS + SCIPY_METHODS
 
 
+
+def add_x0_arguments(parser):
+    """--x0 and --fit-x0 of compare and diagnose."""
+    parser.add_argument("--x0", metavar="NAME=VALUE,...",
+                        help="known initial values, used as given (SI units: coordinates in "
+                             "m or rad, NAME_rate in m/s or rad/s); the other measured ones "
+                             "are fitted to the record")
+    parser.add_argument("--fit-x0", choices=("yes", "no"), default="yes",
+                        help="fit the measured coordinates' initial state (default yes; no: "
+                             "the --x0 values as given, the others from the first samples)")
+
 def build_parser():
     ap = ArgumentParser(prog="kanegen", description="Kane's equations -> compiled kernels")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -90,6 +101,7 @@ def build_parser():
     c.add_argument("--param", nargs="*", metavar="NAME=VALUE", help="parameter overrides")
     c.add_argument("--linear", action="store_true", help="simulate the linearised model")
     c.add_argument("--plot", help="PNG: measurement and model overlaid, residual beneath")
+    add_x0_arguments(c)
     c.add_argument("--json", action="store_true", help=JSON_HELP)
     c.set_defaults(func=cmd_compare)
     d = sub.add_parser("diagnose", help="which physical effect is missing: add, fit, rank")
@@ -101,6 +113,7 @@ def build_parser():
     d.add_argument("--uncertain", help="comma-separated parameters refitted with each candidate "
                                        "(default: joint spring and damper parameters; '' none)")
     d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
+    add_x0_arguments(d)
     d.add_argument("--apply", action="store_true",
                    help="write a new model file with the best candidate and its fitted values")
     d.add_argument("--out", help="file for --apply (default MODEL_<effect>.toml; never the "

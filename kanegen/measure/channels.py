@@ -28,7 +28,31 @@ def output_spec(model, name) -> str:
 # ----------------------------------------------------------------------------------------
 # model responses at the data's samples
 # ----------------------------------------------------------------------------------------
-def simulate_channels(model, data: Measurement, params=None, linear=None, fit_initial=True):
+def known_state(model, x0) -> dict:
+    """{state index: value} of known initial values given as {coordinate: q (m or rad),
+    <coordinate>_rate: u}, checked (an unknown name is an error that names it)."""
+    out = {}
+    for name, v in (x0 or {}).items():
+        if name in model.coordinates:
+            j = model.coordinates.index(name)
+        elif name.endswith(RATE_SUFFIX) and name[:-len(RATE_SUFFIX)] in model.coordinates:
+            j = model.n + model.coordinates.index(name[:-len(RATE_SUFFIX)])
+        else:
+            names = list(model.coordinates) + [c + RATE_SUFFIX for c in model.coordinates]
+            raise InputError(f"x0: '{name}' is not a coordinate or a coordinate rate of model "
+                             f"'{model.name}'{did_you_mean(name, names)}")
+        try:
+            value = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"x0: {name} = {v!r} is not a number") from None
+        if not np.isfinite(value):
+            raise InputError(f"x0: {name} = {v!r} is not a finite number")
+        out[j] = value
+    return out
+
+
+def simulate_channels(model, data: Measurement, params=None, linear=None, fit_initial=True,
+                      x0=None):
     """Simulate the model over the data's time grid with its measured inputs and initial state;
     returns ({channel: model samples}, simulation result).
 
@@ -36,10 +60,13 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
     quadratic through the first samples, then (``fit_initial``) refined by up to three Gauss-Newton
     step on the whole record -- a finite difference of noisy samples would start the model
     with a wrong rate, whose lightly damped transient then pollutes the whole comparison.
+    ``x0``: known initial values {coordinate: q, <coordinate>_rate: u} (m or rad, and per s),
+    used as given and not refined; the other coordinates start at rest at the equilibrium.
     """
     t = data.x
     inputs = measured_inputs(data)
     pv = model.param_vector(params)
+    known = known_state(model, x0)
     x0 = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
     k = 7   # a local fit: over a longer window a quadratic no longer follows an oscillation
     measured = []
@@ -49,7 +76,9 @@ def simulate_channels(model, data: Measurement, params=None, linear=None, fit_in
             x0[i], x0[model.n + i] = c0, c1
         if rate is not None:     # the measured rate itself, not a difference of positions
             x0[model.n + i] = np.polyfit(t[:k] - t[0], data.channels[rate][:k], 2)[2]
-        measured += [i, model.n + i]
+        measured += [j for j in (i, model.n + i) if j not in known]
+    for j, v in known.items():
+        x0[j] = v
     out, res = channels_from(model, data, pv, inputs, linear, x0)
     span = max(t[-1] - t[0], 1e-9)
     for _ in range(3 if fit_initial and measured and len(measured) <= 12 else 0):

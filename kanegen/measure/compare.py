@@ -124,12 +124,21 @@ class Comparison:
         return fig
 
 
-def compare(model, data, params=None, linear=None, windows=10) -> Comparison:
-    """Compare a compiled model with a measurement (a :class:`Measurement` or a CSV path)."""
+def compare(model, data, params=None, linear=None, windows=10, x0=None,
+            fit_x0=True) -> Comparison:
+    """Compare a compiled model with a measurement (a :class:`Measurement` or a CSV path).
+
+    Time data: the measured coordinates' initial state is fitted to the record (see
+    :func:`~.channels.simulate_channels`) except the known values ``x0`` ({coordinate: q,
+    <coordinate>_rate: u}, SI units), used as given; ``fit_x0=False`` fits none (those not
+    given then start from a local estimate through the first samples)."""
     if not isinstance(data, Measurement):
         data = read_measurement(data, model)
     if data.kind == "time":
-        sim, _ = simulate_channels(model, data, params, linear)
+        sim, _ = simulate_channels(model, data, params, linear, fit_initial=fit_x0, x0=x0)
+    elif x0:
+        raise InputError(f"{data.source}: x0 does not apply to frequency-domain data (a "
+                         "transfer function has no initial state)")
     else:
         sim = model_frfs(model, data, params)
     per, failures, bands, dep = {}, [], [], {}
@@ -153,7 +162,7 @@ def compare(model, data, params=None, linear=None, windows=10) -> Comparison:
             bands += _band_errors(name, x, d, m)
             dep[name] = _dependence(win, x)
     failures.sort(key=lambda w: -w["error"])
-    hints = unit_hints(model, data, per, params, linear) if data.kind == "time" else []
+    hints = unit_hints(model, data, per, params, linear, x0) if data.kind == "time" else []
     for h in hints:
         warnings.warn(h, stacklevel=2)
     return Comparison(data.kind, x, dict(data.channels), sim, per, failures, bands, dep,
@@ -163,7 +172,7 @@ def compare(model, data, params=None, linear=None, windows=10) -> Comparison:
 DEGREE = 180.0 / np.pi
 
 
-def unit_hints(model, data, per_channel, params=None, linear=None) -> list:
+def unit_hints(model, data, per_channel, params=None, linear=None, x0=None) -> list:
     """Sentences for angle channels that fit far better read as degrees: each angle channel
     the model misses (NRMSE > 0.3) is compared once more with its samples times pi/180; when
     that error is under a third of the first, the record was most likely written in degrees."""
@@ -175,7 +184,8 @@ def unit_hints(model, data, per_channel, params=None, linear=None) -> list:
         scaled = Measurement(data.kind, data.x, {**data.channels, name: d / DEGREE},
                              data.inputs, data.source)
         try:
-            sim, _ = simulate_channels(model, scaled, params, linear)
+            sim, _ = simulate_channels(model, scaled, params, linear,
+                                       x0={k: v for k, v in (x0 or {}).items() if k != name})
         except InputError:
             continue
         second = nrmse(sim[name], scaled.channels[name])

@@ -78,6 +78,7 @@ from .search import (
     Search,
     first_builds,
     identifiable_candidates,
+    physical_parameters,
     uncertain_parameters,
 )
 from .verdict import NEGLIGIBLE, REFIT_SHIFT, judge
@@ -91,22 +92,26 @@ __all__ = ["CANDIDATES", "COMPILED", "NONLINEAR", "PARAMETRIC", "PER_DOF", "MAX_
 
 
 def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
-             max_nfev=40, cache_dir=None) -> Diagnosis:
+             max_nfev=40, cache_dir=None, x0=None, fit_x0=True) -> Diagnosis:
     """Rank the candidate effects by how much they reduce the model-vs-data error.
 
     model_file: a model TOML file; data_file: a measurement CSV (or a
     :class:`~kanegen.measure.Measurement`); candidates: effects to try (default: every one
     in CANDIDATES the model lacks and that applies to it); uncertain: parameters refitted with
-    every candidate (default: those of the joint springs and dampers; [] for none); pairs: try
+    every candidate (default: of the physical parameters -- joint springs, dampers and laws,
+    masses, inertias, geometry -- those the data identify, by sensitivity and identifiability;
+    [] for none); pairs: try
     pairs when no single candidate closes the gap; max_nfev: residual evaluations a least-squares
-    fit may take; cache_dir: where the candidate models are built (default: the build cache)."""
+    fit may take; cache_dir: where the candidate models are built (default: the build cache);
+    x0: known initial values {coordinate: q, <coordinate>_rate: u} (m or rad, and per s), used
+    as given (the other measured ones fitted); fit_x0=False: no initial value fitted."""
     with ExitStack() as opened, single_blas_thread():
         return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
-                         cache_dir, opened)
+                         cache_dir, opened, x0, fit_x0)
 
 
 def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir,
-              opened):
+              opened, x0=None, fit_x0=True):
     t0 = time.perf_counter()
     model_file, notes = Path(model_file), []
     original = read_model_data(model_file)
@@ -129,25 +134,33 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                                                                                  model)
     cands = identifiable_candidates(cands, data, notes)
     uncertain = uncertain_parameters(model, original, uncertain, model_file)
-    fitter = Fitter(data, max_nfev)
+    fitter = Fitter(data, max_nfev, x0, fit_x0)
     opened.callback(fitter.close)
+    noise = frf_noise_level(data) if data.kind == "frequency" else noise_level(data)
     search = Search(model, data, fitter, variants, new_params, uncertain,
-                    linear_base="large_motion" not in desc.effects)
+                    linear_base="large_motion" not in desc.effects,
+                    physical=physical_parameters(model, original), noise=noise)
+    if uncertain is None:
+        notes.append("refitted with every candidate (chosen by sensitivity and "
+                     "identifiability): " + (", ".join(search.uncertain) or "none") +
+                     "".join(f"; {k} left out: {v}" for k, v in search.left_out.items()))
     baseline, e0 = search.baseline, search.e0
     notes += baseline.warnings    # a unit mistake explains more than any missing effect
-    noise = frf_noise_level(data) if search.frequency else noise_level(data)
     floor = 1.5 * noise + 1e-3
     cands = search.affordable(cands, candidates, notes)
     if e0 <= floor:
         notes.append("the baseline error is already at the noise level: no candidate can "
                      "improve it beyond what the noise allows, so none was fitted")
-        results, tried_pairs = [], False
+        results, rejected, tried_pairs = [], [], False
     else:
-        results, tried_pairs = search.run(cands, floor, pairs, notes)
-    search.describe(results)
+        results, rejected, tried_pairs = search.run(cands, floor, pairs, notes, noise)
+    if fitter.describe():
+        notes.append(fitter.describe())
+    search.describe(results + rejected)
     text, adequate = judge(e0, floor, search.refit, results, search.base_p, tried_pairs)
     return Diagnosis({"error": e0, "per_channel": baseline.per_channel}, baseline.failures,
                      results, adequate, text, noise, search.refit, time.perf_counter() - t0,
                      str(model_file), original, notes=notes, tried_pairs=tried_pairs,
                      floor=floor, build_seconds=variants.build_seconds,
-                     simulations=fitter.simulations, comparison=baseline, measurement=data)
+                     simulations=fitter.simulations, comparison=baseline, measurement=data,
+                     not_supported=rejected)

@@ -46,13 +46,22 @@ class Candidate:
     x0: object = field(default=None, repr=False)             # fitted initial state
     model: dict = field(default_factory=dict, repr=False)   # channel -> fitted model samples
     quantities: dict = field(default_factory=dict)          # the evidence's numbers by name
+    no_effect: bool = False     # its parameters do not change the measured channels at all
+    likelihood_ratio: float = float("nan")   # its gain over the refit in noise variances
+    extra_parameters: int = 0   # parameters it adds to the refit's (a structural change: 1)
+    reason: str = ""            # why it is not supported by the data ("" when it is)
+    items: list = field(default_factory=list)   # the evidence as data (see .evidence)
 
     def to_dict(self):
-        return {"effect": self.effect, "error": self.error, "improvement": self.improvement,
-                "parameters": self.parameters, "evidence": self.evidence,
-                "quantities": self.quantities,
-                "per_channel": self.per_channel, "refitted": self.refitted,
-                "refit_shift": self.shift}
+        out = {"effect": self.effect, "error": self.error, "improvement": self.improvement,
+               "parameters": self.parameters, "evidence": self.evidence,
+               "evidence_items": self.items, "quantities": self.quantities,
+               "per_channel": self.per_channel, "refitted": self.refitted,
+               "refit_shift": self.shift, "likelihood_ratio": self.likelihood_ratio,
+               "extra_parameters": self.extra_parameters}
+        if self.reason:
+            out["reason"] = self.reason
+        return out
 
 
 # ----------------------------------------------------------------------------------------

@@ -2,8 +2,14 @@
 envelope, period drift, how the residual scales with the motion, resonance peaks, mode splits
 in a rotating frame), read from :mod:`.features`. Frequencies in Hz, spin rates in rad/s.
 
-Each sentence's numbers are also kept as data, by name (:data:`QUANTITIES`): the evidence of
-a candidate is its text and a dictionary of these quantities (``Candidate.quantities``)."""
+The evidence is data first: a list of items (:func:`item`), each a feature of the record with
+its value, what it would be with the effect and without it, and whether it supports the effect
+(``supports``: True, False, or None for a plain fact such as the error); the sentence is
+rendered from them (:func:`render`), an item that speaks against the effect said as such
+("against: ..."). The numbers are also kept by name (:data:`QUANTITIES`,
+``Candidate.quantities``). Period and decay features are read only from free responses (a
+period means nothing in a swept forced response), amplitude exponents only where the record's
+amplitude varies enough to tell."""
 from __future__ import annotations
 
 import numpy as np
@@ -33,6 +39,24 @@ QUANTITIES = {
 }
 
 
+def item(kind, value, with_effect, without, supports, text) -> dict:
+    """One piece of evidence: the feature ``kind`` and its ``value``, what it would be with the
+    effect (``expected_with_effect``) and without it (``expected_without``), whether it
+    ``supports`` the effect (None: a plain fact), and its sentence."""
+    if isinstance(value, (np.floating, np.integer)):
+        value = float(value)
+    return {"kind": kind, "value": value, "expected_with_effect": with_effect,
+            "expected_without": without, "supports": None if supports is None else
+            bool(supports), "text": text}
+
+
+def render(items) -> str:
+    """The evidence sentence: each item's text, "against: " before those that speak against
+    the effect."""
+    return "; ".join(("against: " if it["supports"] is False else "") + it["text"]
+                     for it in items)
+
+
 def hz(fs):
     """Frequencies as text: '1.000, 2.000 Hz'."""
     return ", ".join(f"{f:.3f}" for f in fs) + " Hz"
@@ -54,18 +78,27 @@ def _steady_part(spin, t):
 # ----------------------------------------------------------------------------------------
 # in a rotating frame
 # ----------------------------------------------------------------------------------------
-def _centrifugal_sentence(q, d, ref, who, t, spin, steady, peaks, W):
+def _centrifugal_items(q, d, ref, who, t, spin, steady, peaks, W, freq=False):
     """Where the resonances sit against the reference at the top spin rate, and whether the
     gap grows with the spin rate (from earlier in the record); its numbers go into ``q``."""
     fd, fr = peaks(d[steady], t[steady]), peaks(ref[steady], t[steady])
     if not (fd and fr):
-        return None
+        return []
     gap = peak_gap(fd, fr)
     q.update(resonance_gap_percent=gap, spin_rate=W, measured_peaks_hz=list(map(float, fd)),
              reference_peaks_hz=list(map(float, fr)))
-    sentence = (f"resonances sit {'high' if gap > 0 else 'low'}: {who} has "
+    # a peak is placed (parabola through its top) to about a tenth of a step of the frequency
+    # grid -- an FRF's lines, a spectrum's 1 / duration of the stretch: a larger gap tells
+    tt = t[steady]
+    step = float(np.mean(np.diff(tt))) if freq else 1.0 / max(tt[-1] - tt[0], 1e-12)
+    resolution = 10 * step / min(fd)
+    out = [item("resonance_gap_percent", gap, f"beyond +-{resolution:.2g} % (a tenth of a "
+                "step of the frequency grid): the centrifugal stiffening or softening moves "
+                "the resonances",
+                "0", abs(gap) > resolution,
+                f"resonances sit {'high' if gap > 0 else 'low'}: {who} has "
                 f"{hz(fr)}, the measurement {hz(fd)} ({gap:+.1f} %) at the spin rate "
-                f"{W:.2f} rad/s")
+                f"{W:.2f} rad/s")]
     early = (spin > 0.05 * spin.max()) & (spin <= 0.7 * spin.max()) & ~steady
     if early.sum() >= len(t) // 10:
         ad, ar = peaks(d[early], t[early]), peaks(ref[early], t[early])
@@ -74,13 +107,16 @@ def _centrifugal_sentence(q, d, ref, who, t, spin, steady, peaks, W):
             w0 = float(np.mean(spin[early]))
             grows = abs(gap) > abs(g0)
             q.update(early_resonance_gap_percent=g0, early_spin_rate=w0)
-            sentence += (f"; {g0:+.1f} % at {w0:.2f} rad/s earlier in the record: the "
-                         f"gap {'grows' if grows else 'does not grow'} with the spin "
-                         "rate")
-    return sentence
+            out.append(item("early_resonance_gap_percent", g0, f"smaller than {gap:+.1f} % "
+                            "(the term grows with the spin rate squared)",
+                            "the same at every spin rate (a wrong parameter)", grows,
+                            f"{g0:+.1f} % at {w0:.2f} rad/s earlier in the record: the "
+                            f"gap {'grows' if grows else 'does not grow'} with the spin "
+                            "rate"))
+    return out
 
 
-def _coriolis_sentence(q, d, ref, who, t, steady, peaks, W):
+def _coriolis_items(q, d, ref, who, t, steady, peaks, W):
     """Whether the measured modes split (by twice the spin rate) where the reference's do not;
     its numbers go into ``q``."""
     fd, fr = peaks(d[steady], t[steady]), peaks(ref[steady], t[steady])
@@ -91,18 +127,23 @@ def _coriolis_sentence(q, d, ref, who, t, steady, peaks, W):
         gaps = np.diff(fd)
         k = int(np.argmax(gaps))
         q["mode_split_hz"] = float(gaps[k])
-        return (f"mode pairs split in the rotating frame: the measurement has peaks at "
-                f"{hz(fd)} where {who} has {hz(fr)}; split {gaps[k]:.3f} Hz, twice "
-                f"the spin rate {2 * W / (2 * np.pi):.3f} Hz")
+        return [item("mode_split_hz", float(gaps[k]), f"twice the spin rate, "
+                     f"{2 * W / (2 * np.pi):.3f} Hz", "no split", True,
+                     f"mode pairs split in the rotating frame: the measurement has peaks at "
+                     f"{hz(fd)} where {who} has {hz(fr)}; split {gaps[k]:.3f} Hz, twice "
+                     f"the spin rate {2 * W / (2 * np.pi):.3f} Hz")]
     if fd and fr:
-        return f"no mode split beyond {who}'s: measured peaks {hz(fd)}, model {hz(fr)}"
-    return None
+        return [item("mode_split_hz", 0.0, f"twice the spin rate, {2 * W / (2 * np.pi):.3f} "
+                     "Hz", "no split", False,
+                     f"no mode split beyond {who}'s: measured peaks {hz(fd)}, model "
+                     f"{hz(fr)}")]
+    return []
 
 
 def rotation_evidence(q, c, data, baseline, variants, base_p, channel, without):
-    """Sentences on the resonances in a rotating frame: the measured spectrum against the
-    model without the effect (the baseline, or for a pair the other effect's fitted single);
-    their numbers go into ``q``."""
+    """Items on the resonances in a rotating frame: the measured spectrum against the model
+    without the effect (the baseline, or for a pair the other effect's fitted single); their
+    numbers go into ``q``."""
     t = data.x
     model = variants.get()
     effects = c.effect.split("+")
@@ -128,148 +169,193 @@ def rotation_evidence(q, c, data, baseline, variants, base_p, channel, without):
             if sim is not None:
                 return conv(sim[channel]), f"the model with {other[0]} alone"
         return conv(baseline.model[channel]), "the model"
-    parts = []
+    items = []
     if "centrifugal" in effects:
-        parts.append(_centrifugal_sentence(q, d, *reference("centrifugal"), t, spin, steady,
-                                           peaks, W))
+        items += _centrifugal_items(q, d, *reference("centrifugal"), t, spin, steady, peaks, W,
+                                    freq)
     if "coriolis" in effects:
-        parts.append(_coriolis_sentence(q, d, *reference("coriolis"), t, steady, peaks, W))
-    return [p for p in parts if p is not None]
+        items += _coriolis_items(q, d, *reference("coriolis"), t, steady, peaks, W)
+    return items
 
 
 # ----------------------------------------------------------------------------------------
 # the sentences of one candidate
 # ----------------------------------------------------------------------------------------
-def _frf_parts(q, effects, f, data, baseline):
+def _frf_items(q, effects, f, data, baseline):
     """Transfer functions: the resonance peak's height (damping) and position (gravity)."""
-    parts = []
+    out = []
     ch = f["channel"]
     fd, fm = frf_peaks(data.channels[ch], data.x), frf_peaks(baseline.model[ch], data.x)
     if "viscous_damping" in effects and fd and fm:
         hd, hm = np.max(np.abs(data.channels[ch])), np.max(np.abs(baseline.model[ch]))
         q["peak_height_ratio"] = float(hd / hm)
-        parts.append(f"the measured resonance peak is {hd / hm:.3g} x the model's height: "
-                     f"{'more' if hd < hm else 'less'} damping")
+        out.append(item("peak_height_ratio", hd / hm, "below 1 (a damper lowers the peak)",
+                        "1", bool(hd < hm),
+                        f"the measured resonance peak is {hd / hm:.3g} x the model's height: "
+                        f"{'more' if hd < hm else 'less'} damping"))
     if "gravity" in effects and fd and fm:
         gap = peak_gap(fd, fm)   # > 0: the model's resonances sit above the measured ones
         q.update(resonance_offset_percent=gap, measured_peaks_hz=list(map(float, fd)),
                  reference_peaks_hz=list(map(float, fm)))
-        parts.append(f"the model's resonances {hz(fm)} sit {gap:+.1f} % off the measured "
-                     f"{hz(fd)}" + (": a restoring force the model lacks" if gap < 0 else ""))
-    return parts
+        out.append(item("resonance_offset_percent", gap, "not 0 (gravity's stiffness moves "
+                        "the resonances)", "0", abs(gap) > 1.0,
+                        f"the model's resonances {hz(fm)} sit {gap:+.1f} % off the measured "
+                        f"{hz(fd)}" + (": a restoring force the model lacks" if gap < 0
+                                       else "")))
+    return out
 
 
-def _decay_parts(q, effects, f, decay_d, decay_m):
-    """A free decay: how the measured and modelled oscillations decay (a damper)."""
-    if "viscous_damping" not in effects or decay_d is None or decay_m is None:
-        return []
-    if decay_d < 1:
-        q.update(decay_measured=float(decay_d), decay_model=float(decay_m))
-        return [f"the measured oscillation decays to {decay_d:.2f} of its first peak, "
-                f"the model's to {decay_m:.2f}; envelope {f.get('envelope', 'n/a')}"]
-    return ["the measured oscillation does not decay"]
+def _decay_items(q, effects, f, decay_d, decay_m):
+    """A free decay: how the measured and modelled oscillations decay (a damper), and the
+    envelope's shape (friction: linear)."""
+    out = []
+    if "viscous_damping" in effects and decay_d is not None and decay_m is not None:
+        if decay_d < 1:
+            q.update(decay_measured=float(decay_d), decay_model=float(decay_m))
+            out.append(item("decay_ratio", decay_d, f"below the model's {decay_m:.2f} (it "
+                            "decays faster)", f"the model's {decay_m:.2f}",
+                            bool(decay_d < decay_m),
+                            f"the measured oscillation decays to {decay_d:.2f} of its first "
+                            f"peak, the model's to {decay_m:.2f}"))
+        else:
+            out.append(item("decay_ratio", decay_d, "below 1", "1", False,
+                            "the measured oscillation does not decay"))
+    if "coulomb_friction" in effects and decay_d is not None and decay_d < 1 and \
+            f.get("envelope"):
+        env = f["envelope"]
+        out.append(item("decay_envelope", env, "linear (a force of fixed size)",
+                        "exponential (a force proportional to the rate)", env == "linear",
+                        f"decay envelope is {env}" + (", not exponential" if env == "linear"
+                                                      else "")))
+    return out
 
 
-def _forced_parts(q, c, effects, f):
+EXPECTED_EXPONENT = {"cubic_stiffness": ("above 1.3 (a stiffness that grows with amplitude)",
+                                         lambda e: e > 1.3),
+                     "large_motion": ("above 1.3 (terms of higher order in the motion)",
+                                      lambda e: e > 1.3),
+                     "coulomb_friction": ("below 0.7 (a force of fixed size)",
+                                          lambda e: e < 0.7)}
+
+
+def _forced_items(q, c, effects, f):
     """A forced response: how the residual scales with the response (a nonlinear force)."""
-    expo_r = f.get("residual_exponent")
-    if not (f.get("forced") and expo_r is not None and any(
-            e in effects for e in ("cubic_stiffness", "coulomb_friction", "large_motion"))):
-        return []
-    q["residual_exponent"] = float(expo_r)
+    expo = f.get("residual_exponent")
+    out = []
+    if not f.get("forced") or expo is None:
+        return out
     after = ", after the refit" if c.refitted else ""
-    if expo_r > 1.3:
-        return [f"the residual grows faster than the response (exponent {expo_r:.2f} "
-                f"against the window amplitude{after}): a force not proportional to "
-                "the motion" + (", a stiffness that grows with amplitude"
-                                if "cubic_stiffness" in effects else
-                                " -- not the fixed-size force friction gives"
-                                if effects == ["coulomb_friction"] else "")]
-    if expo_r < 0.7:
-        return [f"the residual is relatively largest where the response is small "
-                f"(exponent {expo_r:.2f}{after}): a force of fixed size, as friction "
-                "gives" + (" -- not a cubic spring, which grows with amplitude"
-                           if effects == ["cubic_stiffness"] else "")]
-    return [f"the residual scales with the response (exponent {expo_r:.2f}): "
-            "no amplitude dependence seen"]
+    for e in effects:
+        if e not in EXPECTED_EXPONENT:
+            continue
+        q["residual_exponent"] = float(expo)
+        expect, test = EXPECTED_EXPONENT[e]
+        if expo > 1.3:
+            text = (f"the residual grows faster than the response (exponent {expo:.2f} "
+                    f"against the window amplitude{after}): a force not proportional to the "
+                    "motion")
+        elif expo < 0.7:
+            text = (f"the residual is relatively largest where the response is small "
+                    f"(exponent {expo:.2f}{after}): a force of fixed size")
+        else:
+            text = (f"the residual scales with the response (exponent {expo:.2f}{after}): "
+                    "no amplitude dependence seen")
+        out.append(item("residual_exponent", expo, expect, "about 1 (a wrong parameter of a "
+                        "linear model)", bool(test(expo)), text))
+    return out
 
 
-def _large_motion_sentence(q, expo, ratio, drift):
-    """The amplitude signature of the nonlinear terms a linearised model drops."""
-    bits = []
-    if expo > 1.3:
-        bits.append(f"error grows with amplitude (exponent {expo:.2f})")
-        q["amplitude_exponent"] = float(expo)
-    if ratio is not None:
-        q["period_ratio"] = float(ratio)
-        bits.append(f"the measured period is {ratio:.3f} x the model's" +
-                    (" (it lengthens at large amplitude)" if ratio > 1.005 else
-                     " (it shortens at large amplitude)" if ratio < 0.995 else ""))
-    if drift is not None and abs(drift) > 0.005:
-        q["period_drift"] = float(drift)
-        bits.append(f"the measured period changes by {100 * drift:+.1f} % as the motion "
-                    "decays")
-    return " and ".join(bits) or "no amplitude signature in the residual"
-
-
-def _period_parts(q, effects, f, ratio, drift):
-    """The period: its drift with amplitude (cubic spring, large motion) and its ratio to the
-    model's (large motion, gravity)."""
-    parts = []
+def _period_items(q, effects, f, ratio, drift):
+    """A free response's period: its drift as the amplitude decays (cubic spring, large
+    motion), its ratio to the model's (large motion, gravity); and the error's growth with
+    amplitude (large motion)."""
+    out = []
     if "cubic_stiffness" in effects and drift is not None:
         q["period_drift"] = float(drift)
-        parts.append(f"oscillation period changes by {100 * drift:+.1f} % as the amplitude "
-                     "decays" + (": the frequency depends on amplitude" if abs(drift) > 0.01
-                                 else " (no amplitude dependence seen)"))
+        out.append(item("period_drift", drift, "beyond +-1 % (the frequency depends on "
+                        "amplitude)", "0", abs(drift) > 0.01,
+                        f"oscillation period changes by {100 * drift:+.1f} % as the amplitude "
+                        "decays" + (": the frequency depends on amplitude"
+                                    if abs(drift) > 0.01 else
+                                    " (no amplitude dependence seen)")))
     if "large_motion" in effects:
-        parts.append(_large_motion_sentence(q, f.get("amplitude_exponent", 0.0), ratio, drift))
+        expo = f.get("amplitude_exponent")
+        if expo is not None:
+            q["amplitude_exponent"] = float(expo)
+            out.append(item("amplitude_exponent", expo, "above 1.3", "about 1", expo > 1.3,
+                            f"error {'grows' if expo > 1.3 else 'does not grow'} faster than "
+                            f"the amplitude (exponent {expo:.2f})"))
+        if ratio is not None:
+            q["period_ratio"] = float(ratio)
+            off = abs(ratio - 1) > 0.005
+            out.append(item("period_ratio", ratio, "not 1 (the period changes with "
+                            "amplitude: a pendulum's lengthens)", "1", off,
+                            f"the measured period is {ratio:.3f} x the model's" +
+                            (" (it lengthens at large amplitude)" if ratio > 1.005 else
+                             " (it shortens at large amplitude)" if ratio < 0.995 else "")))
+        if drift is not None:
+            q["period_drift"] = float(drift)
+            out.append(item("period_drift", drift, "beyond +-0.5 %", "0", abs(drift) > 0.005,
+                            f"the measured period changes by {100 * drift:+.1f} % as the "
+                            "motion decays"))
     if "gravity" in effects and ratio is not None:
         q["period_ratio"] = float(ratio)
-        parts.append(f"the measured period is {ratio:.3f} x the model's" +
-                     (" at every amplitude" if drift is not None and abs(drift) < 0.01
-                      else "") +
-                     (": a missing restoring force" if ratio < 1 else ""))
-    return parts
+        steady = drift is not None and abs(drift) < 0.01
+        out.append(item("period_ratio", ratio, "not 1 at every amplitude (a restoring force "
+                        "the model lacks)", "1", abs(ratio - 1) > 0.005,
+                        f"the measured period is {ratio:.3f} x the model's" +
+                        (" at every amplitude" if steady else "") +
+                        (": a missing restoring force" if ratio < 1 else "")))
+    return out
 
 
-def evidence(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
-             without=None) -> tuple:
+def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
+                   without=None) -> tuple:
     """The evidence of candidate ``c`` from the features ``f`` (the baseline error ``e0`` to
-    the candidate's last): (sentence, {quantity: value}), the numbers the sentence states by
-    their names in :data:`QUANTITIES`; ``without(c, keep)``: the channels with only the
-    effects ``keep`` of a candidate (the reference for a pair's rotation terms)."""
+    the candidate's last): (items, {quantity: value}), the numbers by their names in
+    :data:`QUANTITIES`; ``without(c, keep)``: the channels with only the effects ``keep`` of
+    a candidate (the reference for a pair's rotation terms). A forced record gives no period
+    or decay items."""
     q = {}
     decay_d, decay_m = f.get("decay_data"), f.get("decay_model")
-    drift = f.get("period_drift")
-    if f.get("forced"):   # a forced response has no free decay to read envelopes from
-        decay_d = decay_m = drift = None
+    drift, ratio = f.get("period_drift"), f.get("period_ratio")
+    if f.get("forced"):   # a forced response has no free decay or period to read
+        decay_d = decay_m = drift = ratio = None
     effects = c.effect.split("+")
     if data is not None and data.kind == "frequency":
-        parts = _frf_parts(q, effects, f, data, baseline)
+        items = _frf_items(q, effects, f, data, baseline)
     else:
-        parts = _decay_parts(q, effects, f, decay_d, decay_m)
-    if "coulomb_friction" in effects and (decay_d or 1) < 1:
-        env = f.get("envelope", "n/a")
-        parts.append(f"decay envelope is {env}" + (", not exponential" if env == "linear"
-                                                   else ""))
-    parts += _forced_parts(q, c, effects, f)
-    parts += _period_parts(q, effects, f, f.get("period_ratio"), drift)
+        items = _decay_items(q, effects, f, decay_d, decay_m)
+    items += _forced_items(q, c, effects, f)
+    items += _period_items(q, effects, f, ratio, drift)
     if c.negligible:
-        parts.append("its fitted value is negligible: the gain is not its own (it comes from "
-                     "the refit)")
+        items.append(item("fitted_value", 0.0, "a value of the order of its probe scale",
+                          "0", False, "its fitted value is negligible: the gain is not its "
+                          "own (it comes from the refit)"))
     if any(e in COMPILED for e in effects) and data is not None:
-        parts += rotation_evidence(q, c, data, baseline, variants, base_p, f["channel"],
+        items += rotation_evidence(q, c, data, baseline, variants, base_p, f["channel"],
                                    without)
     q.update(error_before=float(e0), error_after=float(c.error))
-    return "; ".join(parts + [f"error {e0:.3f} -> {c.error:.3f}"]), q
+    items.append(item("error", [float(e0), float(c.error)], "near the noise level",
+                      "the refit's", None, f"error {e0:.3f} -> {c.error:.3f}"))
+    return items, q
+
+
+def evidence(c, f, e0, **kw) -> tuple:
+    """(sentence, items, {quantity: value}) of candidate ``c``: see :func:`evidence_items`."""
+    items, q = evidence_items(c, f, e0, **kw)
+    return render(items), items, q
 
 
 def with_location(c, located):
-    """The candidate's evidence prefixed with where its per-coordinate effects were located
-    (``located``: effect -> the screening's sentence)."""
+    """The candidate's evidence with where its per-coordinate effects were located first
+    (``located``: effect -> the screening's sentence): a ``location`` item (a fact) is put
+    before its items, and the sentence rendered again."""
     where = []
     for e in c.effect.split("+"):
         if e in located:
             at = [n[len(PER_DOF[e]):] for n in c.parameters if n.startswith(PER_DOF[e])]
-            where.append(f"located at {', '.join(at)} ({located[e]})")
-    return "; ".join(where + [c.evidence]) if where else c.evidence
+            where.append(item("location", at, "", "", None,
+                              f"located at {', '.join(at)} ({located[e]})"))
+    c.items = where + list(c.items)
+    return render(c.items)

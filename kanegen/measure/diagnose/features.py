@@ -93,7 +93,8 @@ def time_features(data, baseline):
     d = np.real(data.channels[name])
     m = np.real(baseline.model[name])
     t = data.x
-    out["amplitude_exponent"] = baseline.dependence.get(name, {}).get("amplitude_exponent", 0.0)
+    # None where the record's amplitude does not vary enough to tell
+    out["amplitude_exponent"] = amplitude_exponent(stacked_residuals(baseline.model, data), data)
     _peaks_and_periods(out, t, d, m)
     _envelope(out)
     _periods(out, t, d, m)

@@ -11,6 +11,7 @@ import numpy as np
 from ...errors import InputError
 from ..channels import (
     channels_from,
+    known_state,
     measured_coordinates,
     measured_inputs,
     model_frfs,
@@ -125,8 +126,9 @@ class TimeResidual:
     # linearly, kinks at every sample: with 1e-5 a cubic-spring fit stalled at 13x the noise)
     diff_step = 1e-3
 
-    def __init__(self, data, rtol=FIT_RTOL):
+    def __init__(self, data, rtol=FIT_RTOL, x0=None, fit_x0=True):
         self.data, self.rtol = data, rtol
+        self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0   # known initial values by name
         self.n_res = sum(len(v) for v in data.channels.values())
         self.inputs = measured_inputs(data)
         self.x_start = None      # initial state refined on the baseline
@@ -135,10 +137,19 @@ class TimeResidual:
         self.simulations = 0
 
     def indices(self, model):
-        """State indices of the measured coordinates (by position or by rate) and of their
-        rates."""
+        """State indices taken from a given initial state: the measured coordinates' (by
+        position or by rate) and their rates', and the known values'."""
         measured = [i for i, *_ in measured_coordinates(model, self.data)]
-        return measured + [model.n + i for i in measured]
+        known = known_state(model, self.x0_given)
+        return sorted(set(measured + [model.n + i for i in measured]) | set(known))
+
+    def fitted(self, model):
+        """State indices a fit moves: the measured ones not given as known (none with
+        ``fit_x0=False``)."""
+        if not self.fit_x0:
+            return []
+        known = known_state(model, self.x0_given)
+        return [j for j in self.indices(model) if j not in known]
 
     def residual(self, model, params, linear, x0=None):
         """(stacked residual, channel samples) from x0 (default: the refined start)."""
@@ -157,9 +168,11 @@ class TimeResidual:
         """The initial state from the data alone (a local quadratic through the first samples,
         model-independent: what the scans start from) and refined on the baseline
         (Gauss-Newton on the whole record, which a wrong model biases)."""
-        _, res = simulate_channels(model, self.data, params, linear, fit_initial=False)
+        _, res = simulate_channels(model, self.data, params, linear, fit_initial=False,
+                                   x0=self.x0_given)
         self.x_data = np.concatenate([res.q[0], res.u[0]])
-        sim, res = simulate_channels(model, self.data, params, linear, fit_initial=True)
+        sim, res = simulate_channels(model, self.data, params, linear,
+                                     fit_initial=self.fit_x0, x0=self.x0_given)
         self.x_start = np.concatenate([res.q[0], res.u[0]])
         self.motion = res.q
         return sim
@@ -175,9 +188,12 @@ class TimeResidual:
         wrong model's) estimate can leave the least squares in a worse local minimum. The best
         (by ``sq``) of the baseline's, the data's and the refined one."""
         tries = [self.x_start, self.x_data]
+        if not self.fit_x0:
+            return self.x_start.copy()
         try:
             with np.errstate(all="ignore"):
-                _, res0 = simulate_channels(model, self.data, params, linear, fit_initial=True)
+                _, res0 = simulate_channels(model, self.data, params, linear, fit_initial=True,
+                                            x0=self.x0_given)
             tries.append(np.concatenate([res0.q[0], res0.u[0]]))
         except FAILURES:
             pass
@@ -240,6 +256,9 @@ class FrequencyResidual:
     def indices(self, model):
         return []
 
+    def fitted(self, model):
+        return []
+
     def state_scales(self, model, idx):
         return np.array([])
 
@@ -248,20 +267,26 @@ class Fitter:
     """Least-squares fits of parameters (and, for time-domain data, the measured coordinates'
     initial state) to a measurement.
 
-    An oversampled record is fitted in two levels: the scans and least-squares iterations on
+    ``x0``: known initial values {coordinate: q, <coordinate>_rate: u} (SI units), used as
+    given; ``fit_x0=False`` fits no initial value at all. An oversampled record is fitted in
+    two levels: the scans and least-squares iterations on
     :func:`coarse_record`'s decimation, then a few least-squares steps (``polish``) on the
     whole record at full rate; every fit returns the whole record's residual."""
 
-    def __init__(self, data, max_nfev):
+    def __init__(self, data, max_nfev, x0=None, fit_x0=True):
         self.data, self.max_nfev = data, max_nfev
         self.decimation = 1
+        self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0
         self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
         if data.kind == "frequency":
+            if x0:
+                raise InputError(f"{data.source}: x0 does not apply to frequency-domain data "
+                                 "(a transfer function has no initial state)")
             self.full = self.kind = FrequencyResidual(data)
             return
         coarse, self.decimation = coarse_record(data)
-        self.full = TimeResidual(data)
-        self.kind = self.full if coarse is data else TimeResidual(coarse)
+        self.full = TimeResidual(data, x0=x0, fit_x0=fit_x0)
+        self.kind = self.full if coarse is data else TimeResidual(coarse, x0=x0, fit_x0=fit_x0)
 
     @property
     def simulations(self):
@@ -360,7 +385,7 @@ class Fitter:
     def _problem(self, kind, model, names, fixed, logs, scales, x_start):
         """(unpack, z0, lo, hi) of a fit of ``names`` and ``kind``'s initial-state indices
         from ``x_start`` (None: no state fitted)."""
-        idx = kind.indices(model) if x_start is not None else []
+        idx = kind.fitted(model) if x_start is not None else []
         ic_scale = kind.state_scales(model, idx)
         n_p = len(names)
 
@@ -395,14 +420,14 @@ class Fitter:
     def run(self, model, names, fixed, linear, logs, scales, polish=True):
         """Fit ``names`` (log scale for the uncertain parameters in ``logs``, the others in
         units of their probe scale ``scales``) and the measured initial state; returns (params,
-        residual, channel samples, x0) -- the residual and samples of the whole record."""
+        residual, channel samples, x0) -- the residual and samples of the whole record -- or
+        None when the new parameters change none of the channels (nothing to fit)."""
         fixed = dict(fixed)
         fresh = [n for n in names if n not in logs]
         if fresh:
             fixed, changed = self.scan(model, fresh, fixed, linear, scales)
             if not changed:   # the new parameters do not touch the measured channels
-                names = [n for n in names if n in logs]
-                fresh = []
+                return None
         kind = self.kind
         x_start = kind.initial_state(model, fixed, linear, self.sq)
         unpack, z0, lo, hi = self._problem(kind, model, names, fixed, logs, scales, x_start)
@@ -430,7 +455,7 @@ class Fitter:
         of the parameters and the initial state on the whole record at full rate. Returns
         (params, x0)."""
         x0 = self.full_state(model, p, x0 if x0 is not None else self.full.x_start)
-        if not polish or not (names or self.full.indices(model)):
+        if not polish or not (names or self.full.fitted(model)):
             return p, x0
         unpack, z0, lo, hi = self._problem(self.full, model, names, p, logs, scales, x0)
         res = self._residual_of(self.full, model, linear, unpack)

@@ -35,6 +35,30 @@ class Diagnosis:
     simulations: int = 0
     comparison: object = field(default=None, repr=False)    # baseline Comparison
     measurement: object = field(default=None, repr=False)
+    not_supported: list = field(default_factory=list)   # fitted, not supported by the data
+
+    @property
+    def verdict_kind(self) -> str:
+        """"adequate", "refit", "missing effect" or "unexplained"."""
+        for kind in ("adequate", "refit", "missing effect", "unexplained"):
+            if self.verdict.startswith(kind):
+                return kind
+        return "unexplained"
+
+    def ranked(self) -> list:
+        """The ranked entries of the JSON's ``candidates``, first the one the verdict names:
+        the refit (``"effect": "refit"``, its error and parameters) when the verdict is a
+        refit, the effect when one is missing; none when the model is adequate."""
+        if self.verdict_kind == "adequate":
+            return []
+        out = [c.to_dict() for c in self.candidates]
+        if self.verdict_kind == "refit" and self.refit:
+            out.insert(0, {"effect": "refit", "error": self.refit["error"],
+                           "improvement": self.baseline["error"] / max(self.refit["error"],
+                                                                       1e-300),
+                           "parameters": self.refit["parameters"],
+                           "refit_shift": self.refit["shift"]})
+        return out
 
     @property
     def best(self):
@@ -42,7 +66,9 @@ class Diagnosis:
 
     def to_dict(self):
         return {"baseline": self.baseline, "failures": self.failures,
-                "candidates": [c.to_dict() for c in self.candidates], "adequate": self.adequate,
+                "candidates": self.ranked(), "adequate": self.adequate,
+                "verdict_kind": self.verdict_kind,
+                "not_supported": [c.to_dict() for c in self.not_supported],
                 "verdict": self.verdict, "noise_level": self.noise_level, "refit": self.refit,
                 "pairs_tried": self.tried_pairs, "notes": self.notes, "seconds": self.seconds,
                 "build_seconds": self.build_seconds, "simulations": self.simulations}
@@ -62,6 +88,10 @@ class Diagnosis:
         for c in self.candidates:
             lines.append(f"  {c.effect:<34} error {c.error:.4f}  x{c.improvement:.1f} better  "
                          f"{format_params(c.parameters)}\n      {c.evidence}")
+        if self.not_supported:
+            lines.append("not supported by the data:")
+        for c in self.not_supported:
+            lines.append(f"  {c.effect:<34} error {c.error:.4f}  {c.reason}")
         lines += [f"note: {n}" for n in self.notes]
         lines.append(f"({self.seconds:.1f} s, of which builds {self.build_seconds:.1f} s; "
                      f"{self.simulations} simulations)")

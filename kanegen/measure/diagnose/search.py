@@ -22,6 +22,7 @@ from .features import features
 from .fit import FAILURES, mean_error
 from .locate import MAX_LOCAL, probe_scale, screen_coordinates
 from .verdict import (
+    classify,
     closes_gap,
     drop_negligible,
     is_negligible,
@@ -37,26 +38,120 @@ MAX_SIMULATION_SECONDS = 2.0   # a candidate whose simulations cost more is left
 # ----------------------------------------------------------------------------------------
 # what is tried
 # ----------------------------------------------------------------------------------------
-def default_uncertain(model, data_dict):
-    """Parameters of joint springs and dampers of the original model (the usual suspects)."""
+MAX_UNCERTAIN = 6      # parameters a refit moves by default, the most telling first
+# a parameter is left out of the default refit when its Jacobian column is spanned by those
+# of the parameters kept to within this fraction of its length (an exactly spanned column came
+# out at 0.003 from its finite differences) ...
+SPANNED = 0.01
+# ... or when a change of it by IDENTIFIABLE_STEP moves the residual (its part off the kept
+# parameters' columns) by less than the noise
+IDENTIFIABLE_STEP = 0.05
+
+
+def physical_parameters(model, data_dict) -> list:
+    """The parameters of the model's physics, nonzero, in the model's order, each with its
+    suspect rank: 0 joint springs, dampers and laws (and a rod's stiffness and damping), 1
+    masses and inertias, 2 geometry (mass-centre positions, joint locations, rod lengths) --
+    not those of its experiment (prescribed motions, loads, ground motion, gravity), which a
+    refit must not move to stand in for a missing effect. {name: rank}."""
     desc = model_from_dict(copy.deepcopy(data_dict))
-    names = set()
+
+    def names(*exprs):
+        out = set()
+        for e in exprs:
+            out |= {str(x) for x in sp.sympify(e).free_symbols}
+        return out
+    laws, inertia, geometry, experiment = set(), set(), set(), set()
     for b in desc.bodies:
+        inertia |= names(b.mass, *[x for row in b.inertia for x in row])
+        geometry |= names(*b.mass_centre, *b.location)
         for d in b.dofs:
-            for e in (d.stiffness, d.damping):
-                names |= {str(s) for s in sp.sympify(e).free_symbols}
-    return [p for p in model.parameters if p in names and model.parameters[p] != 0]
+            laws |= names(d.stiffness, d.damping, d.cubic_stiffness, d.friction)
+            if d.prescribed is not None:
+                experiment |= names(*d.prescribed.args.values())
+        if b.elastic is not None:
+            r = b.elastic
+            laws |= names(r.young, r.damping, r.transverse_stiffness)
+            inertia |= names(r.density, r.area)
+            geometry |= names(r.length)
+    for load in desc.loads:
+        experiment |= names(*load.law.args.values())
+    if desc.ground_motion is not None:
+        experiment |= names(*desc.ground_motion.law.args.values())
+    experiment |= names(*desc.gravity)
+    rank = {}
+    for k, group in enumerate((laws, inertia, geometry)):
+        for n in group - experiment:
+            rank.setdefault(n, k)
+    return {p: rank[p] for p in model.parameters if p in rank and model.parameters[p] != 0}
 
 
 def uncertain_parameters(model, original, uncertain, model_file):
-    """The parameters refitted with every candidate: ``uncertain``, checked, or by default
-    those of the joint springs and dampers."""
-    uncertain = default_uncertain(model, original) if uncertain is None else list(uncertain)
+    """The parameters the user names refitted with every candidate (``uncertain``, checked),
+    or None for the default (chosen by :func:`identifiable_parameters`)."""
+    if uncertain is None:
+        return None
+    uncertain = list(uncertain)
     for u in uncertain:
         if u not in model.parameters:
             raise InputError(f"uncertain parameter '{u}' is not a parameter of "
                              f"{model_file}{did_you_mean(u, model.parameters)}")
     return uncertain
+
+
+def identifiable_parameters(fitter, model, params, linear, names, noise, pool) -> tuple:
+    """Of the physical parameters ``names``, those a refit can identify from the data, by
+    sensitivity and identifiability: each one's Jacobian column (the residual's change with a
+    0.1 % change of it either way, at the baseline), taken in suspect order (``names``:
+    {name: rank}, see :func:`physical_parameters`: springs and dampers, then masses, then
+    geometry; the most
+    telling first within a rank) -- a parameter whose column those already kept span to within
+    SPANNED is left out (one DOF's free decay shows k/m, not k and m: the mass goes), and so is
+    one whose IDENTIFIABLE_STEP change moves the residual, beyond what the parameters kept can
+    do, by less than the noise (a receptance shows the mass: kept); at most
+    MAX_UNCERTAIN. Returns (kept, {left out: why})."""
+    r0 = fitter.residual(model, params, linear)[0]
+
+    def column(n):
+        # central differences: far from the data the residual is strongly curved in a
+        # parameter (a phase drift), and a forward difference's first-order error made an
+        # exactly spanned column look 2 % independent
+        try:
+            with np.errstate(all="ignore"):
+                rp, rm = (fitter.residual(model, {**params, n: params[n] * f}, linear)[0]
+                          for f in (1.001, 1 / 1.001))
+        except FAILURES:
+            return None
+        col = (rp - rm) / (2 * np.log(1.001))
+        return col if np.all(np.isfinite(col)) else None
+    cols = dict(zip(names, pool.map(column, names), strict=True))
+    why = {n: "its change does not move the residual (or fails)" for n, c in cols.items()
+           if c is None}
+    noise_norm = max(noise, 1e-4) * np.sqrt(len(r0))
+    live = [n for n in names if cols[n] is not None]
+    weak = [n for n in live if IDENTIFIABLE_STEP * np.linalg.norm(cols[n]) < noise_norm]
+    why.update({n: f"a {100 * IDENTIFIABLE_STEP:.0f} % change of it moves the residual by less "
+                "than the noise" for n in weak})
+    live = [n for n in live if n not in weak]
+    if not live:
+        return [], why
+    # in suspect order (then the most telling first), each kept unless the columns kept
+    # already span it: its part off their span, relative to its length
+    order = sorted(live, key=lambda n: (names[n], -np.linalg.norm(cols[n])))
+    kept, basis = [], np.zeros((len(r0), 0))
+    for n in order:
+        c = cols[n]
+        off = c - basis @ (basis.T @ c)
+        # spanned: its own part is a rounding of the others', or too small to show over noise
+        spanned = np.linalg.norm(off) < SPANNED * np.linalg.norm(c) or \
+            IDENTIFIABLE_STEP * np.linalg.norm(off) < noise_norm
+        if spanned or len(kept) >= MAX_UNCERTAIN:
+            why[n] = (f"its effect on the channels is that of {', '.join(kept)}"
+                      if spanned else f"beyond the {MAX_UNCERTAIN} most telling parameters")
+            continue
+        kept.append(n)
+        basis = np.column_stack([basis, off / np.linalg.norm(off)])
+    return [n for n in names if n in kept], why
 
 
 def identifiable_candidates(cands, data, notes):
@@ -107,18 +202,29 @@ def channel_errors(sim, data):
 class Search:
     """The fits of one diagnosis on the superset ``model`` (its builds: ``variants``):
     ``new_params`` (effect -> its new parameters, at zero in ``base_p``), the ``uncertain``
-    parameters refitted with each, small-motion kinematics when ``linear_base``. Computes the
-    baseline comparison and the probe scales."""
+    parameters refitted with each (None: those of ``physical`` the data identify, see
+    :func:`identifiable_parameters`, with ``noise`` the data's level), small-motion kinematics
+    when ``linear_base``. Computes the baseline comparison and the probe scales; ``left_out``
+    names the physical parameters not refitted, and why."""
 
-    def __init__(self, model, data, fitter, variants, new_params, uncertain, linear_base):
+    def __init__(self, model, data, fitter, variants, new_params, uncertain, linear_base,
+                 physical=None, noise=0.0):
         self.model, self.data, self.fitter, self.variants = model, data, fitter, variants
-        self.new_params, self.uncertain, self.linear_base = new_params, uncertain, linear_base
+        self.new_params, self.linear_base = new_params, linear_base
         self.frequency = data.kind == "frequency"
-        self.logs = set(uncertain)
         p0 = {k: 0.0 for eff in new_params.values() for k in eff}
+        self.baseline = compare(model, data, params=p0, linear=linear_base,
+                                x0=fitter.x0_given, fit_x0=fitter.fit_x0)
+        fitter.start(model, p0, linear_base)
+        self.left_out = {}
+        if uncertain is None:
+            physical = physical or {}
+            own = {k: model.parameters[k] for k in physical}
+            uncertain, self.left_out = identifiable_parameters(
+                fitter, model, {**own, **p0}, linear_base, dict(physical), noise, fitter.pool)
+        self.uncertain = uncertain
+        self.logs = set(uncertain)
         self.base_p = {**{k: model.parameters[k] for k in uncertain}, **p0}
-        self.baseline = compare(model, data, params=self.base_p, linear=linear_base)
-        fitter.start(model, self.base_p, linear_base)
         self.e0 = self.baseline.error
         lin0 = model.linearize(p=self.base_p)
         self.scales = {n: probe_scale(n, model, data, fitter.motion, lin0)
@@ -126,6 +232,7 @@ class Search:
         self.active = {e: list(v) for e, v in new_params.items()}   # the parameters each fits
         self.located = {}                                            # effect -> where
         self.refit, self.refit_residual = {}, None
+        self.refit_per_channel, self.refit_model = {}, None
         self.ref_p, self.ref_x = dict(self.base_p), None   # where per-DOF effects are screened
 
     def affordable(self, cands, requested, notes) -> list:
@@ -152,24 +259,46 @@ class Search:
         # full either way); only large_motion asks for the nonlinear equations
         linear = self.linear_base and "large_motion" not in effects
         m = self.variants.get(tuple(e for e in effects if e in COMPILED))
-        p, r, sim, x0 = self.fitter.run(m, names, self.base_p, linear, self.logs, self.scales)
-        e = mean_error(r, self.data)
         own = [n for e_ in effects for n in active.get(e_, [])]
+        fitted = self.fitter.run(m, names, self.base_p, linear, self.logs, self.scales)
+        if fitted is None:
+            # its parameters change no channel (gravity along a slider's free axis measured
+            # by accelerometers): what it would fit is the refit, so it is not fitted again
+            null = self.null()
+            return Candidate("+".join(effects), null["error"], self.e0 / max(null["error"],
+                                                                             1e-300),
+                             {k: 0.0 for k in own}, "", dict(null["per_channel"]),
+                             dict(self.refit.get("parameters", {})), null["shift"], False,
+                             x0=self.ref_x, model=null["model"], no_effect=True)
+        p, r, sim, x0 = fitted
+        e = mean_error(r, self.data)
         return Candidate("+".join(effects), e, self.e0 / max(e, 1e-300), {k: p[k] for k in own},
                          "", channel_errors(sim, self.data), {k: p[k] for k in uncertain},
                          relative_shift(p, self.base_p, uncertain),
                          is_negligible(effects, p, active, self.scales), x0=x0, model=sim)
+
+    def null(self) -> dict:
+        """The null hypothesis every candidate is judged against: the refit of the uncertain
+        parameters (without any, the model as given): error, per-channel errors, shift and
+        channel samples."""
+        if self.refit:
+            return {"error": self.refit["error"], "per_channel": self.refit_per_channel,
+                    "shift": self.refit["shift"], "model": self.refit_model}
+        return {"error": self.e0, "shift": 0.0, "model": self.baseline.model,
+                "per_channel": {c: v["error"] for c, v in self.baseline.per_channel.items()}}
 
     def refit_uncertain(self):
         """The uncertain parameters alone (``refit``), where the per-coordinate effects are
         then screened."""
         if not self.uncertain:
             return
-        p_r, r_r, _, x_r = self.fitter.run(self.model, self.uncertain, self.base_p,
-                                           self.linear_base, self.logs, self.scales)
+        p_r, r_r, sim_r, x_r = self.fitter.run(self.model, self.uncertain, self.base_p,
+                                               self.linear_base, self.logs, self.scales)
         self.refit = {"error": mean_error(r_r, self.data),
                       "parameters": {k: p_r[k] for k in self.uncertain},
                       "shift": relative_shift(p_r, self.base_p, self.uncertain)}
+        self.refit_per_channel = channel_errors(sim_r, self.data)
+        self.refit_model = sim_r
         self.ref_p, self.ref_x, self.refit_residual = dict(p_r), x_r, r_r
 
     def fit_located(self, eff, floor) -> Candidate:
@@ -221,14 +350,28 @@ class Search:
                 break
         return sorted(results, key=lambda c: rank_key(c, floor))
 
-    def run(self, cands, floor, pairs, notes) -> tuple:
-        """The refit, the singles and (``pairs``, when needed) the pairs: (candidates ranked
-        best first, whether pairs were tried)."""
+    def classify(self, results, floor, sigma):
+        """(supported ranked best first, not supported): see :func:`.verdict.classify`."""
+        n = len(next(iter(self.data.channels.values())))
+        supported, rejected = classify(results, self.null(), sigma, n, floor)
+        return sorted(supported, key=lambda c: rank_key(c, floor)), rejected
+
+    def run(self, cands, floor, pairs, notes, sigma) -> tuple:
+        """The refit, the singles and (``pairs``, when needed) the pairs, judged against the
+        refit with the noise level ``sigma``: (supported candidates ranked best first, those
+        the data do not support, whether pairs were tried)."""
         self.refit_uncertain()
-        results = self.fit_singles(cands, floor)
-        if pairs and needs_pairs(results, self.refit, floor):
-            return self.fit_pairs(results, floor, notes), True
-        return results, False
+        supported, rejected = self.classify(self.fit_singles(cands, floor), floor, sigma)
+        # a pair's second effect may do nothing alone (centrifugal without Coriolis terms):
+        # every single that changes the channels pairs, the supported ones first
+        singles = supported + [c for c in rejected if not c.no_effect]
+        if pairs and needs_pairs(singles, self.refit, floor):
+            pairs_only = [c for c in self.fit_pairs(singles, floor, notes)
+                          if "+" in c.effect]
+            more, less = self.classify(pairs_only, floor, sigma)
+            ranked = sorted(supported + more, key=lambda c: rank_key(c, floor))
+            return ranked, rejected + less, True
+        return supported, rejected, False
 
     def without(self, cand, keep):
         """The channels of the model with only the effects ``keep`` of a candidate, at the
@@ -247,7 +390,7 @@ class Search:
         """Each candidate's evidence sentence (and where its per-coordinate effects act)."""
         f = features(self.data, self.baseline, self.refit_residual)
         for c in results:
-            c.evidence, c.quantities = evidence(
+            c.evidence, c.items, c.quantities = evidence(
                 c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
                 base_p=self.base_p, without=self.without)
             c.evidence = with_location(c, self.located)

@@ -9,6 +9,58 @@ from .candidates import PER_DOF
 
 REFIT_SHIFT = 0.01
 NEGLIGIBLE = 2e-3     # a fitted parameter below this fraction of its probe scale counts as zero
+SIGNIFICANCE = 1e-3   # false-alarm probability of the likelihood-ratio test against the refit
+
+
+def residual_sum(per_channel, samples) -> float:
+    """The sum of squares of a fit's stacked residual (each channel scaled by its data rms)
+    from its per-channel NRMSEs: samples x sum of their squares."""
+    return float(samples * sum(e ** 2 for e in per_channel.values()))
+
+
+def likelihood_ratio_threshold(extra) -> float:
+    """The chi-square quantile a gain over the refit must pass with ``extra`` parameters."""
+    from scipy.stats import chi2
+    return float(chi2.isf(SIGNIFICANCE, max(1, extra)))
+
+
+def classify(results, null, sigma, samples, floor):
+    """Which fits the data support, beside the refit of the uncertain parameters (the null
+    hypothesis, ``null``: its per-channel errors and shift; the baseline without uncertain
+    parameters). Every candidate is fitted on top of the refit, so extra parameters can only
+    lower the error: a candidate counts only if its gain is significant -- the likelihood
+    ratio (RSS_refit - RSS) / sigma^2 (sigma: the estimated noise level, the residual's
+    standard deviation when the model is right) above the chi-square quantile of its number
+    of extra parameters at SIGNIFICANCE (a parameter-free structural change, large motion or
+    a rotation term, counts as one). It is also supported when it reaches the noise level
+    with the model's own values where the refit must move them (at one spin rate a centrifugal
+    term and a softer spring fit alike; the verdict says so). Sets ``likelihood_ratio``,
+    ``extra_parameters`` and ``reason`` (why not supported: no effect on the channels, own
+    parameters fitted to ~0, gain not significant) on each; returns (supported, not
+    supported), each in the order given."""
+    rss0 = residual_sum(null["per_channel"], samples)
+    var = max(sigma, 1e-4) ** 2
+    supported, rejected = [], []
+    for c in results:
+        c.extra_parameters = max(1, len(c.parameters)) if not c.no_effect else len(c.parameters)
+        c.likelihood_ratio = (rss0 - residual_sum(c.per_channel, samples)) / var
+        need = likelihood_ratio_threshold(c.extra_parameters)
+        keeps_own = (c.error <= floor and c.shift <= REFIT_SHIFT < null.get("shift", 0.0)
+                     and not c.negligible)
+        if c.no_effect:
+            c.reason = (f"no effect on the measured channels: {', '.join(c.parameters) or 'it'}"
+                        " changes none of them (left at 0)")
+        elif c.negligible:
+            c.reason = "its own parameters fitted to about zero: it explains nothing itself"
+        elif c.likelihood_ratio <= need and not keeps_own:
+            c.reason = (f"gain over the refit not significant: likelihood ratio "
+                        f"{c.likelihood_ratio:.3g} <= {need:.3g} (chi-square, "
+                        f"{c.extra_parameters} extra parameter"
+                        f"{'s' if c.extra_parameters > 1 else ''}, p = {SIGNIFICANCE:g})")
+        else:
+            c.reason = ""
+        (rejected if c.reason else supported).append(c)
+    return supported, rejected
 
 
 def relative_shift(p, base_p, uncertain):

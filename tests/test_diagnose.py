@@ -310,6 +310,27 @@ def test_hidden_large_motion(build_model, workdir):
     assert ratio == pytest.approx(exact, rel=0.02)
 
 
+def test_friction_beside_a_wrong_length(build_model, workdir):
+    """A pendulum whose pivot has Coulomb friction (0.02 N m) and whose mass centre sits at
+    0.55 m where the model says 0.5, released from 0.3 rad: friction ranks first, with the
+    length refitted beside it (the default refit takes the geometry the data identify)."""
+    truth = build_model(PENDULUM.replace('name = "pend"', 'name = "truth_pend_fr"')
+                        .replace("l = { value = 0.5,", "l = { value = 0.55,")
+                        .replace('"viscous_damping"]', '"viscous_damping", "coulomb_friction"]')
+                        .replace('arm_ry = { damping = "c" }',
+                                 'arm_ry = { damping = "c", friction = 0.02, '
+                                 'friction_velocity = 0.01 }'), "truth_pend_fr")
+    data = record(truth, workdir / "swing_fr.csv", {"arm_ry": 0.3}, ["arm_ry"], 6.0)
+    (workdir / "pend_l.toml").write_text(PENDULUM.replace('name = "pend"', 'name = "pend_l"'))
+    d = diagnose(workdir / "pend_l.toml", data, cache_dir=workdir / "cache", pairs=False)
+    best = d.best
+    assert best.effect == "coulomb_friction" and d.verdict == "missing effect: coulomb_friction"
+    assert best.parameters["Fc_arm_ry"] == pytest.approx(0.02, rel=0.1)
+    assert best.refitted["l"] == pytest.approx(0.55, rel=0.01)
+    assert best.error < 2 * NOISE and best.error < d.baseline["error"] / 3
+    consistent(best)    # a 20 % decay: too short to tell the envelope's shape, and said so
+
+
 DOUBLE = """
 name = "dps"
 [parameters]

@@ -161,3 +161,30 @@ def test_known_initial_state_from_the_cli(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["baseline"]["error"] < 1e-6
     assert main(["compare", "pendulum", str(path), "--x0", "bob_ry:1.22"]) == 1
     assert "--x0: expected NAME=VALUE" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["time", "frequency"])
+@pytest.mark.parametrize("law", ["additive", "proportional"])
+def test_noise_level_additive_and_proportional(osc, kind, law):
+    """The noise level diagnose judges fits by, on records whose noise is known: 1 % of the
+    channel's rms at every sample (additive), or 1 % of the sample's own size (proportional:
+    1 % of |H| at each line of an FRF, of |y| in time) -- whose rms relative to the channel's
+    rms is 1 % too, the NRMSE a perfect model leaves."""
+    from kanegen.measure import Measurement
+    from kanegen.measure.diagnose import frf_noise_level, noise_level
+    rng = np.random.default_rng(8)
+    if kind == "frequency":
+        f = np.linspace(1.0, 12.0, 400)
+        clean = synthetic_measurement(osc, f, ["cart_tx/drive"], frf=True).channels
+        y = clean["cart_tx/drive"]
+        z = (rng.normal(size=len(f)) + 1j * rng.normal(size=len(f))) / np.sqrt(2)
+    else:
+        t = np.arange(0, 3, 1 / 200)
+        y = synthetic_measurement(osc, t, ["cart_tx"], x0={"cart_tx": 0.05}).channels["cart_tx"]
+        z = rng.normal(size=len(t))
+    size = np.abs(y) if law == "proportional" else np.sqrt(np.mean(np.abs(y) ** 2))
+    noisy = y + 0.01 * size * z
+    truth = np.sqrt(np.mean(np.abs(noisy - y) ** 2) / np.mean(np.abs(y) ** 2))
+    data = Measurement(kind, f if kind == "frequency" else t, {"c": noisy})
+    level = frf_noise_level(data) if kind == "frequency" else noise_level(data)
+    assert level == pytest.approx(truth, rel=0.25)

@@ -13,20 +13,23 @@ from ...model import Model
 from ...model.edits import set_parameter
 from ...model.reader import read_model
 from ...model.writer import to_toml
-from .candidates import CANDIDATES, PER_DOF, add_effect, read_model_data
+from .candidates import CANDIDATES, PER_DOF, SMOOTHING_PREFIX, add_effect, read_model_data
 from .report import Diagnosis
 
 
-def with_effects(data: dict, effects, values=None, coordinates=None) -> tuple:
+def with_effects(data: dict, effects, values=None, coordinates=None,
+                 friction_velocity=0.05) -> tuple:
     """A model dictionary with ``effects`` added and parameter ``values`` set; returns
     (data, names of the new parameters). ``coordinates``: effect -> coordinates it is limited
-    to (per-coordinate effects; default all). Friction and cubic springs added to a
+    to (per-coordinate effects; default all); ``friction_velocity``: an added friction's
+    smoothing speed, one or {coordinate: speed}. Friction and cubic springs added to a
     small-motion model (no large_motion) keep it one: it is simulated with its joint laws in
     full, as diagnose simulated it."""
     data = copy.deepcopy(data)
     new = []
     for eff in effects:
-        data, added = add_effect(data, eff, coordinates=(coordinates or {}).get(eff))
+        data, added = add_effect(data, eff, coordinates=(coordinates or {}).get(eff),
+                                 friction_velocity=friction_velocity)
         new += list(added)
     params = data.setdefault("parameters", {})
     for k, v in (values or {}).items():
@@ -81,8 +84,13 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
     # a per-coordinate effect goes where it was fitted (screened to its telling coordinates)
     where = {e: [n[len(PER_DOF[e]):] for n in cand.parameters if n.startswith(PER_DOF[e])]
              for e in effects if e in PER_DOF}
-    data, _ = with_effects(diagnosis.model_data, effects, {**cand.refitted, **cand.parameters},
-                           coordinates=where)
+    # a fitted friction's smoothing speed (vs_<coordinate>) is written as its law's number
+    values = {k: v for k, v in {**cand.refitted, **cand.parameters}.items()
+              if not k.startswith(SMOOTHING_PREFIX)}
+    speeds = {k[len(SMOOTHING_PREFIX):]: v for k, v in cand.parameters.items()
+              if k.startswith(SMOOTHING_PREFIX)}
+    data, _ = with_effects(diagnosis.model_data, effects, values, coordinates=where,
+                           friction_velocity=speeds or 0.05)
     header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
               f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
     return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])

@@ -140,7 +140,7 @@ def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> tup
     model = Model.from_dict(data)
     tables = {b.get("name"): b for b in model.tables("body")}
     params = model.data.get("parameters", {})
-    laws, new_params = {}, {}
+    laws, new_params, speeds = {}, {}, {}
     for body, coord, kind in free:
         name = f"{prefix}{coord}"
         if name in params:
@@ -149,10 +149,18 @@ def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> tup
         old = entry.get(key)
         law = {key: name if old in (None, 0, 0.0) else f"({old}) + {name}"}
         if effect == "coulomb_friction" and "friction_velocity" not in entry:
-            law["friction_velocity"] = friction_velocity
+            if friction_velocity == SMOOTHING_PARAMETER:   # a parameter, set from the data
+                law["friction_velocity"] = f"{SMOOTHING_PREFIX}{coord}"
+                speeds[f"{SMOOTHING_PREFIX}{coord}"] = (
+                    0.05, ("m/s", "rad/s")[kind == "r"],
+                    "smoothing speed of the Coulomb friction (chosen from the data)")
+            else:
+                law["friction_velocity"] = float(
+                    friction_velocity.get(coord, 0.05) if isinstance(friction_velocity, dict)
+                    else friction_velocity)
         laws[(body, coord)] = law
         new_params[name] = (0.0, units[kind == "r"], None)
-    model = set_parameters(set_dofs(model, laws), new_params)
+    model = set_parameters(set_dofs(model, laws), {**new_params, **speeds})
     return model.data, {name: 0.0 for name in new_params}
 
 
@@ -162,7 +170,9 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
     Parametric effects get one new parameter per free coordinate (or ``g_fit`` / ``g_scale``)
     at zero, so the result equals the original until they are fitted; ``coordinates`` limits
     a per-coordinate effect to those coordinates. ``friction_velocity`` (m/s or rad/s): the
-    smoothing speed of an added Coulomb friction."""
+    smoothing speed of an added Coulomb friction -- a number, {coordinate: number}, or
+    SMOOTHING_PARAMETER for one parameter ``vs_<coordinate>`` each (not among the returned
+    new parameters: diagnose sets them from the data, it does not fit them)."""
     if effect not in CANDIDATES:
         raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
                          f"candidates: {', '.join(CANDIDATES)}")
@@ -184,6 +194,13 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
     if effect == "large_motion":
         return data, {}
     return _add_per_dof(data, effect, friction_velocity, coordinates)
+
+
+SMOOTHING_PARAMETER = "parameter"
+SMOOTHING_PREFIX = "vs_"
+# the Coulomb friction of a candidate starts smoothed over this fraction of its coordinate's
+# rms speed in the record (tanh(u / vs): within 1 % of sign(u) beyond 2.6 vs), then fitted
+SMOOTHING_SHARE = 0.05
 
 
 def parameter_bounds(name):
@@ -230,7 +247,7 @@ def superset_model(original: dict, has, cands) -> tuple:
     superset["effects"] = [e for e in EFFECTS if e in has]
     for eff in cands:
         if eff in PARAMETRIC:
-            superset, added = add_effect(superset, eff)
+            superset, added = add_effect(superset, eff, friction_velocity=SMOOTHING_PARAMETER)
             new_params[eff] = added
     return superset, new_params
 

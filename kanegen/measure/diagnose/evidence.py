@@ -224,9 +224,11 @@ def _decay_items(q, effects, f, decay_d, decay_m):
             f.get("envelope"):
         env = f["envelope"]
         out.append(item("decay_envelope", env, "linear (a force of fixed size)",
-                        "exponential (a force proportional to the rate)", env == "linear",
-                        f"decay envelope is {env}" + (", not exponential" if env == "linear"
-                                                      else "")))
+                        "exponential (a force proportional to the rate)",
+                        None if env == "either" else env == "linear",
+                        "the decay is too short to tell a linear envelope from an exponential"
+                        if env == "either" else f"decay envelope is {env}" +
+                        (", not exponential" if env == "linear" else "")))
     return out
 
 

@@ -54,7 +54,9 @@ def _envelope(out):
         exp_fit = np.exp(np.polyval(exp, ta))
         ss_lin = float(lin[0]) if len(lin) else 0.0
         ss_exp = float(np.sum((aa - exp_fit) ** 2))
-        out["envelope"] = "linear" if ss_lin < 0.5 * ss_exp else "exponential"
+        # which line the peaks follow; over a short decay both fit alike ("either")
+        out["envelope"] = "linear" if ss_lin < 0.5 * ss_exp else \
+            "exponential" if ss_exp < 0.5 * ss_lin else "either"
         out["decay_data"] = float(aa[-1] / aa[0])
     tm, am = out["model_peaks"]
     if len(am) >= 2:

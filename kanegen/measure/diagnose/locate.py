@@ -14,26 +14,48 @@ MAX_LOCAL = 3      # a per-coordinate effect is fitted at its most telling coord
 # ----------------------------------------------------------------------------------------
 # noise
 # ----------------------------------------------------------------------------------------
-def _removed_noise(x, robust=False):
-    """White-noise standard deviation of a sampled signal from what a local cubic
-    (Savitzky-Golay) filter removes: the residual at a sample keeps 1 - h of the noise variance,
-    h the filter's central weight. Over windows of 5..11 samples the smallest estimate (the
-    least signal leaked into the residual: a fast oscillation or a sharp resonance spans few
-    samples); ``robust``: by the median absolute deviation instead of the rms."""
+def _mad(x) -> float:
+    return 1.4826 * float(np.median(np.abs(x - np.median(x))))
+
+
+def _unevenness(v, big) -> float:
+    """How differently a residual spreads where the signal is large (``big``) and small."""
+    lo, hi = _mad(v[~big]), _mad(v[big])
+    return abs(np.log(hi / lo)) if lo > 0 and hi > 0 else np.inf
+
+
+def _removed_noise(x, size=None) -> float:
+    """The rms white-noise standard deviation of a sampled signal, from what a local cubic
+    (Savitzky-Golay) filter removes: the residual at a sample keeps 1 - h of the noise
+    variance, h the filter's central weight; the spread by the median absolute deviation
+    (robust to the few samples where a sharp resonance or a fast oscillation leaks signal
+    into the residual). Two laws are told apart: additive noise (one spread everywhere) and
+    noise proportional to the signal's size (``size``, default the smoothed |x|: 1 % of |H| at
+    every line of an FRF) -- the one whose normalised residual spreads alike where the signal
+    is large and where it is small; for the proportional law the result is its rms over the
+    record, as the NRMSE sees it. Over filter windows of 5..11 samples the smallest estimate
+    (the least signal leaked)."""
     from scipy.signal import savgol_coeffs, savgol_filter
     best = np.inf
     for w in (5, 7, 9, 11):
         if w > len(x):
             break
-        r = x - savgol_filter(x, w, 3)
-        h = float(savgol_coeffs(w, 3)[w // 2])
-        var = (1.4826 * np.median(np.abs(r - np.median(r)))) ** 2 if robust else np.mean(r ** 2)
-        best = min(best, float(np.sqrt(var / (1 - h))))
+        smooth = savgol_filter(x, w, 3)
+        r = (x - smooth) / np.sqrt(1 - float(savgol_coeffs(w, 3)[w // 2]))
+        mag = np.abs(smooth) if size is None else np.asarray(size)
+        big = mag >= np.median(mag)
+        estimate = _mad(r)
+        if np.count_nonzero(mag > 0) == len(mag) and big.sum() >= 8 and (~big).sum() >= 8:
+            rel = r / mag
+            if _unevenness(rel, big) < _unevenness(r, big):
+                estimate = _mad(rel) * float(np.sqrt(np.mean(mag ** 2)))
+        best = min(best, estimate)
     return best
 
 
 def noise_level(data) -> float:
-    """Measurement noise relative to the signal (mean over channels of sigma / rms)."""
+    """Measurement noise relative to the signal (mean over channels of sigma / rms), additive
+    or proportional to the signal alike."""
     levels = []
     for d in data.channels.values():
         d = np.real(d)
@@ -45,12 +67,16 @@ def noise_level(data) -> float:
 
 def frf_noise_level(data) -> float:
     """Measurement noise of transfer functions relative to their rms magnitude, from what a
-    smoothing filter along frequency removes from the real and imaginary parts -- by the median
-    (a robust scale): a sharp resonance spans few samples, so near it the filter removes signal
-    too, while most of the band is smooth."""
+    smoothing filter along frequency removes from the real and imaginary parts (see
+    :func:`_removed_noise`: robust to the few lines a sharp resonance spans, and right for
+    noise proportional to |H| as for additive noise)."""
     levels = []
+    from scipy.signal import savgol_filter
     for d in data.channels.values():
-        sr, si = _removed_noise(d.real, robust=True), _removed_noise(d.imag, robust=True)
+        # noise proportional to the response is proportional to |H|, in both parts
+        size = np.abs(savgol_filter(d.real, 7, 3) + 1j * savgol_filter(d.imag, 7, 3)) \
+            if len(d) >= 7 else None
+        sr, si = _removed_noise(d.real, size), _removed_noise(d.imag, size)
         if np.isfinite(sr) and np.isfinite(si):
             levels.append(np.sqrt(sr ** 2 + si ** 2) /
                           max(np.sqrt(np.mean(np.abs(d) ** 2)), 1e-300))

@@ -16,7 +16,14 @@ from ...model.reader import model_from_dict
 from ...progress import step
 from ...simulation import integrate
 from ..compare import compare
-from .candidates import COMPILED, NONLINEAR, PER_DOF, Candidate
+from .candidates import (
+    COMPILED,
+    NONLINEAR,
+    PER_DOF,
+    SMOOTHING_PREFIX,
+    SMOOTHING_SHARE,
+    Candidate,
+)
 from .evidence import evidence, with_location
 from .features import features
 from .fit import FAILURES, mean_error
@@ -154,6 +161,24 @@ def identifiable_parameters(fitter, model, params, linear, names, noise, pool) -
     return [n for n in names if n in kept], why
 
 
+def friction_smoothing(model, fitter) -> dict:
+    """{vs_<coordinate>: speed}: the starting smoothing speed (m/s or rad/s) of each candidate
+    Coulomb friction, SMOOTHING_SHARE of its coordinate's rms speed in the baseline's motion (a
+    fixed speed was too sharp for a slow joint and too smooth for a fast one); a friction fit
+    fits it with the level."""
+    names = [n for n in model.parameters if n.startswith(SMOOTHING_PREFIX) and
+             n[len(SMOOTHING_PREFIX):] in model.coordinates]
+    if not names or fitter.motion is None:
+        return {}
+    t = fitter.kind.data.x
+    out = {}
+    for n in names:
+        q = fitter.motion[:, model.coordinates.index(n[len(SMOOTHING_PREFIX):])]
+        rms = float(np.sqrt(np.mean(np.gradient(q, t) ** 2))) if len(q) > 2 else 0.0
+        out[n] = SMOOTHING_SHARE * rms if rms > 0 else model.parameters[n]
+    return out
+
+
 def identifiable_candidates(cands, data, notes):
     """A transfer function is a property of the linearised model: on frequency-domain data the
     effects without a linear part cannot show, and leave (with a note)."""
@@ -224,7 +249,8 @@ class Search:
                 fitter, model, {**own, **p0}, linear_base, dict(physical), noise, fitter.pool)
         self.uncertain = uncertain
         self.logs = set(uncertain)
-        self.base_p = {**{k: model.parameters[k] for k in uncertain}, **p0}
+        self.smoothing = friction_smoothing(model, fitter)   # set from the data, not fitted
+        self.base_p = {**{k: model.parameters[k] for k in uncertain}, **p0, **self.smoothing}
         self.e0 = self.baseline.error
         lin0 = model.linearize(p=self.base_p)
         self.scales = {n: probe_scale(n, model, data, fitter.motion, lin0)
@@ -254,13 +280,18 @@ class Search:
         """Fit the effects together (their active parameters and the uncertain ones)."""
         effects = list(effects)
         active, uncertain = self.active, self.uncertain
-        names = [n for e in effects for n in active.get(e, [])] + uncertain
+        # a friction's smoothing speed is fitted with its level (log scale, from the data's)
+        speeds = [f"{SMOOTHING_PREFIX}{n[len(PER_DOF['coulomb_friction']):]}"
+                  for n in active.get("coulomb_friction", []) if "coulomb_friction" in effects]
+        speeds = [v for v in speeds if v in self.smoothing]
+        names = [n for e in effects for n in active.get(e, [])] + speeds + uncertain
         # friction and cubic springs keep small-motion kinematics (the laws are simulated in
         # full either way); only large_motion asks for the nonlinear equations
         linear = self.linear_base and "large_motion" not in effects
         m = self.variants.get(tuple(e for e in effects if e in COMPILED))
-        own = [n for e_ in effects for n in active.get(e_, [])]
-        fitted = self.fitter.run(m, names, self.base_p, linear, self.logs, self.scales)
+        own = [n for e_ in effects for n in active.get(e_, [])] + speeds
+        fitted = self.fitter.run(m, names, self.base_p, linear, self.logs | set(speeds),
+                                 self.scales)
         if fitted is None:
             # its parameters change no channel (gravity along a slider's free axis measured
             # by accelerometers): what it would fit is the refit, so it is not fitted again
@@ -272,10 +303,11 @@ class Search:
                              x0=self.ref_x, model=null["model"], no_effect=True)
         p, r, sim, x0 = fitted
         e = mean_error(r, self.data)
-        return Candidate("+".join(effects), e, self.e0 / max(e, 1e-300), {k: p[k] for k in own},
+        cand = Candidate("+".join(effects), e, self.e0 / max(e, 1e-300), {k: p[k] for k in own},
                          "", channel_errors(sim, self.data), {k: p[k] for k in uncertain},
                          relative_shift(p, self.base_p, uncertain),
                          is_negligible(effects, p, active, self.scales), x0=x0, model=sim)
+        return cand
 
     def null(self) -> dict:
         """The null hypothesis every candidate is judged against: the refit of the uncertain

@@ -342,7 +342,12 @@ class Search:
             self.fitter, self.model, every, self.ref_p, self.ref_x, self.linear_base,
             self.scales, self.uncertain, self.fitter.pool)
         cand = self.fit([eff])
-        if cand.error > floor and top > 0.02 and \
+        # the score test is first order: far from the data (an undamped model of a decaying
+        # record) it can see no share anywhere while the fit at its pick still gains -- then
+        # every coordinate is tried as well
+        null = self.null()["error"]
+        tells = top > 0.02 or cand.error < 0.9 * null
+        if cand.error > floor and tells and \
                 len(self.active[eff]) < len(every) <= 4 * MAX_LOCAL:
             subset = self.active[eff]
             self.active[eff] = every

@@ -14,7 +14,7 @@ candidates, does), or ``unexplained``.
 Candidate effects and their parameters (one per free coordinate, named after it):
   viscous_damping   c_<coord>   damper (N s/m or N m s/rad), fitted >= 0
   coulomb_friction  Fc_<coord>  Coulomb level (N or N m), fitted >= 0, and vs_<coord>, its
-                                smoothing speed (m/s or rad/s), fitted from 5 % of the
+                                smoothing speed (m/s or rad/s), fitted from 20 % of the
                                 coordinate's rms speed in the record
   cubic_stiffness   k3_<coord>  cubic spring (N/m^3 or N m/rad^3), any sign
   gravity           g_fit       gravity along -z of the ground (m/s^2), >= 0; when the file

@@ -199,8 +199,10 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
 SMOOTHING_PARAMETER = "parameter"
 SMOOTHING_PREFIX = "vs_"
 # the Coulomb friction of a candidate starts smoothed over this fraction of its coordinate's
-# rms speed in the record (tanh(u / vs): within 1 % of sign(u) beyond 2.6 vs), then fitted
-SMOOTHING_SHARE = 0.05
+# rms speed in the record (tanh(u / vs): within 1 % of sign(u) beyond 2.6 vs), then fitted;
+# sharper, the law is too stiff for the exponential integrator's fixed point at 1 kHz (a 3-DOF
+# shaker chain at 5 % fell back to LSODA)
+SMOOTHING_SHARE = 0.2
 
 
 def parameter_bounds(name):

@@ -277,21 +277,39 @@ class Search:
         return [c for c in cands if c != "large_motion"]
 
     def fit(self, effects) -> Candidate:
-        """Fit the effects together (their active parameters and the uncertain ones)."""
-        effects = list(effects)
-        active, uncertain = self.active, self.uncertain
-        # a friction's smoothing speed is fitted with its level (log scale, from the data's)
-        speeds = [f"{SMOOTHING_PREFIX}{n[len(PER_DOF['coulomb_friction']):]}"
-                  for n in active.get("coulomb_friction", []) if "coulomb_friction" in effects]
+        """Fit the effects together (their active parameters and the uncertain ones); a
+        friction that gains then has its smoothing speeds fitted too (:meth:`_fit_speeds`)."""
+        cand = self._fit(list(effects))
+        return self._fit_speeds(cand, list(effects))
+
+    def _fit_speeds(self, cand, effects):
+        """A friction's smoothing speeds (vs_<coordinate>, log scale) fitted with its levels,
+        from the fit with the data's speeds -- only when that fit gains a tenth over the null
+        (a friction that explains nothing is not worth six more columns: a 3-DOF shaker's
+        useless friction cost 700 of 885 simulations when they were always fitted)."""
+        fc = PER_DOF["coulomb_friction"]
+        speeds = [f"{SMOOTHING_PREFIX}{n[len(fc):]}" for n in cand.parameters
+                  if n.startswith(fc) and cand.parameters[n] > 0]
         speeds = [v for v in speeds if v in self.smoothing]
+        if "coulomb_friction" not in effects or not speeds or cand.no_effect or \
+                not cand.error < 0.9 * self.null()["error"]:
+            return cand
+        start = {**self.base_p, **cand.parameters, **cand.refitted}
+        levels = [n for n in cand.parameters if n.startswith(fc) and cand.parameters[n] > 0]
+        second = self._fit(effects, speeds=speeds, start=start, logs=set(levels))
+        return second if second.error < cand.error else cand
+
+    def _fit(self, effects, speeds=(), start=None, logs=()) -> Candidate:
+        active, uncertain = self.active, self.uncertain
+        speeds = list(speeds)
         names = [n for e in effects for n in active.get(e, [])] + speeds + uncertain
         # friction and cubic springs keep small-motion kinematics (the laws are simulated in
         # full either way); only large_motion asks for the nonlinear equations
         linear = self.linear_base and "large_motion" not in effects
         m = self.variants.get(tuple(e for e in effects if e in COMPILED))
         own = [n for e_ in effects for n in active.get(e_, [])] + speeds
-        fitted = self.fitter.run(m, names, self.base_p, linear, self.logs | set(speeds),
-                                 self.scales)
+        fitted = self.fitter.run(m, names, start or self.base_p, linear,
+                                 self.logs | set(speeds) | set(logs), self.scales)
         if fitted is None:
             # its parameters change no channel (gravity along a slider's free axis measured
             # by accelerometers): what it would fit is the refit, so it is not fitted again
@@ -344,9 +362,9 @@ class Search:
         cand = self.fit([eff])
         # the score test is first order: far from the data (an undamped model of a decaying
         # record) it can see no share anywhere while the fit at its pick still gains -- then
-        # every coordinate is tried as well
+        # every coordinate is tried as well; not when the fit at the pick gained nothing
         null = self.null()["error"]
-        tells = top > 0.02 or cand.error < 0.9 * null
+        tells = (top > 0.02 and cand.error < null) or cand.error < 0.9 * null
         if cand.error > floor and tells and \
                 len(self.active[eff]) < len(every) <= 4 * MAX_LOCAL:
             subset = self.active[eff]

@@ -521,16 +521,15 @@ class JointLawRemainder:
     kd: np.ndarray
     cd: np.ndarray
 
-    laws_along: object = None   # (Q, U) -> F_laws at every row: a trajectory in one call
+    laws_along: object    # (Q, U) -> F_laws at every row: a trajectory in one C loop
 
     def __call__(self, q, u):
         return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
 
     def along(self, Q, U):
         """g at every row of the trajectory (Q, U) (samples x n)."""
-        F = self.laws_along(Q, U) if self.laws_along is not None else \
-            np.array([self.laws(q, u) for q, u in zip(Q, U, strict=False)])
-        return F - self.F0 - (np.asarray(Q) - self.q0) * self.kd - np.asarray(U) * self.cd
+        return (self.laws_along(Q, U) - self.F0 - (np.asarray(Q) - self.q0) * self.kd -
+                np.asarray(U) * self.cd)
 
 
 _BLAS = {"limited": False}

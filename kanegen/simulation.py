@@ -171,18 +171,37 @@ def initial_state(model, x0, pv) -> np.ndarray:
         return model.checked(x0, 2 * n, "x0")
     # the equilibrium only fills coordinates x0 does not give (a model in free fall has none,
     # and needs none when every coordinate is given)
+    known = known_state(model, x0)
     given = all(c in x0 for c in model.coordinates)
     x = np.concatenate([model.rest_position(pv) if given else model.equilibrium(pv),
                         np.zeros(n)])
-    for k, v in x0.items():
-        if k in model.coordinates:
-            x[model.coordinates.index(k)] = v
-        elif k.endswith("_rate") and k[:-5] in model.coordinates:
-            x[n + model.coordinates.index(k[:-5])] = v
-        else:
-            raise InputError(f"unknown coordinate '{k}'{did_you_mean(k, model.coordinates)} "
-                             "in x0")
+    for j, v in known.items():
+        x[j] = v
     return x
+
+
+def known_state(model, x0) -> dict:
+    """{state index: value} of initial values given as {coordinate: q (m or rad),
+    <coordinate>_rate: u}, checked: an unknown name, or a value that is not a finite number,
+    is an error that names it."""
+    out = {}
+    for name, v in (x0 or {}).items():
+        if name in model.coordinates:
+            j = model.coordinates.index(name)
+        elif name.endswith("_rate") and name[:-5] in model.coordinates:
+            j = model.n + model.coordinates.index(name[:-5])
+        else:
+            names = list(model.coordinates) + [c + "_rate" for c in model.coordinates]
+            raise InputError(f"x0: '{name}' is not a coordinate or a coordinate rate of model "
+                             f"'{model.name}'{did_you_mean(name, names)}")
+        try:
+            value = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"x0: {name} = {v!r} is not a number") from None
+        if not np.isfinite(value):
+            raise InputError(f"x0: {name} = {v!r} is not a finite number")
+        out[j] = value
+    return out
 
 
 @dataclass

@@ -32,10 +32,10 @@ SIMULATION_METHODS = ["auto", "exact", "exponential", "dopri", "lsoda", "LSODA",
 
 def add_x0_arguments(parser):
     """--x0 and --fit-x0 of compare and diagnose."""
-    parser.add_argument("--x0", metavar="NAME=VALUE,...",
+    parser.add_argument("--x0", nargs="*", metavar="NAME=VALUE",
                         help="known initial values, used as given (SI units: coordinates in "
-                             "m or rad, NAME_rate in m/s or rad/s); the other measured ones "
-                             "are fitted to the record")
+                             "m or rad, NAME_rate in m/s or rad/s; several as A=1 B=2 or "
+                             "A=1,B=2); the other measured ones are fitted to the record")
     parser.add_argument("--fit-x0", choices=("yes", "no"), default="yes",
                         help="fit the measured coordinates' initial state (default yes; no: "
                              "the --x0 values as given, the others from the first samples)")

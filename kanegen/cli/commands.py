@@ -20,6 +20,7 @@ from .common import (
     sample_count,
     time_span,
     to_json,
+    x0_values,
 )
 
 
@@ -214,30 +215,13 @@ def cmd_frf(args):
               f"peaks {peaks or 'none'}")
 
 
-
-def parse_x0(text):
-    """--x0 "NAME=VALUE,...": {name: float}; names are checked against the model later."""
-    if not text:
-        return None
-    out = {}
-    for part in text.split(","):
-        name, eq, value = part.strip().partition("=")
-        try:
-            if not (eq and name.strip()):
-                raise ValueError
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise KanegenError(f"--x0: expected NAME=VALUE,... (numbers in SI units), got "
-                               f"{part.strip()!r}") from None
-    return out
-
 def cmd_compare(args):
     from ..measure.compare import compare
     plot_path = output_file(args.plot, "plot")
     model = load_model_arg(args.model)
     cmp = compare(model, measurement_with_progress(args.data, model),
                   params=parse_params(args.param, model),
-                  linear=True if args.linear else None, x0=parse_x0(args.x0),
+                  linear=True if args.linear else None, x0=initial_state(args.x0, model),
                   fit_x0=args.fit_x0 == "yes")
     if plot_path:
         cmp.plot(plot_path)
@@ -285,7 +269,7 @@ def cmd_diagnose(args):
         raise KanegenError("--report DIR needs --apply (it compares the written model with the "
                            "data)")
     d = diagnose(model_file_arg(args.model), args.data, candidates=cands, uncertain=unc,
-                 pairs=not args.no_pairs, x0=parse_x0(args.x0), fit_x0=args.fit_x0 == "yes")
+                 pairs=not args.no_pairs, x0=x0_values(args.x0), fit_x0=args.fit_x0 == "yes")
     written = report = None
     if args.apply:
         if not d.candidates or d.verdict_kind in ("adequate", "refit"):

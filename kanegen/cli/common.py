@@ -96,16 +96,24 @@ def assignments(items, what: str) -> dict:
     for item in items or []:
         name, eq, value = item.partition("=")
         if not eq or not name.strip():
-            raise KanegenError(f"{what} expects NAME=VALUE, got '{item}'")
+            raise KanegenError(f"{what}: expected NAME=VALUE, got '{item}'")
         out[name.strip()] = finite(value, f"{what} {name.strip()}")
     return out
 
 
-def initial_state(items, model) -> dict | None:
-    """``--x0 COORD=VALUE`` (``COORD_rate=`` for a speed) checked against the model."""
+def x0_values(items) -> dict | None:
+    """``--x0 COORD=VALUE ...`` items, each also ``A=1,B=2``: {name: finite value}, or None."""
     if not items:
         return None
-    values = assignments(items, "--x0")
+    return assignments([part for item in items for part in item.split(",") if part.strip()],
+                       "--x0")
+
+
+def initial_state(items, model) -> dict | None:
+    """``--x0 COORD=VALUE`` (``COORD_rate=`` for a speed) checked against the model."""
+    values = x0_values(items)
+    if values is None:
+        return None
     names = list(model.coordinates) + [f"{c}_rate" for c in model.coordinates]
     for k in values:
         if k not in names:

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InputError, did_you_mean
 from ..inputs import SampledInputs
-from ..simulation import initial_state, integrate
+from ..simulation import initial_state, integrate, known_state
 from .files import RATE_SUFFIX, Measurement, channel_names, frf_channel, rate_of
 
 
@@ -28,29 +28,6 @@ def output_spec(model, name) -> str:
 # ----------------------------------------------------------------------------------------
 # model responses at the data's samples
 # ----------------------------------------------------------------------------------------
-def known_state(model, x0) -> dict:
-    """{state index: value} of known initial values given as {coordinate: q (m or rad),
-    <coordinate>_rate: u}, checked (an unknown name is an error that names it)."""
-    out = {}
-    for name, v in (x0 or {}).items():
-        if name in model.coordinates:
-            j = model.coordinates.index(name)
-        elif name.endswith(RATE_SUFFIX) and name[:-len(RATE_SUFFIX)] in model.coordinates:
-            j = model.n + model.coordinates.index(name[:-len(RATE_SUFFIX)])
-        else:
-            names = list(model.coordinates) + [c + RATE_SUFFIX for c in model.coordinates]
-            raise InputError(f"x0: '{name}' is not a coordinate or a coordinate rate of model "
-                             f"'{model.name}'{did_you_mean(name, names)}")
-        try:
-            value = float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"x0: {name} = {v!r} is not a number") from None
-        if not np.isfinite(value):
-            raise InputError(f"x0: {name} = {v!r} is not a finite number")
-        out[j] = value
-    return out
-
-
 def simulate_channels(model, data: Measurement, params=None, linear=None, fit_initial=True,
                       x0=None):
     """Simulate the model over the data's time grid with its measured inputs and initial state;

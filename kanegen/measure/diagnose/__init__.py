@@ -156,8 +156,9 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         results, rejected, tried_pairs = [], [], False
     else:
         results, rejected, tried_pairs = search.run(cands, floor, pairs, notes, noise)
-    if fitter.describe():
-        notes.append(fitter.describe())
+    how = fitter.describe()
+    if how:
+        notes.append(how)
     search.describe(results + rejected)
     text, adequate = judge(e0, floor, search.refit, results, search.base_p, tried_pairs)
     return Diagnosis({"error": e0, "per_channel": baseline.per_channel}, baseline.failures,

@@ -9,9 +9,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ...errors import InputError
+from ...simulation import known_state
 from ..channels import (
     channels_from,
-    known_state,
     measured_coordinates,
     measured_inputs,
     model_frfs,
@@ -129,6 +129,7 @@ class TimeResidual:
     def __init__(self, data, rtol=FIT_RTOL, x0=None, fit_x0=True):
         self.data, self.rtol = data, rtol
         self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0   # known initial values by name
+        self._indices = {}
         self.n_res = sum(len(v) for v in data.channels.values())
         self.inputs = measured_inputs(data)
         self.x_start = None      # initial state refined on the baseline
@@ -136,30 +137,42 @@ class TimeResidual:
         self.motion = None       # the baseline's coordinates (samples x n)
         self.simulations = 0
 
+    def _state_indices(self, model):
+        """(taken from a given state, moved by a fit) state indices, once per coordinate
+        list: the residual asks on every trial."""
+        key = tuple(model.coordinates)
+        if key not in self._indices:
+            measured = [i for i, *_ in measured_coordinates(model, self.data)]
+            known = known_state(model, self.x0_given)
+            taken = sorted(set(measured + [model.n + i for i in measured]) | set(known))
+            moved = [j for j in taken if j not in known] if self.fit_x0 else []
+            self._indices[key] = (taken, moved)
+        return self._indices[key]
+
     def indices(self, model):
         """State indices taken from a given initial state: the measured coordinates' (by
         position or by rate) and their rates', and the known values'."""
-        measured = [i for i, *_ in measured_coordinates(model, self.data)]
-        known = known_state(model, self.x0_given)
-        return sorted(set(measured + [model.n + i for i in measured]) | set(known))
+        return self._state_indices(model)[0]
 
     def fitted(self, model):
         """State indices a fit moves: the measured ones not given as known (none with
         ``fit_x0=False``)."""
-        if not self.fit_x0:
-            return []
-        known = known_state(model, self.x0_given)
-        return [j for j in self.indices(model) if j not in known]
+        return self._state_indices(model)[1]
+
+    def start_state(self, model, pv, x):
+        """x with the coordinates it does not give (the unmeasured ones) at rest at the
+        equilibrium of the parameter vector ``pv``: the state a simulation starts from."""
+        idx = self.indices(model)
+        if len(idx) == model.n * 2:
+            return np.array(x, dtype=float)
+        eq = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
+        eq[idx] = np.asarray(x)[idx]
+        return eq
 
     def residual(self, model, params, linear, x0=None):
         """(stacked residual, channel samples) from x0 (default: the refined start)."""
         pv = model.param_vector(params)
-        x = self.x_start if x0 is None else x0
-        if len(self.indices(model)) < model.n * 2:   # unmeasured coordinates start at rest
-            eq = np.concatenate([model.equilibrium(pv), np.zeros(model.n)])
-            idx = self.indices(model)
-            eq[idx] = x[idx]
-            x = eq
+        x = self.start_state(model, pv, self.x_start if x0 is None else x0)
         self.simulations += 1   # (not a trial whose equilibrium failed)
         sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol)
         return stacked_residuals(sim, self.data), sim
@@ -321,16 +334,6 @@ class Fitter:
                 self.kind.x_start, self.kind.x_data, self.kind.motion
         return out
 
-    def full_state(self, model, params, x):
-        """x with the unmeasured coordinates at rest at the equilibrium (as the residual
-        takes it)."""
-        idx = self.full.indices(model)
-        if len(idx) == model.n * 2:
-            return np.array(x, dtype=float)
-        eq = np.concatenate([model.equilibrium(model.param_vector(params)), np.zeros(model.n)])
-        eq[idx] = np.asarray(x)[idx]
-        return eq
-
     def residual(self, model, params, linear, x0=None, whole=False):
         """(stacked residual, channel samples) of the model at ``params`` from ``x0``, on the
         coarse record, or on the whole one (``whole``)."""
@@ -454,7 +457,8 @@ class Fitter:
         """A coarse fit's end on the whole record: with ``polish`` a few least-squares steps
         of the parameters and the initial state on the whole record at full rate. Returns
         (params, x0)."""
-        x0 = self.full_state(model, p, x0 if x0 is not None else self.full.x_start)
+        x0 = self.full.start_state(model, model.param_vector(p),
+                                   x0 if x0 is not None else self.full.x_start)
         if not polish or not (names or self.full.fitted(model)):
             return p, x0
         unpack, z0, lo, hi = self._problem(self.full, model, names, p, logs, scales, x0)

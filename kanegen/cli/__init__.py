@@ -121,13 +121,17 @@ def build_parser():
     d.add_argument("data", help="measurement CSV: t,<channel>,... (time domain) or "
                                 "f,<ch>.re,<ch>.im,... (frequency domain: the linear candidates)")
     d.add_argument("--candidates", help="comma-separated effects to try (default: all the model "
-                                        "lacks)")
+                                        "lacks; the sensor faults sensor_delay, sensor_gain, "
+                                        "sensor_offset when no physical one closes the gap)")
     d.add_argument("--uncertain", help="comma-separated parameters refitted with each candidate "
-                                       "(default: joint spring and damper parameters; '' none)")
+                                       "(default: of the physical parameters those the data "
+                                       "identify; '' none)")
     d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
     add_x0_arguments(d)
     d.add_argument("--apply", action="store_true",
-                   help="write a new model file with the best candidate and its fitted values")
+                   help="write a new model file with the best candidate and its fitted values "
+                        "(a sensor fault: the record with it taken out, DATA_corrected.csv "
+                        "beside the model file)")
     d.add_argument("--out", help="file for --apply (default MODEL_<effect>.toml; never the "
                                  "model file itself)")
     d.add_argument("--force", action="store_true", help="let --apply overwrite --out")

@@ -285,7 +285,7 @@ def cmd_check(args):
 
 
 def cmd_diagnose(args):
-    from ..measure.diagnose import CANDIDATES, apply_candidate, diagnose
+    from ..measure.diagnose import CANDIDATES, apply_candidate, correct_record, diagnose
     cands = args.candidates.split(",") if args.candidates else None
     for cnd in cands or []:
         if cnd not in CANDIDATES:
@@ -300,7 +300,7 @@ def cmd_diagnose(args):
                            "data)")
     d = diagnose(model_file_arg(args.model), args.data, candidates=cands, uncertain=unc,
                  pairs=not args.no_pairs, x0=x0_values(args.x0), fit_x0=args.fit_x0 == "yes")
-    written = report = None
+    written = report = fixed = None
     if args.apply:
         if not d.candidates or d.verdict_kind in ("adequate", "refit"):
             raise KanegenError(f"nothing to apply: {d.verdict}")
@@ -309,21 +309,30 @@ def cmd_diagnose(args):
         out = out_folder(args.out, None) or Path.cwd() / (
             f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
         written = apply_candidate(d, out, overwrite=args.force)
+        # a sensor fault goes into the record, beside the model file written
+        fixed = correct_record(d, written.with_name(f"{Path(args.data).stem}_corrected.csv"),
+                               overwrite=args.force)
         from ..loader import load
         load(written)   # regenerate and rebuild it through the ordinary path
         if args.report:
             from ..measure.diagnose import write_report
-            report = write_report(d, args.report, fixed_model_file=written)
+            report = write_report(d, args.report, fixed_model_file=written,
+                                  fixed_record=fixed[1] if fixed else None)
     if args.json:
         out = d.to_dict()
         if written:
             out["applied"] = str(written)
+        if fixed:
+            out["corrected_record"] = str(fixed[0])
         if report:
             out["report"] = str(report)
         emit("diagnose", out, indent=1)
     else:
         print(d.summary())
-        if written:
+        if written and fixed:
+            print(f"wrote {written} and the record with the sensor fault taken out, "
+                  f"{fixed[0]}; compare them with: kanegen compare {written} {fixed[0]}")
+        elif written:
             print(f"wrote {written}; compare it with: kanegen compare {written} {args.data}")
         if report:
             print(f"wrote {report} (with overlay.png, errors.png)")

@@ -122,6 +122,8 @@ OUTPUTS = {
         Field("build_seconds", "of which builds (s)"),
         Field("simulations", "number of simulations run"),
         Field("applied", "the model file written", "--apply"),
+        Field("corrected_record", "the record with a sensor fault taken out, written beside "
+              "the model file (a sensor candidate)", "--apply"),
         Field("report", "the report written", "--report"),
     )),
     "add-effect": ("a model file with an effect added", (

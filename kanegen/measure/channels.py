@@ -10,7 +10,14 @@ import numpy as np
 from ..errors import InputError, did_you_mean
 from ..inputs import SampledInputs
 from ..simulation import initial_state, integrate, known_state
-from .files import RATE_SUFFIX, Measurement, channel_names, frf_channel, rate_of
+from .files import (
+    RATE_SUFFIX,
+    Measurement,
+    channel_names,
+    frf_channel,
+    rate_of,
+    write_measurement,
+)
 
 QUANTITY_UNITS = {"displacement": "m", "velocity": "m/s", "acceleration": "m/s^2"}
 
@@ -229,9 +236,7 @@ def synthetic_measurement(model, t, channels, inputs=None, x0=None, params=None,
     noisy = {c: clean[c] + noise * np.std(clean[c]) * rng.normal(size=len(t)) for c in channels}
     data = Measurement("time", t, noisy, inputs, str(path) if path else "synthetic")
     if path is not None:
-        cols = [t, *inputs.values(), *noisy.values()]
-        np.savetxt(path, np.column_stack(cols), delimiter=",", comments="",
-                   header=",".join(["t", *inputs, *noisy]))
+        write_measurement(data, path)
     return data
 
 
@@ -255,10 +260,7 @@ def _synthetic_frf(model, f, channels, inputs, x0, params, noise, seed, linear, 
         noisy[c] = H + scale * (re + 1j * rng.normal(size=len(f)))
     data = Measurement("frequency", f, noisy, {}, str(path) if path else "synthetic")
     if path is not None:
-        cols = [f] + [part for H in noisy.values() for part in (H.real, H.imag)]
-        header = ["f"] + [f"{c}.{p}" for c in noisy for p in ("re", "im")]
-        np.savetxt(path, np.column_stack(cols), delimiter=",", comments="",
-                   header=",".join(header))
+        write_measurement(data, path)
     return data
 
 

@@ -349,3 +349,21 @@ def frf_channel(model, name, src=""):
         raise measurement_error(
             src, f"unknown input '{inp}'{did_you_mean(inp, model.inputs)}", name, 1)
     return out, inp
+
+
+def write_measurement(data: Measurement, path) -> Path:
+    """Write a record as the CSV :func:`read_measurement` reads: ``t,<input>...,<channel>...``
+    (time) or ``f,<channel>.re,<channel>.im,...`` (transfer functions), 17 significant digits,
+    through a temporary file (a reader never sees half a file)."""
+    path = Path(path)
+    if data.kind == "frequency":
+        cols = [data.x] + [part for H in data.channels.values() for part in (H.real, H.imag)]
+        header = ["f"] + [f"{c}.{p}" for c in data.channels for p in ("re", "im")]
+    else:
+        cols = [data.x, *data.inputs.values(), *(np.real(v) for v in data.channels.values())]
+        header = ["t", *data.inputs, *data.channels]
+    tmp = path.with_name(path.name + ".tmp")
+    np.savetxt(tmp, np.column_stack(cols), delimiter=",", comments="", header=",".join(header),
+               fmt="%.17g")
+    tmp.replace(path)
+    return path

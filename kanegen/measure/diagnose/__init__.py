@@ -23,6 +23,12 @@ Candidate effects and their parameters (one per free coordinate, named after it)
   large_motion      (none)      the nonlinear terms a linearised model drops
   centrifugal       (none)      terms quadratic in the prescribed rotation rates
   coriolis          (none)      cross terms of the coordinates' rates and the prescribed rates
+and the faults of the sensors, which act on the channels, not on the model (:mod:`.sensors`):
+  sensor_delay      sensor.delay      every channel's delay behind the inputs (s), any sign
+  sensor_gain       gain.<channel>    a channel's calibration error (1): it reads (1 + g) y
+  sensor_offset     offset.<channel>  a channel's constant offset (the channel's unit)
+Unless named in ``candidates``, the sensor candidates are fitted only when no physical single
+candidate closes the gap (the model's physics is suspected first).
 centrifugal and coriolis apply to models with a prescribed rotation (a turntable, a rotating
 rod); they are switched at code generation, so each combination is its own build of the
 superset model (built in parallel, cached by the generated code's hash). coulomb_friction and
@@ -54,7 +60,13 @@ from ...build import cache_root
 from ...errors import InputError
 from ...model.reader import read_model
 from ..files import Measurement, read_measurement
-from .apply import add_effect_to_file, apply_candidate, with_effects, write_model
+from .apply import (
+    add_effect_to_file,
+    apply_candidate,
+    correct_record,
+    with_effects,
+    write_model,
+)
 from .candidates import (
     CANDIDATES,
     COMPILED,
@@ -83,13 +95,14 @@ from .search import (
     physical_parameters,
     uncertain_parameters,
 )
+from .sensors import SENSOR, applicable_sensors
 from .verdict import NEGLIGIBLE, REFIT_SHIFT, judge
 
 __all__ = ["CANDIDATES", "COMPILED", "NONLINEAR", "PARAMETRIC", "PER_DOF", "MAX_LOCAL",
            "REFIT_SHIFT", "NEGLIGIBLE", "MAX_SIMULATION_SECONDS", "Candidate", "Diagnosis",
            "diagnose", "read_model_data", "free_coordinates", "has_prescribed_rotation",
            "add_effect", "noise_level", "frf_noise_level", "spectral_peaks", "frf_peaks",
-           "spin_rates", "with_effects", "write_model", "apply_candidate",
+           "spin_rates", "with_effects", "write_model", "apply_candidate", "correct_record",
            "add_effect_to_file", "write_report"]
 
 
@@ -135,6 +148,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     data = data_file if isinstance(data_file, Measurement) else read_measurement(data_file,
                                                                                  model)
     cands = identifiable_candidates(cands, data, notes)
+    cands, sensor_params = applicable_sensors(cands, data, desc, candidates, notes)
+    new_params.update(sensor_params)
     uncertain = uncertain_parameters(model, original, uncertain, model_file)
     fitter = Fitter(data, max_nfev, x0, fit_x0)
     opened.callback(fitter.close)
@@ -155,7 +170,10 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                      "improve it beyond what the noise allows, so none was fitted")
         results, rejected, tried_pairs = [], [], False
     else:
-        results, rejected, tried_pairs = search.run(cands, floor, pairs, notes, noise)
+        # unless named, the sensor faults are suspected only when the physics cannot explain
+        reserve = [c for c in cands if c in SENSOR] if candidates is None else []
+        results, rejected, tried_pairs = search.run(
+            [c for c in cands if c not in reserve], floor, pairs, notes, noise, reserve)
     how = fitter.describe()
     if how:
         notes.append(how)

@@ -13,8 +13,10 @@ from ...model import Model
 from ...model.edits import set_parameter
 from ...model.reader import read_model
 from ...model.writer import to_toml
-from .candidates import CANDIDATES, PER_DOF, SMOOTHING_PREFIX, add_effect, read_model_data
+from ..files import write_measurement
+from .candidates import PER_DOF, PHYSICAL, SMOOTHING_PREFIX, add_effect, read_model_data
 from .report import Diagnosis
+from .sensors import SENSOR, corrected, split
 
 
 def with_effects(data: dict, effects, values=None, coordinates=None,
@@ -73,19 +75,21 @@ def write_model(data: dict, out_path, header="", overwrite=False, protect=()) ->
 def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) -> Path:
     """Write a new model file with candidate ``index`` (default: the best) added and its fitted
     values (and the refitted uncertain parameters) as defaults. Never overwrites a file unless
-    ``overwrite``; the user's model file is only read."""
+    ``overwrite``; the user's model file is only read. A sensor fault is not the model's: it
+    leaves the model as it is (with the values refitted beside it) and goes into the record
+    instead (:func:`correct_record`)."""
     if not diagnosis.candidates:
         raise InputError("no candidate to apply (" + ("the model is adequate: nothing was "
                                                       "fitted" if diagnosis.adequate else
                                                       "the model already has every candidate "
                                                       "effect") + ")")
     cand = diagnosis.candidates[index]
-    effects = cand.effect.split("+")
+    effects = [e for e in cand.effect.split("+") if e not in SENSOR]
     # a per-coordinate effect goes where it was fitted (screened to its telling coordinates)
     where = {e: [n[len(PER_DOF[e]):] for n in cand.parameters if n.startswith(PER_DOF[e])]
              for e in effects if e in PER_DOF}
     # a fitted friction's smoothing speed (vs_<coordinate>) is written as its law's number
-    values = {k: v for k, v in {**cand.refitted, **cand.parameters}.items()
+    values = {k: v for k, v in split({**cand.refitted, **cand.parameters})[0].items()
               if not k.startswith(SMOOTHING_PREFIX)}
     speeds = {k[len(SMOOTHING_PREFIX):]: v for k, v in cand.parameters.items()
               if k.startswith(SMOOTHING_PREFIX)}
@@ -93,7 +97,32 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
                            friction_velocity=speeds or 0.05)
     header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
               f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
+    if len(effects) < len(cand.effect.split("+")):
+        header += ("\nthe sensor fault is not in this model: compare it with the corrected "
+                   "record diagnose wrote")
     return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])
+
+
+def correct_record(diagnosis: Diagnosis, out_path, index=0, overwrite=False):
+    """The measurement with candidate ``index``'s sensor faults taken out (each channel (y -
+    offset) / (1 + gain), read ``delay`` later: :func:`.sensors.corrected`), written as a new
+    CSV; None when the candidate has no sensor fault. Never overwrites a file unless
+    ``overwrite`` (and never the measurement itself). Returns (path, corrected record)."""
+    cand = diagnosis.candidates[index]
+    sensor = split(cand.parameters)[1]
+    if not sensor:
+        return None
+    out_path = Path(out_path)
+    source = Path(diagnosis.measurement.source)
+    if source.is_file() and out_path.resolve() == source.resolve():
+        raise InputError(f"{out_path}: refusing to overwrite the measurement itself (choose "
+                         "another output)")
+    if out_path.exists() and not overwrite:
+        raise InputError(f"{out_path} exists; choose another name or pass --force")
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    record = corrected(diagnosis.measurement, sensor)
+    write_measurement(record, out_path)
+    return out_path, record
 
 
 def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrite=False,
@@ -106,9 +135,13 @@ def add_effect_to_file(model_file, effects, values=None, out_path=None, overwrit
     if isinstance(effects, str):
         effects = effects.split("+")
     for e in effects:
-        if e not in CANDIDATES:
-            raise InputError(f"unknown effect '{e}'{did_you_mean(e, CANDIDATES)}; effects: "
-                             f"{', '.join(CANDIDATES)}")
+        if e in SENSOR:
+            raise InputError(f"'{e}' is a fault of the sensors, not an effect of the model: "
+                             "it cannot be added to a model file (kanegen diagnose --apply "
+                             "writes the record with the fault taken out)")
+        if e not in PHYSICAL:
+            raise InputError(f"unknown effect '{e}'{did_you_mean(e, PHYSICAL)}; effects: "
+                             f"{', '.join(PHYSICAL)}")
         if e in desc.effects:
             raise InputError(f"{model_file}: the model already has '{e}' (effects = "
                              f"{list(desc.effects)})")

@@ -19,13 +19,25 @@ from ...model.description import EFFECTS, default_effects
 from ...model.edits import renamed, set_dofs, set_effects, set_parameters
 from ...model.reader import model_from_dict
 from ...model.writer import to_toml
+from .sensors import PER_CHANNEL, SENSOR, is_sensor_parameter
 
 PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
 # no linear part: invisible in a transfer function
 NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")
-CANDIDATES = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
+PHYSICAL = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
+CANDIDATES = PHYSICAL + SENSOR      # a sensor candidate acts on the channels (see .sensors)
 PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_"}
+# the candidates fitted where they tell first: per coordinate or per channel, by prefix
+LOCATED = {**PER_DOF, **PER_CHANNEL}
+
+
+def located_at(name) -> str:
+    """The coordinate or channel a per-coordinate or per-channel parameter acts at."""
+    for prefix in LOCATED.values():
+        if name.startswith(prefix):
+            return name[len(prefix):]
+    return name
 
 
 @dataclass
@@ -176,9 +188,13 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
     smoothing speed of an added Coulomb friction -- a number, {coordinate: number}, or
     SMOOTHING_PARAMETER for one parameter ``vs_<coordinate>`` each (not among the returned
     new parameters: diagnose sets them from the data, it does not fit them)."""
-    if effect not in CANDIDATES:
-        raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, CANDIDATES)}; "
-                         f"candidates: {', '.join(CANDIDATES)}")
+    if effect not in PHYSICAL:
+        if effect in SENSOR:
+            raise InputError(f"'{effect}' is a fault of the sensors, not an effect of the "
+                             "model: it cannot be added to a model file (diagnose --apply "
+                             "writes the record with the fault taken out)")
+        raise InputError(f"unknown effect '{effect}'{did_you_mean(effect, PHYSICAL)}; "
+                         f"effects: {', '.join(PHYSICAL)}")
     data = copy.deepcopy(data)
     effects = list(data["effects"] if data.get("effects") is not None else
                    default_effects(model_from_dict(copy.deepcopy(data))))
@@ -209,8 +225,10 @@ SMOOTHING_SHARE = 0.2
 
 
 def parameter_bounds(name):
-    """Bounds of a candidate parameter: a cubic spring (k3_) takes any sign, the others >= 0."""
-    return (-np.inf, np.inf) if name.startswith("k3_") else (0.0, np.inf)
+    """Bounds of a candidate parameter: a cubic spring (k3_) and a sensor's delay, gain or
+    offset take any sign, the others are >= 0."""
+    return (-np.inf, np.inf) if name.startswith("k3_") or is_sensor_parameter(name) \
+        else (0.0, np.inf)
 
 
 # ----------------------------------------------------------------------------------------

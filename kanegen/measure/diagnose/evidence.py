@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .candidates import COMPILED, PER_DOF
+from .candidates import COMPILED, LOCATED, located_at
 from .features import frf_peaks, spectral_peaks, spin_rates
+from .sensors import DELAY, PER_CHANNEL, SENSOR
 
 # the numbers the sentences state, by name, with their units
 QUANTITIES = {
@@ -34,6 +35,10 @@ QUANTITIES = {
     "measured_peaks_hz": "measured resonance peaks (Hz)",
     "reference_peaks_hz": "the reference model's resonance peaks (Hz)",
     "mode_split_hz": "largest gap between neighbouring measured peaks (Hz)",
+    "phase_delay": "delay of the measured channels behind the model from the phase of their "
+                   "cross-spectrum, linear in frequency (s)",
+    "channel_ratio": "measured / model size of a channel, window by window (-)",
+    "channel_offset": "mean of measured - model of a channel, relative to its rms (-)",
     "error_before": "baseline mean NRMSE (-)",
     "error_after": "the candidate's mean NRMSE (-)",
 }
@@ -311,13 +316,117 @@ def _period_items(q, effects, f, ratio, drift):
     return out
 
 
+# ----------------------------------------------------------------------------------------
+# sensor faults: read from the measured channels against the model without them
+# ----------------------------------------------------------------------------------------
+WINDOWS = 4     # a gain or offset is constant: the same in each quarter of the record
+
+
+def _phase_delay(data, reference):
+    """(delay s, band Hz) of the measured channels behind ``reference`` (name -> samples): the
+    slope of the phase of their cross-spectrum (a transfer function: of their ratio) against
+    the angular frequency, weighted by its size and coherence, where the coherence exceeds
+    0.9; None when no band qualifies."""
+    from scipy.signal import coherence, csd
+    num = den = 0.0
+    lo, hi = np.inf, 0.0
+    for ch, d in data.channels.items():
+        m = reference.get(ch)
+        if m is None:
+            continue
+        if data.kind == "frequency":
+            f = np.asarray(data.x, dtype=float)
+            ratio = np.asarray(d) / np.where(np.abs(m) > 0, m, np.inf)
+            w = np.abs(m) ** 2
+            phase = np.angle(ratio)
+        else:
+            fs = 1.0 / float(data.x[1] - data.x[0])
+            seg = int(min(len(d), max(256, 2 ** int(np.log2(max(len(d) // 8, 1))))))
+            f, P = csd(np.real(m), np.real(d), fs=fs, nperseg=seg)
+            _, coh = coherence(np.real(m), np.real(d), fs=fs, nperseg=seg)
+            w = np.abs(P) * (coh > 0.9)
+            phase = np.angle(P)
+        w = np.where((f > 0) & (np.abs(phase) < 0.5 * np.pi), w, 0.0)
+        if not np.any(w > 1e-3 * np.max(w, initial=0.0)):
+            continue
+        sel = w > 1e-3 * np.max(w)
+        om = 2 * np.pi * f
+        num += float(np.sum(w[sel] * phase[sel] * om[sel]))
+        den += float(np.sum(w[sel] * om[sel] ** 2))
+        lo, hi = min(lo, float(f[sel].min())), max(hi, float(f[sel].max()))
+    return (-num / den, (lo, hi)) if den > 0 else (None, None)
+
+
+def _windows(n):
+    edges = np.linspace(0, n, WINDOWS + 1).astype(int)
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
+def _sensor_items(q, c, data, reference):
+    """Items of a sensor candidate: a delay's phase growing linearly with frequency, a gain's
+    constant ratio and an offset's constant mean, window by window, read from the data against
+    the model without the fault (``reference``: the refit's channels)."""
+    out = []
+    if reference is None:
+        return out
+    p = c.parameters
+    if DELAY in p:
+        tau, band = _phase_delay(data, reference)
+        if tau is not None:
+            fit = p[DELAY]
+            q["phase_delay"] = float(tau)
+            agrees = fit != 0 and np.sign(tau) == np.sign(fit) and abs(tau - fit) <= 0.5 * abs(fit)
+            out.append(item("phase_delay", tau, f"the fitted delay, {1e3 * fit:.3g} ms", "0",
+                            agrees, f"the measured channels lag the model by a phase growing "
+                            f"linearly with frequency: {1e3 * tau:.3g} ms from "
+                            f"{band[0]:.3g}-{band[1]:.3g} Hz"))
+    gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
+    ratios, means = {}, {}
+    for name, v in p.items():
+        ch = name[len(gains):] if name.startswith(gains) else \
+            name[len(offsets):] if name.startswith(offsets) else None
+        if ch is None or ch not in data.channels or ch not in reference:
+            continue
+        d, m = np.asarray(data.channels[ch]), np.asarray(reference[ch])
+        parts = _windows(len(d))
+        if name.startswith(gains):
+            r = np.array([float(np.real(np.vdot(m[s], d[s])) / max(np.vdot(m[s], m[s]).real,
+                                                                  1e-300)) for s in parts])
+            ratios[ch] = float(np.mean(r))
+            steady = abs(np.mean(r) - 1) > 3 * np.std(r) and np.sign(np.mean(r) - 1) == \
+                np.sign(v)
+            out.append(item("channel_ratio", float(np.mean(r)), f"{1 + v:.4g} in every window "
+                            "(a calibration error)", "1", steady,
+                            f"{ch} reads {np.mean(r):.4g} x the model in each "
+                            f"{'quarter of the record' if data.kind == 'time' else 'band'} "
+                            f"({r.min():.4g}-{r.max():.4g})" + (": a constant ratio" if steady
+                                                              else "")))
+        else:
+            size = max(float(np.sqrt(np.mean(np.abs(d) ** 2))), 1e-300)
+            o = np.array([float(np.mean(np.real(d[s] - m[s]))) / size for s in parts])
+            means[ch] = float(np.mean(o))
+            steady = abs(np.mean(o)) > 3 * np.std(o) and np.sign(np.mean(o)) == np.sign(v)
+            out.append(item("channel_offset", float(np.mean(o)), "the same in every window "
+                            "(a constant offset)", "0", steady,
+                            f"{ch} sits {100 * np.mean(o):+.3g} % of its rms off the model in "
+                            f"each quarter of the record ({100 * o.min():+.3g} to "
+                            f"{100 * o.max():+.3g} %)" + (": a constant offset" if steady
+                                                          else "")))
+    if ratios:
+        q["channel_ratio"] = ratios
+    if means:
+        q["channel_offset"] = means
+    return out
+
+
 def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
-                   without=None) -> tuple:
+                   without=None, reference=None) -> tuple:
     """The evidence of candidate ``c`` from the features ``f`` (the baseline error ``e0`` to
     the candidate's last): (items, {quantity: value}), the numbers by their names in
     :data:`QUANTITIES`; ``without(c, keep)``: the channels with only the effects ``keep`` of
-    a candidate (the reference for a pair's rotation terms). A forced record gives no period
-    or decay items."""
+    a candidate (the reference for a pair's rotation terms); ``reference``: the refit's
+    channels (what a sensor fault is read against). A forced record gives no period or decay
+    items."""
     q = {}
     decay_d, decay_m = f.get("decay_data"), f.get("decay_model")
     drift, ratio = f.get("period_drift"), f.get("period_ratio")
@@ -334,6 +443,9 @@ def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=Non
         items.append(item("fitted_value", 0.0, "a value of the order of its probe scale",
                           "0", False, "its fitted value is negligible: the gain is not its "
                           "own (it comes from the refit)"))
+    if any(e in SENSOR for e in effects) and data is not None:
+        items += _sensor_items(q, c, data, reference if reference is not None else
+                               baseline.model if baseline is not None else None)
     if any(e in COMPILED for e in effects) and data is not None:
         items += rotation_evidence(q, c, data, baseline, variants, base_p, f["channel"],
                                    without)
@@ -356,7 +468,7 @@ def with_location(c, located):
     where = []
     for e in c.effect.split("+"):
         if e in located:
-            at = [n[len(PER_DOF[e]):] for n in c.parameters if n.startswith(PER_DOF[e])]
+            at = [located_at(n) for n in c.parameters if n.startswith(LOCATED[e])]
             where.append(item("location", at, "", "", None,
                               f"located at {', '.join(at)} ({located[e]})"))
     c.items = where + list(c.items)

@@ -21,6 +21,7 @@ from ..channels import (
 )
 from ..files import RATE_SUFFIX
 from .candidates import parameter_bounds
+from .sensors import DELAY, distort, model_parameters, split
 
 FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
 
@@ -275,17 +276,21 @@ class TimeResidual:
         return eq
 
     def residual(self, model, params, linear, x0=None):
-        """(stacked residual, channel samples) from x0 (default: the refined start)."""
+        """(stacked residual, channel samples) from x0 (default: the refined start); the
+        channels as the sensors read them when ``params`` hold sensor parameters."""
+        params, sensor = split(params)
         pv = model.param_vector(params)
         x = self.start_state(model, pv, self.x_start if x0 is None else x0)
         self.simulations += 1   # (not a trial whose equilibrium failed)
         sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol)
+        sim = distort(sim, sensor, self.data)
         return stacked_residuals(sim, self.data), sim
 
     def start(self, model, params, linear):
         """The initial state from the data alone (a local quadratic through the first samples,
         model-independent: what the scans start from) and refined on the baseline
         (Gauss-Newton on the whole record, which a wrong model biases)."""
+        params = model_parameters(params)
         _, res = simulate_channels(model, self.data, params, linear, fit_initial=False,
                                    x0=self.x0_given)
         self.x_data = np.concatenate([res.q[0], res.u[0]])
@@ -300,7 +305,7 @@ class TimeResidual:
         """A parameter that shifts a frequency (cubic spring, gravity) has narrow basins:
         17 points over four decades; a damper or friction level only changes the decay, whose
         error is smooth in it: 9 points."""
-        return 17 if any(n.startswith(("k3_", "g_")) for n in fresh) else 9
+        return 17 if any(n.startswith(("k3_", "g_")) or n == DELAY for n in fresh) else 9
 
     def initial_state(self, model, params, linear, sq):
         """The initial state, refined again at ``params`` (the scan's start): the baseline's (a
@@ -311,7 +316,8 @@ class TimeResidual:
             return self.x_start.copy()
         try:
             with np.errstate(all="ignore"):
-                _, res0 = simulate_channels(model, self.data, params, linear, fit_initial=True,
+                _, res0 = simulate_channels(model, self.data, model_parameters(params), linear,
+                                            fit_initial=True,
                                             x0=self.x0_given, rtol=self.rtol,
                                             map_=self.map_)
             tries.append(np.concatenate([res0.q[0], res0.u[0]]))
@@ -356,7 +362,8 @@ class FrequencyResidual:
     def residual(self, model, params, linear=True, x0=None):
         """(stacked residual, channel transfer functions); ``linear`` and ``x0`` unused."""
         self.simulations += 1
-        sim = model_frfs(model, self.data, params)
+        params, sensor = split(params)
+        sim = distort(model_frfs(model, self.data, params), sensor, self.data)
         parts = []
         for name, d in self.data.channels.items():
             sc = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0
@@ -467,7 +474,9 @@ class Fitter:
         probe scales; both signs for a cubic spring). Returns (start, whether they change the
         residual at all)."""
         x_scan = self.kind.x_data
-        signs = (1.0, -1.0) if any(n.startswith("k3_") for n in fresh) else (1.0,)
+        # both signs for a parameter that takes either (a cubic spring, a sensor's delay,
+        # gain or offset)
+        signs = (1.0, -1.0) if any(parameter_bounds(n)[0] < 0 for n in fresh) else (1.0,)
         trials = [dict(fixed)]
         for sign in signs:
             for mult in np.logspace(-3, 1, self.kind.scan_points(fresh)):
@@ -581,7 +590,7 @@ class Fitter:
         """A coarse fit's end on the whole record: with ``polish`` a few least-squares steps
         of the parameters and the initial state on the whole record at full rate. Returns
         (params, x0)."""
-        x0 = self.full.start_state(model, model.param_vector(p),
+        x0 = self.full.start_state(model, model.param_vector(model_parameters(p)),
                                    x0 if x0 is not None else self.full.x_start)
         if not polish or not (names or self.full.fitted(model)):
             return p, x0

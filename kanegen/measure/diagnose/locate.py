@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .candidates import parameter_bounds
+from .candidates import located_at, parameter_bounds
 from .fit import FAILURES
+from .sensors import is_sensor_parameter
 
 MAX_LOCAL = 3      # a per-coordinate effect is fitted at its most telling coordinates first
 
@@ -169,8 +170,9 @@ def screen_coordinates(fitter, model, names, ref_p, ref_x, linear, scales, uncer
     order = sorted(names, key=lambda n: -gains[n])
     top = gains[order[0]]
     keep = [n for n in order if top > 0 and gains[n] >= 0.1 * top][:MAX_LOCAL] or order[:1]
-    shown = ", ".join(f"{n.split('_', 1)[1]} {100 * gains[n]:.0f} %" for n in order[:4])
+    shown = ", ".join(f"{located_at(n)} {100 * gains[n]:.0f} %" for n in order[:4])
     beyond = " beyond a refit" if refitted else ""
+    where = "channels" if is_sensor_parameter(names[0]) else "coordinates"
     shares = (f"share of the residual a small amount of it explains{beyond}, of {len(names)} "
-              f"coordinates: {shown}")
+              f"{where}: {shown}")
     return keep, shares, top

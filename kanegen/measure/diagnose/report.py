@@ -229,14 +229,16 @@ def correlated_sentence(uncertainty) -> str:
     return "; ".join(out)
 
 
-def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -> Path:
+def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0,
+                 fixed_record=None) -> Path:
     """A before/after report in ``folder``: report.md, overlay.png (measurement, the model,
     the model with the candidate), errors.png (error per channel before and after) and
     report.json (the table's numbers as data: ``channels`` {channel: {"before", "after"}},
     ``mean`` {"before", "after"}, NRMSEs, "after" None without a candidate; the ``verdict``,
     the ``effect`` and the ``after_source``: the written file's name or "fit"). The 'after'
     numbers are those of ``compare`` on the written model file when one is given (an
-    independent check that the file reproduces the fit), else the candidate's own."""
+    independent check that the file reproduces the fit), else the candidate's own; against
+    ``fixed_record`` (the measurement with a sensor fault taken out) when one is given."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     d = diagnosis
@@ -247,10 +249,14 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -
         after_err = dict(cand.per_channel)
         after_total = cand.error
     if fixed_model_file is not None and cand is not None:
-        cmp = compare(load(fixed_model_file), d.measurement)
-        after, after_err, after_total = cmp.model, {k: v["error"] for k, v in
-                                                     cmp.per_channel.items()}, cmp.error
+        cmp = compare(load(fixed_model_file), fixed_record if fixed_record is not None else
+                      d.measurement)
+        after_err, after_total = {k: v["error"] for k, v in cmp.per_channel.items()}, cmp.error
         label = f"{Path(fixed_model_file).name}"
+        if fixed_record is None:
+            after = cmp.model
+        else:   # the written model read through the faulty sensors, on the record's own grid
+            label += " through the fitted sensor fault"
     d.plot(folder / "overlay.png", after=after, after_label=label)
     plot_errors(d, folder / "errors.png", after_err if cand else None, label)
     lines = [f"# {Path(d.model_file).name} against {Path(d.measurement.source).name}", "",
@@ -267,7 +273,11 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0) -
     lines += ["", "![measurement, model before and after](overlay.png)", "",
               "![error per channel before and after](errors.png)", ""]
     if cand is not None:
-        lines += [f"The model was changed by adding **{cand.effect}**" +
+        change = (f"The record's sensor fault **{cand.effect}** was taken out of the record "
+                  "(the 'after' errors are against the corrected record)"
+                  if fixed_record is not None else
+                  f"The model was changed by adding **{cand.effect}**")
+        lines += [change +
                   (f", written to `{Path(fixed_model_file).name}`" if fixed_model_file else "") +
                   ", fitted values (95 % intervals in brackets): " + (", ".join(
                       f"`{k}` = {format_interval(k, v, uncertainty_dict(cand))}" for k, v in

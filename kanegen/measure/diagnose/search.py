@@ -18,17 +18,21 @@ from ...simulation import integrate
 from ..compare import compare
 from .candidates import (
     COMPILED,
+    LOCATED,
     NONLINEAR,
     PER_DOF,
     SMOOTHING_PREFIX,
     SMOOTHING_SHARE,
     Candidate,
+    located_at,
 )
 from .evidence import evidence, with_location
 from .features import features
-from .fit import FAILURES, confounded_pairs, mean_error
+from .fit import FAILURES, confounded_pairs, content_frequency, mean_error
 from .identify import separating_channels
 from .locate import MAX_LOCAL, probe_scale, screen_coordinates
+from .sensors import is_sensor_parameter, model_parameters
+from .sensors import probe_scale as sensor_scale
 from .verdict import (
     classify,
     closes_gap,
@@ -209,7 +213,8 @@ def nonlinear_cost(model, data, params, x0):
     t0 = time.perf_counter()
     try:
         with np.errstate(all="ignore"):
-            integrate(model, t, x0, model.param_vector(params), inputs, linear=False)
+            integrate(model, t, x0, model.param_vector(model_parameters(params)), inputs,
+                      linear=False)
     except FAILURES:
         return 0.0   # it fails fast: the fit will say so
     return (time.perf_counter() - t0) * len(data.x) / k
@@ -239,7 +244,7 @@ class Search:
         self.new_params, self.linear_base = new_params, linear_base
         self.frequency = data.kind == "frequency"
         p0 = {k: 0.0 for eff in new_params.values() for k in eff}
-        self.baseline = compare(model, data, params=p0, linear=linear_base,
+        self.baseline = compare(model, data, params=model_parameters(p0), linear=linear_base,
                                 x0=fitter.x0_given, fit_x0=fitter.fit_x0)
         fitter.start(model, p0, linear_base)
         self.left_out = {}
@@ -253,8 +258,10 @@ class Search:
         self.smoothing = friction_smoothing(model, fitter)   # set from the data, not fitted
         self.base_p = {**{k: model.parameters[k] for k in uncertain}, **p0, **self.smoothing}
         self.e0 = self.baseline.error
-        lin0 = model.linearize(p=self.base_p)
-        self.scales = {n: probe_scale(n, model, data, fitter.motion, lin0)
+        lin0 = model.linearize(p=model_parameters(self.base_p))
+        top = content_frequency(data) if data.kind == "time" else 0.0
+        self.scales = {n: sensor_scale(n, data, top) if is_sensor_parameter(n) else
+                       probe_scale(n, model, data, fitter.motion, lin0)
                        for eff in new_params.values() for n in eff}
         self.active = {e: list(v) for e, v in new_params.items()}   # the parameters each fits
         self.located = {}                                            # effect -> where
@@ -398,6 +405,40 @@ class Search:
         drop_negligible(cand, eff, self.scales)
         return cand
 
+    def fit_gains(self, floor) -> Candidate:
+        """A calibration error: the channels fix their gains relative to each other only (a
+        gain common to every channel is a change of the model's scale, or of a free
+        response's initial amplitude), so a gain is fitted at one channel at a time, the
+        others read as true -- at the telling channels of the score test, the best fit ranking
+        (the one that keeps the model's own values first); when none of them reaches the noise
+        level, at those channels together (at most all but one)."""
+        eff = "sensor_gain"
+        every = list(self.new_params[eff])
+        keep, self.located[eff], _ = screen_coordinates(
+            self.fitter, self.model, every, self.ref_p, self.ref_x, self.linear_base,
+            self.scales, self.uncertain, self.fitter.pool)
+        options = [[n] for n in keep]
+        if len(every) > 2:
+            options.append(keep if len(keep) < len(every) else keep[:-1])
+        best, fits = None, []
+        for k, names in enumerate(options):
+            if k == len(keep) and (best.error <= floor or len(names) < 2):
+                break
+            self.active[eff] = names
+            cand = self.fit([eff])
+            fits.append(cand)
+            if best is None or rank_key(cand, floor) < rank_key(best, floor):
+                best, chosen = cand, names
+        self.active[eff] = chosen
+        also = [c for c in fits if c is not best and c.error <= floor and not c.negligible]
+        if also:   # the data fix the ratio of the gains: say which other reading fits
+            self.located[eff] += "; " + "; ".join(
+                f"a gain at {located_at(n)} fits as well ({c.parameters[n]:+.4g}) with the "
+                f"model's parameters moved by up to {100 * c.shift:.1f} %: the channels fix "
+                "only the ratio of their gains" for c in also for n in c.parameters)
+        drop_negligible(best, eff, self.scales)
+        return best
+
     def fit_singles(self, cands, floor) -> list:
         """Every candidate alone, ranked best first (the rotation variants last: their builds
         overlap the other fits)."""
@@ -405,7 +446,10 @@ class Search:
         order = sorted(cands, key=lambda e: e in COMPILED)
         for k, eff in enumerate(order):
             step(k + 1, len(order), f"fitting candidate {eff}")
-            if eff in PER_DOF and len(self.new_params.get(eff, {})) > 1 and not self.frequency:
+            if eff == "sensor_gain" and len(self.new_params[eff]) > 1 and not self.frequency:
+                results.append(self.fit_gains(floor))
+            elif eff in LOCATED and len(self.new_params.get(eff, {})) > 1 and \
+                    not self.frequency:
                 results.append(self.fit_located(eff, floor))
             else:
                 results.append(self.fit([eff]))
@@ -432,13 +476,22 @@ class Search:
         supported, rejected = classify(results, self.null(), sigma, n, floor)
         return sorted(supported, key=lambda c: rank_key(c, floor)), rejected
 
-    def run(self, cands, floor, pairs, notes, sigma) -> tuple:
+    def run(self, cands, floor, pairs, notes, sigma, reserve=()) -> tuple:
         """The refit, the singles and (``pairs``, when needed) the pairs, judged against the
         refit with the noise level ``sigma``: (supported candidates ranked best first, those
-        the data do not support, whether pairs were tried)."""
+        the data do not support, whether pairs were tried). The ``reserve`` candidates (the
+        sensor faults, unless named) are fitted only when no single of ``cands`` closes the
+        gap: the model's physics is suspected first."""
         self.floor = floor
         self.refit_uncertain()
-        supported, rejected = self.classify(self.fit_singles(cands, floor), floor, sigma)
+        singles = self.fit_singles(cands, floor)
+        if reserve and not any(closes_gap(c, floor) for c in singles):
+            if cands:
+                notes.append(f"no physical candidate closes the gap: the sensor candidates "
+                             f"({', '.join(reserve)}) were tried as well")
+            singles = sorted(singles + self.fit_singles(reserve, floor),
+                             key=lambda c: rank_key(c, floor))
+        supported, rejected = self.classify(singles, floor, sigma)
         # a pair's second effect may do nothing alone (centrifugal without Coriolis terms):
         # every single that changes the channels pairs, the supported ones first
         singles = supported + [c for c in rejected if not c.no_effect]
@@ -475,14 +528,17 @@ class Search:
                 continue
             keep = tuple(e for e in c.effect.split("+") if e in COMPILED)
             linear = self.linear_base and "large_motion" not in c.effect.split("+")
-            params = {**self.base_p, **c.parameters, **c.refitted}
+            params = model_parameters({**self.base_p, **c.parameters, **c.refitted})
+            # an unmeasured channel has no sensor fault to tell apart
+            pairs = [p for p in sure.pairs() if not any(map(is_sensor_parameter, p))]
             sure.separating = separating_channels(self.variants.get(keep), self.data, params,
-                                                  linear, c.x0, sure.pairs())
+                                                  linear, c.x0, pairs)
         sure = self.refit.get("uncertainty") if self.refit else None
         if sure:
             pairs = confounded_pairs(sure["correlated"], sure["unidentifiable"])
             if pairs:
-                sure["separating"] = separating_channels(self.model, self.data, self.ref_p,
+                sure["separating"] = separating_channels(self.model, self.data,
+                                                         model_parameters(self.ref_p),
                                                          self.linear_base, self.ref_x, pairs)
 
     def describe(self, results):
@@ -491,5 +547,6 @@ class Search:
         for c in results:
             c.evidence, c.items, c.quantities = evidence(
                 c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
-                base_p=self.base_p, without=self.without)
+                base_p=model_parameters(self.base_p), without=self.without,
+                reference=self.null()["model"])
             c.evidence = with_location(c, self.located)

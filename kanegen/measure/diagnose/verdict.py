@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 
-from .candidates import PER_DOF
+from .candidates import LOCATED
 
 REFIT_SHIFT = 0.01
 NEGLIGIBLE = 2e-3     # a fitted parameter below this fraction of its probe scale counts as zero
@@ -85,7 +85,7 @@ def drop_negligible(cand, effect, scales):
     """A per-coordinate effect's parameters fitted to ~0 (below NEGLIGIBLE of their probe
     scale) explain nothing: they leave the candidate (its largest one always stays), so the
     reported and applied effect sits only where it acts."""
-    own = [n for n in cand.parameters if n.startswith(PER_DOF[effect])]
+    own = [n for n in cand.parameters if n.startswith(LOCATED[effect])]
     if len(own) < 2:
         return
     big = max(own, key=lambda n: abs(cand.parameters[n]) / scales[n])

@@ -1,0 +1,168 @@
+"""Sensor candidates: faults of the measurement, not of the model. Each acts on the channels the
+model simulates, never on its equations:
+
+  sensor_delay   sensor.delay      one delay of every channel behind the inputs (s), any sign
+  sensor_gain    gain.<channel>    a calibration error of one channel (dimensionless)
+  sensor_offset  offset.<channel>  a constant offset of one channel (the channel's unit)
+
+so that a channel reads ``(1 + gain) y(t - delay) + offset``, y the true response (for transfer
+functions ``(1 + gain) H(f) exp(-2 pi i f delay)``; an offset does not apply there). A
+parameter name holds a dot, which no model parameter can (model parameters are identifiers):
+the names never collide with the model's, and :func:`split` tells them apart. A delay needs a
+forced record: in a free response it is a shift of the initial state.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SENSOR = ("sensor_delay", "sensor_gain", "sensor_offset")
+DELAY = "sensor.delay"
+PER_CHANNEL = {"sensor_gain": "gain.", "sensor_offset": "offset."}
+PREFIXES = ("sensor.",) + tuple(PER_CHANNEL.values())
+
+
+def is_sensor_parameter(name) -> bool:
+    """Whether ``name`` is a sensor candidate's parameter (not the model's)."""
+    return name.startswith(PREFIXES)
+
+
+def split(params) -> tuple:
+    """(model parameters, sensor parameters) of a parameter dictionary."""
+    model, sensor = {}, {}
+    for k, v in params.items():
+        (sensor if k.startswith(PREFIXES) else model)[k] = v
+    return model, sensor
+
+
+def model_parameters(params) -> dict:
+    """The model's own parameters of a dictionary that may hold sensor parameters."""
+    return split(params)[0]
+
+
+def sensor_parameters(effect, channels) -> dict:
+    """{new parameter: 0} of a sensor candidate for the measured ``channels``."""
+    if effect == "sensor_delay":
+        return {DELAY: 0.0}
+    return {PER_CHANNEL[effect] + c: 0.0 for c in channels}
+
+
+def unit(name, channel_units) -> str:
+    """A sensor parameter's unit: s, 1, or its channel's (``channel_units``: name -> unit)."""
+    if name == DELAY:
+        return "s"
+    if name.startswith(PER_CHANNEL["sensor_gain"]):
+        return "1"
+    return channel_units.get(name[len(PER_CHANNEL["sensor_offset"]):], "")
+
+
+def fractional_delay(y, shift):
+    """Samples of y(t - shift dt) on the uniform grid of ``y`` (``shift`` in samples, any
+    real): four-point cubic Lagrange interpolation, the ends held at the first and last
+    sample. Interpolation error about 6e-4 of the amplitude at 16 samples a period (the coarse
+    record's least), below a 0.5 % noise level; a linear one would leave 2 %."""
+    n = len(y)
+    m = int(np.floor(shift))
+    mu = 1.0 - (shift - m)          # position between samples k-m-1 (0) and k-m (1)
+    w = (-mu * (mu - 1) * (mu - 2) / 6, (mu + 1) * (mu - 1) * (mu - 2) / 2,
+         -(mu + 1) * mu * (mu - 2) / 2, (mu + 1) * mu * (mu - 1) / 6)
+    k = np.arange(n)
+    out = np.zeros(n, dtype=np.result_type(y, float))
+    for j, wj in zip((-2, -1, 0, 1), w, strict=True):
+        out += wj * y[np.clip(k - m + j, 0, n - 1)]
+    return out
+
+
+def distort(sim, sensor, data):
+    """The simulated channels ``sim`` (name -> samples) as faulty sensors would read them, for
+    the sensor parameters ``sensor`` (see the module); ``data``: the record (its grid)."""
+    if not sensor:
+        return sim
+    delay = float(sensor.get(DELAY, 0.0))
+    gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
+    out = {}
+    frequency = data.kind == "frequency"
+    if delay and not frequency:
+        dt = float(data.x[1] - data.x[0])
+    for c, y in sim.items():
+        y = np.asarray(y)
+        if delay:
+            y = y * np.exp(-2j * np.pi * data.x * delay) if frequency else \
+                fractional_delay(y, delay / dt)
+        g = sensor.get(gains + c, 0.0)
+        if g:
+            y = (1.0 + g) * y
+        o = sensor.get(offsets + c, 0.0)
+        if o:
+            y = y + o
+        out[c] = y
+    return out
+
+
+def corrected(data, sensor):
+    """The record with a fitted sensor fault taken out: each channel (y - offset) / (1 +
+    gain), read ``delay`` later (samples whose corrected time falls outside the record are
+    dropped, inputs kept on the samples that remain). Returns a Measurement."""
+    gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
+    delay = float(sensor.get(DELAY, 0.0))
+    t = np.asarray(data.x, dtype=float)
+    keep = np.ones(len(t), bool)
+    channels = {}
+    for c, y in data.channels.items():
+        y = (np.asarray(y) - sensor.get(offsets + c, 0.0)) / (1.0 + sensor.get(gains + c, 0.0))
+        if delay:
+            if data.kind == "frequency":
+                y = y * np.exp(2j * np.pi * t * delay)
+            else:
+                y = fractional_delay(y, -delay / float(t[1] - t[0]))
+        channels[c] = y
+    if delay and data.kind == "time":
+        keep = (t + delay >= t[0]) & (t + delay <= t[-1])
+    return type(data)(data.kind, t[keep], {c: v[keep] for c, v in channels.items()},
+                      {k: np.asarray(v)[keep] for k, v in data.inputs.items()}, data.source)
+
+
+def probe_scale(name, data, content_frequency) -> float:
+    """Typical size of a sensor parameter: a delay of a tenth of a radian at the top of the
+    record's content (``content_frequency``, Hz; at least a sample), a 5 % gain, an offset
+    of 5 % of its channel's rms."""
+    if name == DELAY:
+        if data.kind == "frequency":
+            return 0.1 / (2 * np.pi * max(float(np.max(data.x)), 1e-9))
+        dt = float(data.x[1] - data.x[0])
+        return max(0.1 / (2 * np.pi * max(content_frequency, 1e-9)), dt)
+    if name.startswith(PER_CHANNEL["sensor_gain"]):
+        return 0.05
+    d = data.channels[name[len(PER_CHANNEL["sensor_offset"]):]]
+    return 0.05 * max(float(np.sqrt(np.mean(np.abs(d) ** 2))), 1e-12)
+
+
+def _forced(data, desc) -> bool:
+    """Whether a time record is driven: a measured input, or the model's own loads, ground
+    motion or prescribed motions (time laws)."""
+    return bool(data.inputs) or bool(desc.loads) or desc.ground_motion is not None or any(
+        d.prescribed is not None for b in desc.bodies for d in b.dofs)
+
+
+def applicable_sensors(cands, data, desc, requested, notes) -> tuple:
+    """(candidates, {sensor effect: {new parameter: 0}}): the sensor candidates of ``cands``
+    that the record can show -- no offset of a transfer function, no delay of a free response
+    (there it is a shift of the initial state) -- the others as they are; a ``requested`` one
+    that does not apply gets a sentence in ``notes``."""
+    keep, new = [], {}
+    for c in cands:
+        if c not in SENSOR:
+            keep.append(c)
+            continue
+        why = None
+        if c == "sensor_offset" and data.kind == "frequency":
+            why = "a transfer function has no offset"
+        elif c == "sensor_delay" and data.kind == "time" and not _forced(data, desc):
+            why = ("a free response (no input, load or prescribed motion): a delay there is a "
+                   "shift of the initial state")
+        if why:
+            if requested:
+                notes.append(f"{c}: not applicable ({why})")
+            continue
+        keep.append(c)
+        new[c] = sensor_parameters(c, data.channels)
+    return keep, new

@@ -1,0 +1,122 @@
+"""Sensor faults as diagnose candidates: a delay of every channel, a channel's calibration
+(gain) error and offset, found on the sweep-driven test rig with 0.5 % noise and taken out of
+the record by --apply."""
+import json
+
+import numpy as np
+import pytest
+from conftest import OSCILLATOR, OSCILLATOR_RIG
+
+from kanegen.cli import main
+from kanegen.errors import InputError
+from kanegen.measure import read_measurement, synthetic_measurement
+from kanegen.measure.diagnose import add_effect_to_file, diagnose
+from kanegen.measure.diagnose.sensors import corrected, distort, fractional_delay
+
+NOISE = 0.005
+T = np.arange(0, 6, 1 / 250)      # 6 s of the 1 -> 30 Hz, 10 N sweep (to 22.8 Hz) at 250 Hz
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sensors")
+    # the user's model is right (2 kg, 800 N/m, 2 N s/m, driven by its own 10 N sweep): only
+    # the sensors are wrong
+    (d / "rig.toml").write_text(OSCILLATOR_RIG.replace('A = { value = 0.0', 'A = { value = 10.0'))
+    (d / "osc.toml").write_text(OSCILLATOR)    # the cart alone: no load, no ground motion
+    return d
+
+
+def faulty(oscillator, fault, seed=3):
+    """The rig's cart position and acceleration as sensors with ``fault`` read them, 0.5 %
+    noise."""
+    clean = synthetic_measurement(oscillator, T, ["cart_tx", "cart_acc"], params={"A": 10.0})
+    read = distort(clean.channels, fault, clean)
+    rng = np.random.default_rng(seed)
+    noisy = {k: v + NOISE * np.std(v) * rng.standard_normal(len(v)) for k, v in read.items()}
+    return type(clean)("time", clean.x, noisy, {}, "rig.csv")
+
+
+def test_fractional_delay_is_the_signal_read_later():
+    """A sine 16 samples a period, read 3.4 samples late: to 1e-3 of its amplitude (cubic
+    interpolation; linear would be 2e-2 off); a whole-sample shift is exact; a delay and its
+    correction give the signal back away from the ends."""
+    k = np.arange(400)
+    y = np.sin(2 * np.pi * k / 16)
+    assert np.max(np.abs(fractional_delay(y, 3.4) - np.sin(2 * np.pi * (k - 3.4) / 16))[8:]) \
+        < 1e-3
+    assert np.array_equal(fractional_delay(y, 2.0)[2:], y[:-2])
+    back = fractional_delay(fractional_delay(y, 3.4), -3.4)
+    assert np.max(np.abs(back - y)[8:-8]) < 2e-3
+
+
+def test_a_delay_of_every_channel_is_found_and_measured(oscillator, workdir):
+    """4 ms of delay on both channels: no physical candidate closes the gap, the sensor ones
+    are tried, the delay is fitted to 1 % with the model's own values kept, and the phase of
+    the cross-spectrum says the same."""
+    d = diagnose(workdir / "rig.toml", faulty(oscillator, {"sensor.delay": 0.004}),
+                 cache_dir=workdir / "cache")
+    assert d.verdict == "missing effect: sensor_delay"
+    best = d.best
+    assert abs(best.parameters["sensor.delay"] - 0.004) < 0.04e-3
+    lo, hi = best.uncertainty.parameters["sensor.delay"]["interval_95"]
+    assert lo < 0.004 < hi
+    assert best.shift < 0.01        # m, k, c stay the model's
+    lag = next(i for i in best.items if i["kind"] == "phase_delay")
+    assert lag["supports"] and abs(lag["value"] - 0.004) < 0.002
+    assert any("sensor candidates" in n for n in d.notes)
+
+
+def test_a_gain_error_on_one_channel_is_located_and_written_out(oscillator, workdir,
+                                                                 monkeypatch, capsys):
+    """The accelerometer reads 5 % high: diagnose --apply names it (gain.cart_acc = 0.05 within
+    0.002, not the position channel, whose reading would need m, k, c 5 % off), writes the
+    model (unchanged physics) and the record with the gain taken out -- beside it, never over
+    the measurement -- and the report compares the two at the noise level."""
+    monkeypatch.chdir(workdir)
+    data = faulty(oscillator, {"gain.cart_acc": 0.05})
+    csv = workdir / "rig.csv"
+    np.savetxt(csv, np.column_stack([data.x, data.channels["cart_tx"],
+                                     data.channels["cart_acc"]]),
+               delimiter=",", header="t,cart_tx,cart_acc", comments="")
+    before = csv.read_text()
+    main(["diagnose", "rig.toml", "rig.csv", "--apply", "--report", "report", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "missing effect: sensor_gain"
+    gain = out["candidates"][0]["parameters"]
+    assert list(gain) == ["gain.cart_acc"] and abs(gain["gain.cart_acc"] - 0.05) < 2e-3
+    assert csv.read_text() == before
+    fixed = read_measurement(out["corrected_record"], oscillator)
+    assert out["corrected_record"].endswith("rig_corrected.csv")
+    ratio = np.std(fixed.channels["cart_acc"]) / np.std(data.channels["cart_acc"])
+    assert abs(ratio * 1.05 - 1) < 2e-3
+    report = json.loads((workdir / "report" / "report.json").read_text())
+    assert report["mean"]["after"] < 1.5 * NOISE + 1e-3 < report["mean"]["before"]
+    assert "sensor fault" in (workdir / "report" / "report.md").read_text()
+
+
+def test_an_offset_is_fitted_where_it_sits(oscillator, workdir):
+    """The position channel sits 2 % of its rms off: named, it is located at cart_tx and fitted
+    to 2 %; taken out of the record, the record is the clean one again."""
+    clean = synthetic_measurement(oscillator, T, ["cart_tx", "cart_acc"], params={"A": 10.0})
+    off = 0.02 * np.std(clean.channels["cart_tx"])
+    data = faulty(oscillator, {"offset.cart_tx": off})
+    d = diagnose(workdir / "rig.toml", data, cache_dir=workdir / "cache",
+                 candidates=["sensor_offset"], pairs=False)
+    assert d.verdict == "missing effect: sensor_offset"
+    assert list(d.best.parameters) == ["offset.cart_tx"]
+    assert abs(d.best.parameters["offset.cart_tx"] / off - 1) < 0.05
+    back = corrected(data, d.best.parameters)
+    assert abs(np.mean(back.channels["cart_tx"] - clean.channels["cart_tx"])) < 0.1 * off
+
+
+def test_sensor_faults_are_not_model_effects(oscillator, workdir):
+    """A delay cannot show in a free response (it is a shift of the initial state): named,
+    it is left out with a reason; and a sensor fault cannot be written into a model file."""
+    free = synthetic_measurement(oscillator, T[:500], ["cart_tx"], x0={"cart_tx": 0.01},
+                                 noise=NOISE)
+    d = diagnose(workdir / "osc.toml", free, cache_dir=workdir / "cache",
+                 candidates=["sensor_delay"], uncertain=[])
+    assert any(n.startswith("sensor_delay: not applicable (a free response") for n in d.notes)
+    with pytest.raises(InputError, match="a fault of the sensors, not an effect of the model"):
+        add_effect_to_file(workdir / "rig.toml", "sensor_gain", build=False)

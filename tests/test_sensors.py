@@ -120,3 +120,24 @@ def test_sensor_faults_are_not_model_effects(oscillator, workdir):
     assert any(n.startswith("sensor_delay: not applicable (a free response") for n in d.notes)
     with pytest.raises(InputError, match="a fault of the sensors, not an effect of the model"):
         add_effect_to_file(workdir / "rig.toml", "sensor_gain", build=False)
+
+
+def test_transfer_functions_show_a_gain_and_say_what_else_fits(oscillator, workdir):
+    """Measured FRFs (0.5 % noise) of the rig whose accelerometer reads 5 % high: the gain is
+    found at cart_acc and the sentence says that the other reading (the position channel
+    4.8 % low, with m, k, c moved as much) fits as well: the channels fix the ratio only."""
+    from kanegen.measure.files import write_measurement
+    f = np.linspace(0.5, 10, 200)
+    chans = ["cart_tx/drive", "cart_acc/drive"]
+    clean = synthetic_measurement(oscillator, f, chans, frf=True)
+    read = distort(clean.channels, {"gain.cart_acc/drive": 0.05}, clean)
+    rng = np.random.default_rng(1)
+    noisy = {k: v + NOISE * np.sqrt(np.mean(np.abs(v) ** 2)) * (
+        rng.standard_normal(len(f)) + 1j * rng.standard_normal(len(f))) / np.sqrt(2)
+        for k, v in read.items()}
+    path = write_measurement(type(clean)("frequency", f, noisy, {}, "frf"), workdir / "frf.csv")
+    d = diagnose(workdir / "rig.toml", path, cache_dir=workdir / "cache")
+    assert d.verdict == "missing effect: sensor_gain"
+    assert list(d.best.parameters) == ["gain.cart_acc/drive"]
+    assert abs(d.best.parameters["gain.cart_acc/drive"] - 0.05) < 2e-3
+    assert "a gain at cart_tx/drive fits as well" in d.best.evidence

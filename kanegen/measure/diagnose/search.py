@@ -446,7 +446,7 @@ class Search:
         order = sorted(cands, key=lambda e: e in COMPILED)
         for k, eff in enumerate(order):
             step(k + 1, len(order), f"fitting candidate {eff}")
-            if eff == "sensor_gain" and len(self.new_params[eff]) > 1 and not self.frequency:
+            if eff == "sensor_gain" and len(self.new_params[eff]) > 1:   # time or FRF
                 results.append(self.fit_gains(floor))
             elif eff in LOCATED and len(self.new_params.get(eff, {})) > 1 and \
                     not self.frequency:

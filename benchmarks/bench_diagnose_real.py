@@ -7,7 +7,9 @@ Two kinds of record, 0.5 % noise on every channel, fixed seeds:
   accelerometers on the masses, sampled at 1 kHz; a hardening cubic spring (4e9 N/m^3) in the
   first joint, or Coulomb friction (40 N) in the second, hidden. The model handed to diagnose
   has effects = ["viscous_damping"] (its dampers), so large_motion, gravity, coulomb_friction
-  and cubic_stiffness are the candidates;
+  and cubic_stiffness are the candidates; or nothing wrong with the model, but every
+  accelerometer read 5 ms late (the sensor candidates are tried when no physical one closes
+  the gap);
 * free -- the rotating rig of bench_diagnose.py (a table spun at 3 rad/s carrying a sprung
   slider and a hanging link) released from an offset, every coordinate measured at 4 kHz, its
   dampers hidden; the model is linear (effects = []), so all seven candidates apply.
@@ -59,17 +61,28 @@ def chain(name, n, effects, hidden=None):
 def forced_case(folder, n_dof, samples, channels, hidden):
     import kanegen
     from kanegen.measure import synthetic_measurement
-    effect = {"cubic": "cubic_stiffness", "friction": "coulomb_friction"}[hidden]
+    from kanegen.measure.diagnose.sensors import distort
+    from kanegen.measure.files import write_measurement
+    effect = {"cubic": "cubic_stiffness", "friction": "coulomb_friction",
+              "delay": "sensor_delay"}[hidden]
     truth = folder / "truth.toml"
-    truth.write_text(chain(f"shaker{n_dof}_truth", n_dof, ["viscous_damping", effect], hidden))
+    truth.write_text(chain(f"shaker{n_dof}_truth", n_dof, ["viscous_damping"] + (
+        [effect] if hidden != "delay" else []), hidden))
     model = folder / "shaker.toml"
     model.write_text(chain(f"shaker{n_dof}", n_dof, ["viscous_damping"]))
     t = np.arange(samples) / 1000.0
     sweep = 3.0 * np.sin(2 * np.pi * (t + 19.0 * t ** 2 / (2 * t[-1])))
     data = folder / "data.csv"
     names = [f"a{i}" for i in range(1, n_dof + 1)][:channels]
-    synthetic_measurement(kanegen.load(truth), t, names, {"ground_acceleration": sweep},
-                          noise=NOISE, seed=11, path=data)
+    if hidden != "delay":
+        synthetic_measurement(kanegen.load(truth), t, names, {"ground_acceleration": sweep},
+                              noise=NOISE, seed=11, path=data)
+        return model, data, effect
+    clean = synthetic_measurement(kanegen.load(truth), t, names, {"ground_acceleration": sweep})
+    late = distort(clean.channels, {"sensor.delay": 0.005}, clean)
+    rng = np.random.default_rng(11)
+    noisy = {c: v + NOISE * np.std(v) * rng.standard_normal(len(v)) for c, v in late.items()}
+    write_measurement(type(clean)("time", t, noisy, clean.inputs, str(data)), data)
     return model, data, effect
 
 
@@ -96,7 +109,7 @@ def timed(fn):
 
 ROWS = [("forced", 3, 15_000, 2, "cubic"), ("forced", 3, 60_000, 3, "cubic"),
         ("forced", 5, 250_000, 5, "friction"), ("free", 3, 15_000, 3, None),
-        ("free", 3, 60_000, 3, None)]
+        ("free", 3, 60_000, 3, None), ("forced", 3, 60_000, 3, "delay")]
 
 
 def main():

@@ -136,11 +136,18 @@ def probe_scale(name, data, content_frequency) -> float:
     return 0.05 * max(float(np.sqrt(np.mean(np.abs(d) ** 2))), 1e-12)
 
 
+# laws that leave the equations the same at every instant (in a frame turning at a constant
+# rate too): a delay of a response to them is a shift of its initial state
+STEADY_LAWS = ("constant", "constant_rate")
+
+
 def _forced(data, desc) -> bool:
-    """Whether a time record is driven: a measured input, or the model's own loads, ground
-    motion or prescribed motions (time laws)."""
-    return bool(data.inputs) or bool(desc.loads) or desc.ground_motion is not None or any(
-        d.prescribed is not None for b in desc.bodies for d in b.dofs)
+    """Whether a time record is driven by something that changes with time: a measured input,
+    or the model's own loads, ground motion or prescribed motions with a time law."""
+    laws = [load.law for load in desc.loads] + \
+        ([desc.ground_motion.law] if desc.ground_motion is not None else []) + \
+        [d.prescribed for b in desc.bodies for d in b.dofs if d.prescribed is not None]
+    return bool(data.inputs) or any(law.kind not in STEADY_LAWS for law in laws)
 
 
 def applicable_sensors(cands, data, desc, requested, notes) -> tuple:

@@ -81,6 +81,59 @@ def test_intervals_cover_the_truth_at_their_level(oscillator, workdir):
     assert 90 <= hits <= 99
 
 
+def coloured_decay(oscillator, seed, phi=0.9):
+    """The free decay of :func:`decay` (k 900, c 3) with 0.5 % AR(1) noise of lag-1
+    correlation ``phi`` (a sensor's low-pass, or a model error, leaves a smooth residual)."""
+    clean = synthetic_measurement(oscillator, np.arange(0, 3, 1 / 200), ["cart_tx"],
+                                  x0={"cart_tx": 0.05}, params={"k": 900.0, "c": 3.0})
+    rng = np.random.default_rng(seed)
+    e = rng.standard_normal(len(clean.x))
+    for i in range(1, len(e)):
+        e[i] += phi * e[i - 1]
+    x = clean.channels["cart_tx"]
+    return type(clean)("time", clean.x, {"cart_tx": x + NOISE * np.std(x) * e / np.std(e)},
+                       {}, "coloured")
+
+
+def test_a_residual_that_is_not_white_gets_intervals_from_a_window_bootstrap(
+        oscillator, workdir, monkeypatch):
+    """Under coloured noise the Jacobian's intervals are too narrow (they take every sample as
+    independent); the refit's come from a bootstrap over windows of the record instead --
+    several times wider, said in the summary and the JSON -- while a white residual keeps the
+    Jacobian's."""
+    from kanegen.measure.diagnose import uncertainty
+    data = coloured_decay(oscillator, 7)
+    d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", candidates=[],
+                 uncertain=["k", "c"])
+    sure = d.refit["uncertainty"]
+    assert sure["method"] == "window bootstrap" and sure["residual_lag1"] > 0.5
+    assert "from a bootstrap over windows of the record" in d.summary()
+    monkeypatch.setattr(uncertainty, "WHITE_LAG1", 2.0)     # the Jacobian's alone
+    narrow = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", candidates=[],
+                      uncertain=["k", "c"]).refit["uncertainty"]
+    assert narrow["method"] == "jacobian"
+    width = {n: np.diff(u["parameters"]["c"]["interval_95"])[0] for n, u in
+             (("boot", sure), ("jac", narrow))}
+    assert width["boot"] > 2 * width["jac"]
+    white = diagnose(workdir / "osc.toml", decay(oscillator, 4, {"k": 900.0, "c": 3.0}),
+                     cache_dir=workdir / "cache", candidates=[], uncertain=["k", "c"])
+    assert white.refit["uncertainty"]["method"] == "jacobian"
+
+
+@pytest.mark.slow   # 50 diagnoses of a 1-DOF decay: about 15 s
+def test_bootstrap_intervals_cover_the_truth_under_coloured_noise(oscillator, workdir):
+    """Over 50 draws of AR(1) noise (lag-1 correlation 0.9) the window bootstrap's 95 %
+    intervals of k and c hold the truth 90-99 % of the time (the Jacobian's: about 35 %)."""
+    hits = 0
+    for seed in range(50):
+        d = diagnose(workdir / "osc.toml", coloured_decay(oscillator, 100 + seed),
+                     cache_dir=workdir / "cache", candidates=[], uncertain=["k", "c"])
+        for name, truth in (("k", 900.0), ("c", 3.0)):
+            lo, hi = d.refit["uncertainty"]["parameters"][name]["interval_95"]
+            hits += lo <= truth <= hi
+    assert 90 <= hits <= 99
+
+
 def test_a_force_outside_every_candidate_is_unexplained(oscillator, workdir):
     """The cart driven by a 5 N sweep the model knows nothing of (a force of time alone, no
     measured input): no catalogue effect closes the gap, so none is claimed -- the verdict is

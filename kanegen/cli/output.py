@@ -103,7 +103,8 @@ OUTPUTS = {
               "optimum): `parameters` (name -> standard_error and interval_95 [lo, hi]), "
               "`correlated` (pairs of parameters with their correlation), `unidentifiable` "
               "(names), `separating` (for such pairs, the unmeasured channel that would tell "
-              "them apart)"),
+              "them apart), `method` (`jacobian`, or `window bootstrap` when the residual is "
+              "not white) and `residual_lag1`"),
         Field("adequate", "true when the model is within the noise"),
         Field("verdict_kind", "`adequate`, `refit`, `missing effect` or `unexplained`"),
         Field("unexplained", "true when no candidate or pair brings the error to the noise "

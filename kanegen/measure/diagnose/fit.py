@@ -5,7 +5,6 @@ too) or the frequency-domain one (the model's transfer functions against the mea
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,6 +21,7 @@ from ..channels import (
 from ..files import RATE_SUFFIX
 from .candidates import parameter_bounds
 from .sensors import DELAY, distort, model_parameters, split
+from .uncertainty import Uncertainty, parameter_uncertainty
 
 FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
 
@@ -115,109 +115,6 @@ def mean_error(r, data):
     n = len(next(iter(data.channels.values())))
     parts = r.reshape(len(data.channels), -1)
     return float(np.mean(np.sqrt(np.sum(parts ** 2, axis=1) / n)))
-
-
-# two-sided 95 % quantile of the normal distribution
-Z95 = 1.959963984540054
-# parameter estimates correlated beyond this cannot be told apart by the channels given
-CORRELATED = 0.95
-# a singular value of the unit-column Jacobian below this many finite-difference steps is a
-# direction the channels do not see: differences of step 1e-3 left the exactly unidentifiable
-# direction of a free decay's (k, m, c) at 0.021 and a spanned column at 0.003, against 0.45
-# for the weakest identified direction
-SPANNED_DIRECTION = 30.0
-# a Jacobian column below this share of the largest one is rounding: the parameter is blind
-BLIND = 1e-9
-
-
-@dataclass
-class Uncertainty:
-    """How sure a fit is: ``parameters`` {name: {"standard_error", "interval_95": [lo,
-    hi]}} (the parameter's units; an infinite error for the ``unidentifiable`` ones, of which
-    the channels fix only a combination) and ``correlated`` [{"parameters": [a, b],
-    "correlation": rho}], the pairs the channels hardly tell apart (|rho| > CORRELATED)."""
-    parameters: dict
-    correlated: list
-    unidentifiable: list = None   # the parameters only a combination of which the data fix
-    separating: list = None       # the unmeasured channels that would tell them apart
-    blind: list = None            # parameters whose change moves no channel at all
-
-    def to_dict(self):
-        return {"parameters": self.parameters, "correlated": self.correlated,
-                "unidentifiable": list(self.unidentifiable or []),
-                "separating": list(self.separating or [])}
-
-    def pairs(self) -> list:
-        """The pairs the channels cannot or hardly tell apart: [a, b] lists."""
-        return confounded_pairs(self.correlated, self.unidentifiable or [])
-
-
-def confounded_pairs(correlated, unidentifiable) -> list:
-    """[a, b] lists of the parameters the channels hardly tell apart (the ``correlated``
-    entries) and of neighbours among those they cannot fix alone (``unidentifiable``)."""
-    lost = list(unidentifiable)
-    return [p["parameters"] for p in correlated] + \
-        [[a, b] for a, b in zip(lost, lost[1:], strict=False)]
-
-
-def parameter_uncertainty(jac, fun, z, names, p, logs, scales, diff_step) -> Uncertainty:
-    """Linearised least-squares uncertainty at an optimum z of the fit variables (``names``
-    first, then any initial-state values, which are marginalised out): cov(z) = s^2 (J^T J)^-1
-    with s^2 = |r|^2 / (N - k), the residual's own variance -- a model short of the data
-    widens the intervals rather than claiming the noise level. A parameter fitted on a log
-    scale (``logs``) gets exp(z -+ 1.96 se_z), the others p -+ 1.96 se (``scales``: their units
-    per fit variable). Columns the others span (a rank the channels lack) give an infinite
-    standard error (below SPANNED_DIRECTION finite-difference steps ``diff_step``: the noise
-    of a difference Jacobian). The residual is taken as white: with a model error that is not,
-    the intervals are too narrow."""
-    N, k = jac.shape
-    n_p = len(names)
-    if N <= k or not np.all(np.isfinite(jac)):
-        return Uncertainty({}, [])
-    s2 = float(fun @ fun) / (N - k)
-    # on unit columns a direction the others span shows as a singular value at the
-    # finite differences' noise (0.003 for an exactly spanned column, see SPANNED), not 0:
-    # below SPANNED it is a direction the channels do not see
-    raw = np.linalg.norm(jac, axis=0)
-    norms = np.where(raw > 0, raw, 1.0)
-    _, S, Vt = np.linalg.svd(jac / norms, full_matrices=False)
-    keep = S > SPANNED_DIRECTION * diff_step
-    inv = np.where(keep, 1.0 / np.where(keep, S, 1.0) ** 2, 0.0)
-    cov = ((Vt.T * inv) @ Vt) / np.outer(norms, norms) * s2
-    lost = ~keep   # directions the channels do not see: infinite variance along them
-    # a parameter takes part in a direction the data do not see (not by rounding): the
-    # direction back in the fit's own variables (O(1): logs or probe-scale units)
-    spanned = np.zeros(n_p, bool)
-    for v in Vt[lost]:
-        vz = v / norms
-        spanned |= np.abs(vz[:n_p]) > 0.1 * np.max(np.abs(vz))
-    out = {}
-    for i, n in enumerate(names):
-        se_z = float(np.sqrt(max(cov[i, i], 0.0))) if not spanned[i] else float("inf")
-        if n in logs:
-            se = p[n] * se_z
-            lo, hi = (float(np.exp(min(z[i] - Z95 * se_z, 700.0))),
-                      float(np.exp(min(z[i] + Z95 * se_z, 700.0))))
-        else:
-            se = abs(scales[n]) * se_z
-            lo, hi = p[n] - Z95 * se, p[n] + Z95 * se
-            b_lo, b_hi = parameter_bounds(n)
-            lo, hi = max(lo, b_lo * scales[n]), min(hi, b_hi * scales[n])
-        out[n] = {"standard_error": float(se), "interval_95": [float(lo), float(hi)]}
-    pairs = []
-    d = np.sqrt(np.clip(np.diag(cov)[:n_p], 1e-300, None))
-    for i in range(n_p):
-        for j in range(i + 1, n_p):
-            if spanned[i] or spanned[j]:
-                continue
-            rho = float(cov[i, j] / (d[i] * d[j]))
-            if abs(rho) > CORRELATED:
-                pairs.append({"parameters": [names[i], names[j]], "correlation": rho})
-    # a column at rounding level: the parameter moves no channel at all (the fit had no
-    # gradient in it)
-    blind = [n for n, c in zip(names, raw[:n_p], strict=True) if c <= BLIND * np.max(raw)]
-    return Uncertainty(out, pairs, [n for n, lost in zip(names, spanned, strict=True) if lost],
-                       blind=blind)
 
 
 class TimeResidual:
@@ -583,8 +480,9 @@ class Fitter:
         last = self.last
         if last is None or not names:
             return Uncertainty({}, [])
+        blocks = len(self.data.channels) * (2 if self.data.kind == "frequency" else 1)
         return parameter_uncertainty(np.asarray(last.jac), np.asarray(last.fun), last.x,
-                                     names, p, logs, scales, self.kind.diff_step)
+                                     names, p, logs, scales, self.kind.diff_step, blocks)
 
     def finish(self, model, names, p, x0, linear, logs, scales, polish=True):
         """A coarse fit's end on the whole record: with ``polish`` a few least-squares steps

@@ -88,6 +88,19 @@ class Diagnosis:
     def to_json(self):
         return json.dumps(self.to_dict(), indent=1)
 
+    def _interval_method(self) -> str:
+        """How the intervals were made, when not all from the Jacobian: a residual that is not
+        white (a model error, or coloured noise) makes the Jacobian's too narrow."""
+        fits = [uncertainty_dict(self.refit)] if self.refit else []
+        fits += [uncertainty_dict(c) for c in self.candidates]
+        boot = [u for u in fits if u and u.get("method") == "window bootstrap"]
+        if not boot:
+            return ""
+        lag = max(u.get("residual_lag1", 0.0) for u in boot)
+        which = "every fit" if len(boot) == len(fits) else f"{len(boot)} of {len(fits)} fits"
+        return (f"; for {which} from a bootstrap over windows of the record: the residual is "
+                f"not white, lag-1 autocorrelation up to {lag:.2f}")
+
     def summary(self):
         lines = [f"baseline error {self.baseline['error']:.4f} (noise level about "
                  f"{self.noise_level:.4f}); verdict: {self.verdict}"]
@@ -105,7 +118,8 @@ class Diagnosis:
                                                       for c in self.closest()) +
                          f" (noise level {self.noise_level:.4f})")
         if self.refit or self.candidates:
-            lines.append("(fitted values with their 95 % intervals in brackets)")
+            lines.append("(fitted values with their 95 % intervals in brackets" +
+                         self._interval_method() + ")")
         for c in self.candidates:
             sure = uncertainty_dict(c)
             lines.append(f"  {c.effect:<34} error {c.error:.4f}  x{c.improvement:.1f} better  "

@@ -28,11 +28,12 @@ from .candidates import (
 )
 from .evidence import evidence, with_location
 from .features import features
-from .fit import FAILURES, confounded_pairs, content_frequency, mean_error
+from .fit import FAILURES, content_frequency, mean_error
 from .identify import separating_channels
 from .locate import MAX_LOCAL, probe_scale, screen_coordinates
 from .sensors import is_sensor_parameter, model_parameters
 from .sensors import probe_scale as sensor_scale
+from .uncertainty import confounded_pairs
 from .verdict import (
     classify,
     closes_gap,

@@ -60,6 +60,8 @@ cdef extern from "kg_table.h":
                              double *jac) noexcept nogil
         void (*linear_matrices)(const double *q0, double t, const double *p, double *K,
                                 double *C, double *B) noexcept nogil
+        void (*joint_law_slopes)(const double *q0, const double *p, double *kd,
+                                 double *cd) noexcept nogil
 
 ABI = KG_ABI
 
@@ -315,8 +317,9 @@ cdef class Kernels:
 
     def joint_laws_trajectory(self, const double[:, ::1] q, const double[:, ::1] u,
                               const double[::1] p, double[:, ::1] out):
-        """The joint laws a small-motion model keeps nonlinear (friction plus cubic springs,
-        N or N m, see kg_joint_laws) at every row of q, u, in one C loop: out (rows x n)."""
+        """The joint laws a small-motion model keeps nonlinear (friction, cubic springs,
+        quadratic dampers, backlash, bilinear springs; N or N m, see kg_joint_laws.h) at every
+        row of q, u, in one C loop: out (rows x n)."""
         cdef Py_ssize_t k, m = q.shape[0]
         cdef int n = self.real.nq
         _shape("q", q.shape[0], q.shape[1], m, n)
@@ -400,6 +403,19 @@ cdef class Kernels:
         _shape("C", C.shape[0], C.shape[1], n, n)
         _shape("B", B.shape[0], B.shape[1], n, self.n_in)
         self.cplx.linear_matrices(&q0[0], t, &p[0], &K[0, 0], &C[0, 0], &B[0, 0])
+
+    def joint_law_slopes(self, const double[::1] q0, const double[::1] p, double[::1] kd,
+                         double[::1] cd):
+        """First-order terms of the joint laws a small-motion model keeps nonlinear about
+        (q0, u = 0), per coordinate: kd = dF_laws/dq, cd = dF_laws/du, exact (complex step in
+        C; at a kink the slope on the side of increasing q or u, as linear_matrices')."""
+        cdef int n = self.real.nq
+        self._complex()
+        _length("q0", q0.shape[0], n)
+        _length("p", p.shape[0], self.n_p)
+        _length("kd", kd.shape[0], n)
+        _length("cd", cd.shape[0], n)
+        self.cplx.joint_law_slopes(&q0[0], &p[0], &kd[0], &cd[0])
 
     def integrate(self, const double[::1] grid, const double[::1] x0, const double[::1] p, w,
                   sampled, double rtol, double atol, double h0, int max_steps, double bound2,

@@ -8,8 +8,6 @@ energies, and every kernel entry point the simulation layer uses (nothing else t
 extension). :func:`kanegen.simulation.simulate` integrates it. Units are SI; angles in rad."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .errors import InputError, did_you_mean
@@ -171,40 +169,18 @@ class CompiledModel:
 
     def joint_law_remainder(self, p=None, q0=None):
         """The part of the joint laws a linearisation drops: g(q, u) = F_laws(q, u) - F_laws(q0,
-        0) - their first-order terms, F_laws the friction and cubic-spring forces (N or N m;
-        each coordinate's law acts on its own q_i, u_i only). The small-oscillation model with
-        nonlinear joint laws is M0 x'' + C x' + K x = B w + g. Returns g (the coordinates where g
-        is not identically zero), or None when the model has no such law with a nonzero
+        0) - their first-order terms, F_laws the friction, cubic-spring, quadratic-damper,
+        backlash and bilinear-spring forces (N or N m; each coordinate's law acts on its own
+        q_i, u_i only), q0 the equilibrium unless given. The small-oscillation model with
+        nonlinear joint laws is M0 x'' + C x' + K x = B w + g. Returns g (the coordinates where
+        g is not identically zero), or None when the model has no such law with a nonzero
         parameter. The result is callable, g(q, u), and holds ``active`` (coordinate indices),
-        ``q0``, ``F0``, ``kd``, ``cd`` (the laws at the equilibrium and their slopes)."""
-        laws = [self.kinds.index(k) for k in ("friction", "cubic_spring") if k in self.kinds]
-        if not laws:
-            return None
+        ``q0``, ``F0``, ``kd``, ``cd`` (the laws at the equilibrium and their slopes, exact;
+        at a kink the side of increasing q or u: see :mod:`kanegen.joint_laws`)."""
+        from .joint_laws import joint_law_remainder
         pv = self.param_vector(p)
         q0 = self.equilibrium(pv) if q0 is None else np.asarray(q0, dtype=float)
-        n = self.n
-
-        def F_along(Q, U):   # the laws at every row of (Q, U): one C loop, no Python per sample
-            Q = np.ascontiguousarray(Q, dtype=float).reshape(-1, n)
-            out = np.empty_like(Q)
-            self.kernels.joint_laws_trajectory(Q, np.ascontiguousarray(U, dtype=float)
-                                               .reshape(-1, n), pv, out)
-            return out
-
-        def F(q, u):
-            return F_along(q, u)[0]
-        F0 = F(q0, np.zeros(n)).copy()
-        # the laws are diagonal: one central difference moving every coordinate at once
-        hq = 1e-6 * (1.0 + np.abs(q0))
-        kd = (F(q0 + hq, np.zeros(n)) - F(q0 - hq, np.zeros(n))) / (2 * hq)
-        hu = np.full(n, 1e-6)
-        cd = (F(q0, hu) - F(q0, -hu)) / (2 * hu)
-        probe = 0.01 * (1.0 + np.abs(q0))
-        active = np.where((F(q0 + probe, probe) - F0 != 0) | (kd != 0) | (cd != 0))[0]
-        if not len(active):
-            return None
-
-        return JointLawRemainder(F, active, q0, F0, kd, cd, F_along)
+        return joint_law_remainder(self, pv, q0)
 
     def rhs(self, t, x, p=None, inputs=None) -> np.ndarray:
         """dx/dt for x = (q, u): (u, M^-1 F)."""
@@ -557,29 +533,6 @@ class CompiledModel:
                             self.param_vector(p), out)
         return {"kinetic": float(out[0]), "gravity": float(out[1]), "spring": float(out[2]),
                 "total": float(out.sum())}
-
-
-@dataclass
-class JointLawRemainder:
-    """g(q, u) = F_laws(q, u) - F0 - kd (q - q0) - cd u: what the linearisation of a model's
-    friction and cubic-spring laws drops (N or N m per coordinate); see
-    :meth:`CompiledModel.joint_law_remainder`."""
-    laws: object          # (q, u) -> F_laws
-    active: np.ndarray    # coordinates whose laws are not identically zero
-    q0: np.ndarray
-    F0: np.ndarray
-    kd: np.ndarray
-    cd: np.ndarray
-
-    laws_along: object    # (Q, U) -> F_laws at every row: a trajectory in one C loop
-
-    def __call__(self, q, u):
-        return self.laws(q, u) - self.F0 - self.kd * (np.asarray(q) - self.q0) - self.cd * u
-
-    def along(self, Q, U):
-        """g at every row of the trajectory (Q, U) (samples x n)."""
-        return (self.laws_along(Q, U) - self.F0 - (np.asarray(Q) - self.q0) * self.kd -
-                np.asarray(U) * self.cd)
 
 
 POINT_CHUNK = 4096   # samples a pass of the body kernels covers (see points_along)

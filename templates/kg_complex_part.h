@@ -1,8 +1,8 @@
 /*
  * kanegen: the complex-step part of a model, included from templates/ at the end of
  * <model>_cs.c after the kernels' double complex instantiation (KG_FN = kg_cs_). Its entry
- * points on interleaved (re, im) doubles, the exact Jacobian of the rhs and the linear
- * matrices by the complex step, their table (kg_table.h) and the extension module
+ * points on interleaved (re, im) doubles, the exact Jacobian of the rhs, the linear matrices
+ * and the joint laws' slopes by the complex step, their table (kg_table.h) and the extension module
  * `_kernels_cs` (kg_module.h). The same for every model: not copied into generated code.
  */
 
@@ -70,9 +70,31 @@ static void kg_linear_matrices(const double *q0, double t, const double *p, doub
     }
 }
 
+/* first-order terms of the joint laws a small-motion model keeps nonlinear (kg_joint_laws.h)
+   about (q0, u = 0): kd = dF_laws/dq (N/m or N m/rad) and cd = dF_laws/du (N s/m or N m s/rad)
+   per coordinate, exact by complex step -- every coordinate at once, as each law acts on its
+   own q_r, u_r only. At a kink (a gap's edge, a bilinear spring's rest) the slope on the side
+   of increasing q or u (kg_kinks.h), the one kg_linear_matrices takes: the remainder
+   F_laws - F0 - kd (q - q0) - cd u is exactly what the linear part leaves out */
+static void kg_joint_law_slopes(const double *q0, const double *p, double *kd, double *cd)
+{
+    const double h = 1e-30;
+    double complex qc[KG_NQ], uc[KG_NQ], out[KG_NQ];
+    for (int i = 0; i < KG_NQ; ++i) { qc[i] = q0[i] + h * _Complex_I; uc[i] = 0; }
+    kg_cs_joint_laws(qc, uc, p, out);
+    for (int i = 0; i < KG_NQ; ++i) {
+        kd[i] = cimag(out[i]) / h;
+        qc[i] = q0[i];
+        uc[i] = h * _Complex_I;
+    }
+    kg_cs_joint_laws(qc, uc, p, out);
+    for (int i = 0; i < KG_NQ; ++i) cd[i] = cimag(out[i]) / h;
+}
+
 static const kg_complex_table KG_TABLE = {
     KG_ABI, KG_NQ, KG_NIN, KG_SOURCES_SHA256,
     kg_cs_forcing_d, kg_cs_rhs_d, kg_cs_mass_matrix_d, kg_rhs_jacobian, kg_linear_matrices,
+    kg_joint_law_slopes,
 };
 #define KG_MODULE _kernels_cs
 #define KG_CAPSULE "kanegen.kg_complex_table"

@@ -39,7 +39,7 @@ static void KG_FN(forcing_terms)(const KG_SCALAR *q, const KG_SCALAR *u, double 
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
     KG_SCALAR a_base[3], g[3], zero3[3] = {0, 0, 0}, tau[KG_NQ], va[KG_NQ], vb[KG_NQ];
-    KG_SCALAR joint[4][KG_NQ];
+    KG_SCALAR joint[KG_NJOINT][KG_NQ];
     KG_FN(joint_kinematics)(q, u, 0, t, p, &J);   /* positions only */
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
@@ -91,7 +91,7 @@ static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, con
 #if KG_SINGLE_PASS
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
-    KG_SCALAR a_base[3], g[3], a0[3], joint[4][KG_NQ];
+    KG_SCALAR a_base[3], g[3], a0[3], joint[KG_NJOINT][KG_NQ];
     KG_FN(joint_kinematics)(q, u, KG_SPEEDS_ALL, t, p, &J);
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
@@ -100,8 +100,10 @@ static void KG_FN(forcing)(const KG_SCALAR *q, const KG_SCALAR *u, double t, con
     for (int a = 0; a < 3; ++a) a0[a] = a_base[a] - g[a];
     KG_FN(rnea)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, 0, a0,
                 (const KG_SCALAR (*)[6])f_ext, F, 0, 0);
-    for (int r = 0; r < KG_NQ; ++r)
-        F[r] = -F[r] + joint[0][r] + joint[1][r] + joint[2][r] + joint[3][r];
+    for (int r = 0; r < KG_NQ; ++r) {
+        F[r] = -F[r];
+        for (int k = 0; k < KG_NJOINT; ++k) F[r] += joint[k][r];
+    }
 #else
     KG_SCALAR terms[KG_NKIND * KG_NQ];
     KG_FN(forcing_terms)(q, u, t, p, inputs, terms);

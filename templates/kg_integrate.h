@@ -252,38 +252,13 @@ static int kg_integrate(const double *grid, int n_grid, const double *x0, const 
     return 0;
 }
 
-
-/* the joint laws a small-motion model keeps nonlinear: friction plus cubic springs at each
-   coordinate, out[r] (N or N m) -- a tree's from its joint forces alone (no tree pass: the
-   exponential integrator's fixed point calls this a few times a substep, and the forcing by
-   kind cost 20x more on a 3-DOF chain), a rod model's from its forcing by kind */
-static void kg_joint_laws(const double *q, const double *u, const double *p, double *out)
-{
-#if defined(KG_TREE_EQUATIONS)
-    double joint[4][KG_NQ];
-    kg_joint_forces(q, u, p, joint);
-    for (int r = 0; r < KG_NQ; ++r)
-        out[r] = joint[KG_KIND_FRICTION - KG_KIND_SPRING][r] +
-                 joint[KG_KIND_CUBIC - KG_KIND_SPRING][r];
-#else
-    double terms[KG_NKIND * KG_NQ], zero_in[KG_NIN];
-    for (int i = 0; i < KG_NIN; ++i) zero_in[i] = 0.0;
-    kg_forcing_terms(q, u, 0.0, p, zero_in, terms);
-    for (int r = 0; r < KG_NQ; ++r) {
-        out[r] = 0.0;
-        for (int k = 0; k < KG_NKIND; ++k)
-            if (KG_KINDS[k] == KG_KIND_FRICTION || KG_KINDS[k] == KG_KIND_CUBIC)
-                out[r] += terms[k * KG_NQ + r];
-    }
-#endif
-}
-
 /*
  * The small-oscillation model with nonlinear joint laws, y = x - (q0, 0):
  *     y' = A y + B w + [0; M0^-1 g(q, u)],   g = F_laws(q, u) - F0 - kd (q - q0) - cd u
- * (F_laws the friction and cubic-spring forces, diagonal: kd, cd their first-order terms at
- * the equilibrium), by an exponential integrator: over each of ``substeps`` steps h per grid
- * interval, w and g are held first-order and the linear part is exact,
+ * (F_laws the joint laws of kg_joint_laws.h: friction, cubic springs, quadratic dampers,
+ * backlash, bilinear springs; diagonal: kd, cd their first-order terms at the equilibrium, from
+ * kg_joint_law_slopes), by an exponential integrator: over each of ``substeps`` steps h per
+ * grid interval, w and g are held first-order and the linear part is exact,
  *     y1 = Phi y0 + G0w w0 + G1w (w1 - w0) + (G0g - G1g) g0 + G1g g1,
  * the matrices from one matrix exponential of the augmented system (made by the caller; G1
  * already divided by h), g1 by fixed-point iteration from its extrapolation. Only the

@@ -19,14 +19,17 @@ static void KG_FN(rhs)(double t, const KG_SCALAR *x, const double *p, const KG_S
     const KG_SCALAR *q = x, *u = x + KG_NQ;
     KG_FN(joints_t) J;
     KG_SCALAR mass[KG_NB], h[KG_NB][3], Io[KG_NB][9], f_ext[KG_NB][6];
-    KG_SCALAR a_base[3], g[3], a0[3], joint[4][KG_NQ], tau[KG_NQ];
+    KG_SCALAR a_base[3], g[3], a0[3], joint[KG_NJOINT][KG_NQ], tau[KG_NQ];
     KG_FN(joint_kinematics)(q, u, KG_SPEEDS_ALL, t, p, &J);
     KG_FN(body_inertia)(p, mass, h, Io);
     KG_FN(applied_wrenches)(&J, p, inputs, f_ext);
     KG_FN(base_acceleration)(p, inputs, a_base, g);
     KG_FN(joint_forces)(q, u, p, joint);
     for (int a = 0; a < 3; ++a) a0[a] = a_base[a] - g[a];
-    for (int r = 0; r < KG_NQ; ++r) tau[r] = joint[0][r] + joint[1][r] + joint[2][r] + joint[3][r];
+    for (int r = 0; r < KG_NQ; ++r) {
+        tau[r] = joint[0][r];
+        for (int k = 1; k < KG_NJOINT; ++k) tau[r] += joint[k][r];
+    }
     KG_FN(aba)(&J, mass, (const KG_SCALAR (*)[3])h, (const KG_SCALAR (*)[9])Io, u, a0,
                (const KG_SCALAR (*)[6])f_ext, tau, dx + KG_NQ);
     for (int r = 0; r < KG_NQ; ++r) dx[r] = u[r];
@@ -44,3 +47,6 @@ static void KG_FN(rhs)(double t, const KG_SCALAR *x, const double *p, const KG_S
     for (int r = 0; r < KG_NQ; ++r) dx[r] = x[KG_NQ + r];
 }
 #endif
+
+/* the joint laws a small-motion model keeps nonlinear (for both scalar types) */
+#include "kg_joint_laws.h"

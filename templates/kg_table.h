@@ -12,7 +12,7 @@
 #ifndef KG_TABLE_H
 #define KG_TABLE_H
 
-#define KG_ABI 2
+#define KG_ABI 3
 
 typedef struct {
     int abi, nq, nb, np, nin, nkind, nbreak;
@@ -53,6 +53,7 @@ typedef struct {
                          double *jac);
     void (*linear_matrices)(const double *q0, double t, const double *p, double *K, double *C,
                             double *B);
+    void (*joint_law_slopes)(const double *q0, const double *p, double *kd, double *cd);
 } kg_complex_table;
 
 #endif

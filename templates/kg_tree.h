@@ -16,6 +16,8 @@
  * outward) -- O(N) and O(N d) work instead of an O(n^2) symbolic expansion.
  */
 
+#include "kg_kinks.h"   /* |x|, min, max, sign for both scalar types (the joint laws' kinks) */
+
 typedef struct {
     KG_SCALAR E[KG_NB][9];   /* parent -> child direction cosines, row-major */
     KG_SCALAR r[KG_NB][3];   /* child origin relative to parent origin, parent axes, m */

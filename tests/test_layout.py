@@ -16,7 +16,7 @@ STAGES = [
     ("kanegen.codegen",),
     ("kanegen.build",),
     ("kanegen.runtime", "kanegen.kernel_wrapper", "kanegen.loader", "kanegen.inputs",
-     "kanegen.linear", "kanegen.blas"),
+     "kanegen.linear", "kanegen.blas", "kanegen.joint_laws"),
     ("kanegen.simulation", "kanegen.integrators"),
     ("kanegen.analysis", "kanegen.models.beams"),   # beam builders apply supports to the
     ("kanegen.measure",),                           # linear model

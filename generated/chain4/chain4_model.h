@@ -215,13 +215,13 @@ static void KG_FN(body_inertia)(const double *p, KG_SCALAR *mass, KG_SCALAR (*h)
     Io[3][8] = (1.0/200.0)*p_l*p_l*p_m;
 }
 
-/* joint forces per coordinate: out[0] springs, out[1] dampers, out[2] friction, out[3] cubic
-   springs (N or N m) */
+/* joint forces per coordinate (N or N m): out[0] springs, out[1] dampers, out[2] friction,
+   out[3] cubic springs, out[4] quadratic dampers, out[5] backlash, out[6] bilinear springs */
 static void KG_FN(joint_forces)(const KG_SCALAR *q, const KG_SCALAR *u, const double *p,
                                 KG_SCALAR (*out)[KG_NQ])
 {
     (void)q; (void)u; (void)p;
-    memset(out, 0, sizeof(KG_SCALAR) * 4 * KG_NQ);   /* entries not assigned below are zero */
+    memset(out, 0, sizeof(KG_SCALAR) * KG_NJOINT * KG_NQ);   /* entries not set below are 0 */
 }
 
 /* applied loads as wrenches at each body origin, body axes */

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "double_pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "b3cf97c75b95eee01e68f780a48efd3007ff8161ef2a4564d52cf3a59feebb38"
+#define KG_SOURCES_SHA256 "3bf7eb4850a3bfe23d0f9a578d9b457fddd950d2edc9404157a71771f90c4e23"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 2          /* free generalized coordinates */
@@ -24,7 +24,9 @@
 
 enum { KG_KIND_GRAVITY, KG_KIND_VELOCITY, KG_KIND_CENTRIFUGAL, KG_KIND_CORIOLIS, KG_KIND_EULER,
        KG_KIND_BASE, KG_KIND_APPLIED, KG_KIND_SPRING, KG_KIND_DAMPER, KG_KIND_FRICTION,
-       KG_KIND_CUBIC };
+       KG_KIND_CUBIC, KG_KIND_QUADRATIC_DAMPER, KG_KIND_GAP, KG_KIND_BILINEAR };
+/* rows of the joint forces (joint_forces), the kinds from KG_KIND_SPRING on */
+#define KG_NJOINT (KG_KIND_BILINEAR - KG_KIND_SPRING + 1)
 /* which speeds joint_kinematics includes: the coordinates' rates, the prescribed coordinates'
    rates, the prescribed accelerations (splits velocity products into their kinds) */
 enum { KG_SPEEDS_FREE = 1, KG_SPEEDS_PRESCRIBED = 2, KG_ACCEL_PRESCRIBED = 4, KG_SPEEDS_ALL = 7 };

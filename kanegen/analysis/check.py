@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NONCONSERVATIVE = ("damper", "friction", "applied", "base_motion")
+NONCONSERVATIVE = ("damper", "friction", "quadratic_damper", "applied", "base_motion")
 
 
 @dataclass

@@ -66,6 +66,36 @@ class KanegenCPrinter(C99CodePrinter):
 
     _print_sin = _print_cos = _print_tan = _print_tanh = _print_exp = _print_log = _print_Function
 
+    # functions with a kink or a jump: C's fabs, fmin, fmax and comparisons have no complex
+    # counterpart that is analytic, so code shared by both scalar types calls the helpers of
+    # templates/kg_kinks.h, which compare real parts (and pick the complex step's branch at a
+    # tie); the real-only printer keeps C's own
+    def _print_Abs(self, expr):
+        if self.real:
+            return super()._print_Abs(expr)
+        return f"KG_ABS({self._print(expr.args[0])})"
+
+    def _print_sign(self, expr):
+        if self.real:
+            return super()._print_sign(expr)
+        return f"KG_SIGN({self._print(expr.args[0])})"
+
+    def _nested(self, macro, args):
+        first = self._print(args[0])
+        if len(args) == 1:
+            return first
+        return f"{macro}({first}, {self._nested(macro, args[1:])})"
+
+    def _print_Min(self, expr):
+        if self.real:
+            return super()._print_Min(expr)
+        return self._nested("KG_MIN", expr.args)
+
+    def _print_Max(self, expr):
+        if self.real:
+            return super()._print_Max(expr)
+        return self._nested("KG_MAX", expr.args)
+
     def _print_Pow(self, expr):
         b, e = expr.base, expr.exp
         bs = self.parenthesize(b, 100)

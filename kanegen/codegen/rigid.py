@@ -7,7 +7,7 @@ from string import Template
 
 import sympy as sp
 
-from ..derive.kane import FORCE_KINDS, KaneEquations
+from ..derive.kane import FORCE_KINDS, JOINT_FORCE_KINDS, KaneEquations
 from ..derive.kinematics import coordinate_symbols
 from ..model.expressions import c_comment, safe_file_label
 from .printer import (
@@ -78,7 +78,7 @@ def input_blocks(model, sn, pr_real):
     return tables, input_laws, bp_lines, n_break
 
 
-JOINT_FORCE_ROWS = ("spring", "damper", "friction", "cubic_spring")
+JOINT_FORCE_ROWS = JOINT_FORCE_KINDS   # the rows of joint_forces (KG_NJOINT in model.h.tmpl)
 
 
 def _joint_kinematics_locals(eqs, sn, pr_real, free_index) -> tuple:
@@ -183,6 +183,21 @@ def _joint_force_lines(eqs, sn, pr, free_index) -> tuple:
     return param_locals_f, coord_u_lines, jf_lines, used_f
 
 
+def kink_energy(d, q, effects) -> sp.Expr:
+    """The potential (J) of a coordinate's backlash and bilinear spring: spring and gap
+    together store k/2 deadzone(x, g/2)^2, x = q - rest, of which the spring's k x^2 / 2 is
+    counted already, so the gap adds k/2 (c^2 - 2 x c), c = clip(x, -g/2, g/2) (its force
+    +k c is minus its derivative); the bilinear spring stores dk/2 min(x, 0)^2."""
+    x = q - d.rest
+    out = sp.Integer(0)
+    if "backlash" in effects and d.gap != 0:
+        c = sp.Min(sp.Max(x, -d.gap / 2), d.gap / 2)
+        out += d.stiffness * (c ** 2 - 2 * x * c) / 2
+    if "bilinear_stiffness" in effects:
+        out += d.bilinear_stiffness * sp.Min(x, 0) ** 2 / 2
+    return out
+
+
 def _spring_energy_and_rest(eqs, sn, pr, free_index, used_f) -> tuple:
     """The joint springs' energy (J) with the coordinate locals it uses, and the rest
     positions of the free coordinates with their parameter locals."""
@@ -195,6 +210,7 @@ def _spring_energy_and_rest(eqs, sn, pr, free_index, used_f) -> tuple:
         spring_energy += d.stiffness * (q - d.rest) ** 2 / 2
         if "cubic_stiffness" in model.effects:
             spring_energy += d.cubic_stiffness * (q - d.rest) ** 4 / 4
+        spring_energy += kink_energy(d, q, model.effects)
         rest_exprs.append(d.rest)
         if d.rest != 0:                         # zeros are set once (rest_position's memset)
             rest_lines += sn["assign"].substitute(lhs=f"q[KG_Q_{d.name}]", expr=pr.doprint(d.rest))

@@ -28,7 +28,8 @@ from .topology import Topology, build_topology
 
 # Generalized-force kinds, in the order of the rows of ``forcing_terms``.
 FORCE_KINDS = ("gravity", "velocity", "centrifugal", "coriolis", "euler", "base_motion", "applied",
-               "spring", "damper", "friction", "cubic_spring")
+               "spring", "damper", "friction", "cubic_spring", "quadratic_damper", "gap",
+               "bilinear_spring")
 FORCE_KIND_DOC = {
     "gravity": "weight of every body (effect: gravity)",
     "velocity": "velocity products of the coordinates' own rates (quadratic in u: the "
@@ -44,7 +45,14 @@ FORCE_KIND_DOC = {
     "damper": "joint dampers -c u (effect: viscous_damping)",
     "friction": "smoothed Coulomb friction -F tanh(u / v_s) (effect: coulomb_friction)",
     "cubic_spring": "cubic joint springs -k3 (q - rest)^3 (effect: cubic_stiffness)",
+    "quadratic_damper": "quadratic joint dampers -c2 |u| u (effect: quadratic_damping)",
+    "gap": "backlash: +k clip(q - rest, -g/2, g/2), with the linear spring -k deadzone(q - "
+           "rest, g/2) (effect: backlash)",
+    "bilinear_spring": "extra stiffness on one side -dk min(q - rest, 0) (effect: "
+                       "bilinear_stiffness)",
 }
+# the joint forces' rows (joint_forces in the kernels), in FORCE_KINDS' order
+JOINT_FORCE_KINDS = FORCE_KINDS[FORCE_KINDS.index("spring"):]
 
 
 @dataclass
@@ -79,6 +87,30 @@ def body_inertia(body) -> BodyInertia:
     return BodyInertia(m, [sp.expand(m * ci) for ci in c], [sp.expand(e) for e in Io])
 
 
+def joint_laws(d, q, u, effects) -> dict:
+    """The joint forces of one coordinate (N or N m) by row of JOINT_FORCE_KINDS, q and u its
+    coordinate and rate, each law zero unless its effect is in ``effects``. The backlash is a
+    row of its own that gives back the spring's force inside the gap, +k clip(q - rest, -g/2,
+    g/2): spring and gap together are -k deadzone(q - rest, g/2), and with g = 0 the model is
+    exactly the one without it (the spring row untouched)."""
+    x = q - d.rest
+    zero = sp.Integer(0)
+    half = d.gap / 2
+    return {
+        "spring": -d.stiffness * x,
+        "damper": -d.damping * u if "viscous_damping" in effects else zero,
+        "friction": (-d.friction * sp.tanh(u / d.friction_velocity)
+                     if "coulomb_friction" in effects else zero),
+        "cubic_spring": -d.cubic_stiffness * x ** 3 if "cubic_stiffness" in effects else zero,
+        "quadratic_damper": (-d.quadratic_damping * sp.Abs(u) * u
+                             if "quadratic_damping" in effects else zero),
+        "gap": (d.stiffness * sp.Min(sp.Max(x, -half), half)
+                if "backlash" in effects and d.gap != 0 else zero),
+        "bilinear_spring": (-d.bilinear_stiffness * sp.Min(x, 0)
+                            if "bilinear_stiffness" in effects else zero),
+    }
+
+
 def derive(model: ModelDescription) -> KaneEquations:
     """Kane's equations of a validated model (bodies in parent-first order). A model of
     elastic rods has explicit equations instead (:func:`kanegen.derive.elastic.derive_rods`)."""
@@ -90,15 +122,11 @@ def derive(model: ModelDescription) -> KaneEquations:
     inertia = [body_inertia(b) for b in model.bodies]
     effects = set(model.effects)
     free = [d for b in model.bodies for d in b.dofs if d.prescribed is None]
-    forces = {k: [] for k in ("spring", "damper", "friction", "cubic_spring")}
+    forces = {k: [] for k in JOINT_FORCE_KINDS}
     for d in free:
         q, u, _ = coordinate_symbols(d.name)
-        forces["spring"].append(-d.stiffness * (q - d.rest))
-        forces["damper"].append(-d.damping * u if "viscous_damping" in effects else sp.Integer(0))
-        forces["friction"].append(-d.friction * sp.tanh(u / d.friction_velocity)
-                                  if "coulomb_friction" in effects else sp.Integer(0))
-        forces["cubic_spring"].append(-d.cubic_stiffness * (q - d.rest) ** 3
-                                      if "cubic_stiffness" in effects else sp.Integer(0))
+        for kind, expr in joint_laws(d, q, u, effects).items():
+            forces[kind].append(expr)
     kinds = ["velocity"]
     if any(d.prescribed is not None for b in model.bodies for d in b.dofs):
         kinds.append("euler")

@@ -28,6 +28,28 @@ def _law_expr(law, t):
     raise NotImplementedError(f"reference formulation has no law '{law.kind}'")
 
 
+def _joint_law_force(d, q, u, effects):
+    """The joint laws of one coordinate written on their own (not kane.py's rows): the spring
+    with its backlash as one dead zone, dampers, friction, cubic and bilinear springs."""
+    x = q - d.rest
+    if "backlash" in effects:   # no spring force inside the gap |x| <= g/2
+        h = d.gap / 2
+        force = -d.stiffness * sp.Piecewise((x - h, x > h), (x + h, x < -h), (0, True))
+    else:
+        force = -d.stiffness * x
+    if "viscous_damping" in effects:
+        force += -d.damping * u
+    if "coulomb_friction" in effects:
+        force += -d.friction * sp.tanh(u / d.friction_velocity)
+    if "cubic_stiffness" in effects:
+        force += -d.cubic_stiffness * x ** 3
+    if "quadratic_damping" in effects:
+        force += -d.quadratic_damping * u ** 2 * sp.sign(u)
+    if "bilinear_stiffness" in effects:
+        force += sp.Piecewise((-d.bilinear_stiffness * x, x < 0), (0, True))
+    return force
+
+
 def kanes_method(model: ModelDescription, simplify=False):
     """(M, F, q symbols, u symbols, parameter symbols, t) from SymPy's KanesMethod."""
     t = me.dynamicsymbols._t
@@ -93,22 +115,15 @@ def kanes_method(model: ModelDescription, simplify=False):
     fr, frstar = kane.kanes_equations(bodies, loads)
     M = kane.mass_matrix
     F = kane.forcing
-    # joint springs, dampers, friction, cubic springs act directly on the coordinates
+    # the joint laws (springs with their backlash, dampers linear and quadratic, friction,
+    # cubic and bilinear springs) act directly on the coordinates
     effects = set(model.effects)
     i = 0
     for b in model.bodies:
         for d in b.dofs:
             if d.prescribed is not None:
                 continue
-            q, u = q_all[i], u_all[i]
-            extra = -d.stiffness * (q - d.rest)
-            if "viscous_damping" in effects:
-                extra += -d.damping * u
-            if "coulomb_friction" in effects:
-                extra += -d.friction * sp.tanh(u / d.friction_velocity)
-            if "cubic_stiffness" in effects:
-                extra += -d.cubic_stiffness * (q - d.rest) ** 3
-            F[i] += extra
+            F[i] += _joint_law_force(d, q_all[i], u_all[i], effects)
             i += 1
     qs = [sp.Symbol(f"q_{c}", real=True) for c in model.coordinates]
     us = [sp.Symbol(f"u_{c}", real=True) for c in model.coordinates]

@@ -12,7 +12,8 @@ from ..errors import ModelError, did_you_mean
 GROUND = "ground"
 AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
 EFFECTS = ("large_motion", "gravity", "centrifugal", "coriolis", "viscous_damping",
-           "coulomb_friction", "cubic_stiffness")
+           "coulomb_friction", "cubic_stiffness", "quadratic_damping", "backlash",
+           "bilinear_stiffness")
 
 # Joint types as primitive lists: (kind, axis-name) with kind 't' translation, 'r' rotation.
 JOINT_TYPES = ("revolute", "prismatic", "rotations", "planar", "free", "fixed", "dofs")
@@ -64,7 +65,10 @@ class Dof:
 
     stiffness in N/m or N m/rad, damping in N s/m or N m s/rad, rest in m or rad,
     cubic_stiffness in N/m^3 or N m/rad^3, friction (Coulomb force level) in N or N m,
-    friction_velocity (smoothing speed of tanh) in m/s or rad/s.
+    friction_velocity (smoothing speed of tanh) in m/s or rad/s, quadratic_damping (force
+    -c2 |u| u) in N s^2/m^2 or N m s^2/rad^2, gap (total width of the backlash centred at rest
+    in which the linear spring does not act, >= 0) in m or rad, bilinear_stiffness (extra
+    stiffness for q < rest only, any sign) in N/m or N m/rad.
     A DOF with ``prescribed`` set is driven by that position law and is not a coordinate.
     """
     name: str
@@ -76,6 +80,9 @@ class Dof:
     cubic_stiffness: sp.Expr = sp.Integer(0)
     friction: sp.Expr = sp.Integer(0)
     friction_velocity: sp.Expr = sp.Float(1e-3)
+    quadratic_damping: sp.Expr = sp.Integer(0)
+    gap: sp.Expr = sp.Integer(0)
+    bilinear_stiffness: sp.Expr = sp.Integer(0)
     prescribed: Law | None = None
 
 
@@ -236,6 +243,12 @@ def default_effects(model: ModelDescription) -> tuple:
         eff.append("coulomb_friction")
     if any(d.cubic_stiffness != 0 for d in dofs):
         eff.append("cubic_stiffness")
+    if any(d.quadratic_damping != 0 for d in dofs):
+        eff.append("quadratic_damping")
+    if any(d.gap != 0 for d in dofs):
+        eff.append("backlash")
+    if any(d.bilinear_stiffness != 0 for d in dofs):
+        eff.append("bilinear_stiffness")
     if any(b.elastic is not None and b.elastic.damping != 0 for b in model.bodies):
         eff.append("viscous_damping")
     return tuple(dict.fromkeys(eff))

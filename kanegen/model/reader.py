@@ -31,6 +31,7 @@ from .description import (
 from .expressions import (
     MAX_MAGNITUDE,
     name_problem,
+    numeric_value,
     shown_text,
     text_problem,
     unit_problem,
@@ -156,6 +157,11 @@ def _read_dof(ctx: ReadContext, d: Dof, ds) -> Dof:
     for key in DOF_KEYS - {"prescribed"}:
         if key in ds:
             setattr(d, key, ctx.expr(ds[key], f"dof.{d.name}.{key}"))
+    if "gap" in ds:   # a backlash's width: a negative one has no meaning
+        width = numeric_value(d.gap, ctx.values).real
+        if not width >= 0:
+            raise ctx.error(f"gap (the backlash's total width) must be >= 0 m or rad, got "
+                            f"{width:g} with the parameter defaults", f"dof.{d.name}.gap")
     if "prescribed" in ds:
         d.prescribed = ctx.law(ds["prescribed"], f"dof.{d.name}.prescribed",
                                section_keys("dof")["prescribed"].choices,

@@ -112,6 +112,14 @@ SECTIONS = {
         Key("rest", "expression", "spring rest position", 0, _dof_unit("m", "rad")),
         Key("cubic_stiffness", "expression", "cubic spring k3 (force k3 (q - rest)^3)", 0,
             _dof_unit("N/m^3", "N m/rad^3")),
+        Key("quadratic_damping", "expression", "quadratic damper c2: force -c2 abs(u) u "
+            "(effect `quadratic_damping`)", 0, _dof_unit("N s^2/m^2", "N m s^2/rad^2")),
+        Key("gap", "expression", "backlash: total width (>= 0) of a gap centred at `rest` in "
+            "which the linear spring does not act -- force 0 for abs(q - rest) <= gap/2, else "
+            "-stiffness (q - rest -+ gap/2) (effect `backlash`)", 0, _dof_unit("m", "rad")),
+        Key("bilinear_stiffness", "expression", "extra stiffness dk (any sign) on the side q < "
+            "rest only: force -dk min(q - rest, 0) (effect `bilinear_stiffness`)", 0,
+            _dof_unit("N/m", "N m/rad")),
         Key("friction", "expression", "Coulomb friction level (smoothed by tanh)", 0,
             _dof_unit("N", "N m")),
         Key("friction_velocity", "expression", "smoothing speed: the friction force is "

@@ -65,10 +65,12 @@ def joint_law_remainder(model, pv, q0):
     F0 = F(q0, zero).copy()
     kd, cd = np.empty(n), np.empty(n)
     kernels.joint_law_slopes(np.ascontiguousarray(q0, dtype=float), pv, kd, cd)
-    # a law is there when it moves with q or u on either side (a bilinear spring's extra
-    # stiffness acts below its rest only) or has a slope
-    probe = 0.01 * (1.0 + np.abs(q0))
-    moves = (F(q0 + probe, probe) != F0) | (F(q0 - probe, -probe) != F0)
+    # a law is there when it has a slope or moves with q and u somewhere: probed on both
+    # sides (a bilinear spring acts below its rest only) and from 1e-3 to 10 times the
+    # coordinate's scale (an equilibrium beyond a gap's edge sees a constant force nearby)
+    scales = np.concatenate([s * np.array([1e-3, 1e-2, 1e-1, 1.0, 10.0]) for s in (1, -1)])
+    probes = scales[:, None] * (1.0 + np.abs(q0))[None, :]
+    moves = np.any(F_along(q0 + probes, probes) != F0, axis=0)
     active = np.where(moves | (kd != 0) | (cd != 0))[0]
     if not len(active):
         return None

@@ -353,9 +353,37 @@ class CompiledModel:
             q = q + step
         sol = root(residual, q_start, jac=jac, method="hybr", tol=1e-13)
         if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8 * scale:
+            q = self._settle(residual, jac, q_start, pv, t, scale)
+            if q is not None:
+                return q
             raise InputError(f"model '{self.name}': no static equilibrium found from the rest "
                              f"position ({sol.message}); pass q0 explicitly")
         return sol.x
+
+    def _settle(self, residual, jac, q, pv, t, scale, iterations=200):
+        """The equilibrium by pseudo-transient continuation, when Newton and the hybrid
+        method fail on a force with no slope at the start (a load inside a backlash's gap):
+        implicit Euler steps of the overdamped motion M q' = F(q) with a pseudo time step
+        delta (s^2), (M / delta - dF/dq) dq = F, the first step 1 % of the coordinates' scale,
+        delta grown as the residual falls (switched evolution relaxation) -- Newton's steps in
+        the end. None when it does not settle."""
+        M = self.mass_matrix(q, pv, t)
+        r = residual(q)
+        delta = 1e-2 * (1.0 + np.max(np.abs(q))) / np.max(np.abs(np.linalg.solve(M, r)))
+        for _ in range(iterations):
+            try:
+                step = np.linalg.solve(M / delta - jac(q), r)
+            except np.linalg.LinAlgError:
+                return None
+            q = q + step
+            r_new = residual(q)
+            if not np.all(np.isfinite(r_new)):
+                return None
+            if np.max(np.abs(r_new)) <= 1e-11 * scale:
+                return q
+            delta *= min(10.0, np.max(np.abs(r)) / max(np.max(np.abs(r_new)), 1e-300))
+            r = r_new
+        return None
 
     # -- kinematics, energy ---------------------------------------------------------------
     def body_states(self, q, u=None, qdd=None, t=0.0, p=None, inputs=None) -> dict:

@@ -8,7 +8,8 @@ vector, on the samples of a record). The method:
 * ``"exact"``: the small-oscillation model on a uniform grid, solved by one matrix exponential
   (a first-order hold is exact for inputs linear between samples);
 * ``"exponential"``: the small-oscillation model with nonlinear joint laws (friction, cubic
-  springs) by an exponential integrator in C: linear part exact, the laws held first-order;
+  springs, quadratic dampers, backlash, bilinear springs; :mod:`kanegen.joint_laws`) by an
+  exponential integrator in C: linear part exact, the laws held first-order;
 * ``"dopri"``: the generated Dormand-Prince 5(4) integrator in C, every step ending on a sample;
 * ``"lsoda"``: LSODA (``scipy.integrate.odeint``) with the kernels' exact Jacobian, for inputs
   given as Python callables and as the fallback when "dopri" meets a stiff system;
@@ -220,8 +221,8 @@ class LinearWorkspace:
     """What a small-motion simulation needs that depends on the parameters only: the linear
     model about the equilibrium, the state matrices A (2n x 2n) and B (n rows of the
     accelerations), the equilibrium state, the joint laws' nonlinear remainder (None without
-    friction or cubic springs) and M0^-1; ``exponentials`` keeps the matrix exponentials per
-    grid step."""
+    such laws, see :mod:`kanegen.joint_laws`) and M0^-1; ``exponentials`` keeps the matrix
+    exponentials per grid step."""
     lin: object
     A: np.ndarray
     B: np.ndarray
@@ -243,7 +244,7 @@ def linear_workspace(model, pv) -> LinearWorkspace:
         lin = model.linearize(p=pv)
         A, B_state = lin.state_matrices()
         n = model.n
-        # small-motion kinematics, but joint laws (friction, cubic springs) in full
+        # small-motion kinematics, but the nonlinear joint laws in full (kanegen.joint_laws)
         return LinearWorkspace(lin, A, B_state[n:], np.concatenate([lin.q0, np.zeros(n)]),
                                model.joint_law_remainder(pv, lin.q0), lin.mass_inverse)
     return model.per_parameters("linear_workspace", pv, compute)

@@ -9,9 +9,10 @@
  * inputs as kg_tree.h's rnea, whose equations it solves: the joint terms J carry every speed
  * (KG_SPEEDS_ALL), a0 is the base frame's linear acceleration minus gravity (base axes,
  * m/s^2), f_ext the applied wrenches (body axes, at the origin), tau the joint forces (springs,
- * dampers, friction, cubic springs; N or N m per coordinate). The joint-space blocks
- * D = S^T I^A S are symmetric positive definite and are inverted without pivoting: only
- * arithmetic, so the complex-step copy differentiates through it exactly.
+ * dampers, friction, cubic springs, quadratic dampers, backlash, bilinear springs; N or N m per
+ * coordinate). The joint-space blocks D = S^T I^A S are symmetric positive definite and are
+ * inverted without pivoting: only arithmetic, so the complex-step copy differentiates through
+ * it exactly.
  */
 
 /* A = spatial inertia of a rigid body as a 6 x 6 row-major matrix (the map inertia_motion

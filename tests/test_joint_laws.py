@@ -168,6 +168,39 @@ def test_bilinear_spring_period(slider, dk):
     assert u[-1] == pytest.approx(v, rel=1e-7)
 
 
+def test_gap_and_bilinear_spring_store_their_energy(slider):
+    """Spring, gap and bilinear spring are conservative: the generated spring energy (k/2
+    deadzone^2 + dk/2 min(q - rest, 0)^2) plus the kinetic energy stays constant along a free
+    motion that crosses every kink, and is that closed form at each sample."""
+    k, r, g, dk, m = 800.0, 0.005, 0.02, 600.0, 2.0
+    params = {"gw": g, "dk": dk}
+    t = np.linspace(0.0, 1.0, 401)
+    q, u = _run(slider, {"cart_tx": r, "cart_tx_rate": 0.4}, t, params)
+    x = q - r
+    dead = np.sign(x) * np.maximum(np.abs(x) - g / 2, 0.0)
+    want = k / 2 * dead ** 2 + dk / 2 * np.minimum(x, 0.0) ** 2
+    E = [slider.energy([qk], [uk], p=params) for qk, uk in zip(q, u, strict=True)]
+    np.testing.assert_allclose([e["spring"] for e in E], want, rtol=1e-12, atol=1e-15)
+    total = np.array([e["total"] for e in E])
+    assert np.max(np.abs(total - m * 0.4 ** 2 / 2)) < 1e-9 * total[0]
+    assert np.min(x) < -g / 2 and np.max(x) > g / 2     # both sides beyond the gap
+
+
+def test_kinks_print_as_helpers_for_both_scalar_types():
+    """Code compiled for double and double complex calls kg_kinks.h's helpers; the real-only
+    printer keeps C's functions."""
+    import sympy as sp
+
+    from kanegen.codegen.printer import KanegenCPrinter
+    x, g = sp.Symbol("x", real=True), sp.Symbol("g", real=True)
+    both, real = KanegenCPrinter(["g"]), KanegenCPrinter(["g"], real=True)
+    expr = sp.Min(sp.Max(x, -g / 2), g / 2) + sp.Abs(x) * x + sp.sign(x) + sp.Max(x, g, 1)
+    text = both.doprint(expr)
+    assert all(f in text for f in ("KG_MIN(", "KG_MAX(", "KG_ABS(", "KG_SIGN("))
+    assert not any(f in text for f in ("fmin", "fmax", "fabs", "> 0"))
+    assert all(f in real.doprint(expr) for f in ("fmin(", "fmax(", "fabs("))
+
+
 def test_tree_matches_kanes_method(tree, tmp_path):
     """The generated kernels' forcing and mass matrix against SymPy's KanesMethod with the
     laws written independently (Piecewise deadzone in place of spring + gap, u^2 sign(u),
@@ -222,6 +255,29 @@ def test_small_motion_model_keeps_the_laws_in_full(tree, build_model):
     y = np.array([expm(A * tk) @ (x - np.concatenate([q0, np.zeros(3)])) for tk in t[::50]])
     lin_err = np.max(np.abs(y[:, :3] + q0 - q_large[::50]), axis=0) / scale
     assert np.all(lin_err > 0.1), lin_err
+
+
+def test_small_motion_equilibrium_beyond_a_gap(build_model):
+    """Gravity along the slider holds its small-motion equilibrium beyond the gap's edge, where
+    the gap's force is constant nearby: the laws are still found (probed out to 10 times the
+    coordinate's scale), and a motion that re-enters the gap follows the nonlinear kernels
+    (exact for a slider)."""
+    text = SLIDER.replace('name = "slider_laws"', 'name = "slider_laws_small"').replace(
+        'effects = ["large_motion", ', 'gravity = [-9.81, 0, 0]\neffects = ["gravity", ')
+    small = build_model(text, "slider_laws_small")
+    m, k, r, g = 2.0, 800.0, 0.005, 0.02
+    params = {"gw": g, "c2": 5.0, "dk": 300.0}
+    q0 = small.equilibrium(params)
+    # -k (x + g/2) - dk x = m 9.81, x = q0 - r: the bilinear spring acts from the rest on
+    x = -(m * 9.81 + k * g / 2) / (k + 300.0)
+    assert x < -g / 2 and q0[0] == pytest.approx(r + x, rel=1e-12)
+    assert list(small.joint_law_remainder(params).active) == [0]
+    t = np.linspace(0.0, 0.5, 501)
+    x0 = {"cart_tx": q0[0] + 0.04}    # up through the gap and beyond its other edge
+    q_small, _ = _run(small, x0, t, params)
+    q_full, _ = _run(small, x0, t, params, linear=False)
+    assert np.max(q_full) > r + g / 2
+    assert np.max(np.abs(q_small - q_full)) < 3e-3 * np.max(np.abs(q_full - q0[0]))
 
 
 def test_exact_jacobian_matches_central_differences(tree):

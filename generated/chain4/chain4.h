@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "chain4"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "c549c06a27119a0aa580d69300f5c3ba2e62e4da48a2c135c2365692b0b318c3"
+#define KG_SOURCES_SHA256 "1db46383bb9a5bf7a4a25121ef25f9b2da721255f7ed40162540f1f27b1faf0f"
 
 #define KG_NB 4          /* bodies */
 #define KG_NQ 12          /* free generalized coordinates */

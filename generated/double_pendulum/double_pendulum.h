@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "double_pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "3bf7eb4850a3bfe23d0f9a578d9b457fddd950d2edc9404157a71771f90c4e23"
+#define KG_SOURCES_SHA256 "9013b7540ff1d9344d4221b9f4ae66f1bb750a8f83c218fae5185568d94c9309"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 2          /* free generalized coordinates */

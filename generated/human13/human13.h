@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "human13"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "87df43c191c38f0efabb04050561709d8a09ee1ed4426124f5598cd3b30613cb"
+#define KG_SOURCES_SHA256 "128af77bc1ea7eeb59688ba0368ed1f0e19dac72dbdb8f3e27b94b4a0b3fc16b"
 
 #define KG_NB 13          /* bodies */
 #define KG_NQ 78          /* free generalized coordinates */

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "cd6b4716cec6a73bbe9d7721a4145fb12e019038d98c5f2205bd34a010ed8b32"
+#define KG_SOURCES_SHA256 "3fa521cc922dc0f63d0a1d9ed1b3582d1b0500a372a9eb4e3be5986f3bad9f96"
 
 #define KG_NB 1          /* bodies */
 #define KG_NQ 1          /* free generalized coordinates */

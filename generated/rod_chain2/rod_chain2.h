@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain2"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "59ec601aab396196da0cfbef033dc745b0b0e992a0ea727418e6eb19a8be1dac"
+#define KG_SOURCES_SHA256 "fbbdb38c7973ba3dac7e4ffcb7bd676b7d322f825b7aa9e756b9b37ec8162833"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 24          /* free generalized coordinates */

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain3"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "a3b2f1d340486327cdd3cc2ff0ddc41e713709967d274761b4c00dcb6dae4bb9"
+#define KG_SOURCES_SHA256 "532603ad5eab70691a272241a917077aaa069606a1006c0f246bd354e5f95249"
 
 #define KG_NB 3          /* bodies */
 #define KG_NQ 36          /* free generalized coordinates */

@@ -98,8 +98,8 @@ def reparent(model: Model, body: str, parent: str) -> Model:
 
 def set_dof(model: Model, body: str, coordinate: str, **law) -> Model:
     """Joint-law keys of one coordinate set (stiffness, damping, rest, cubic_stiffness,
-    friction, friction_velocity, prescribed; numbers or parameter expressions), the others
-    kept."""
+    quadratic_damping, gap, bilinear_stiffness, friction, friction_velocity, prescribed: the
+    schema's ``dof`` keys; numbers or parameter expressions), the others kept."""
     return set_dofs(model, {(body, coordinate): law})
 
 

@@ -324,9 +324,15 @@ def test_kink_slopes_are_the_side_of_increasing_q(slider):
             assert F_split == pytest.approx(F, abs=1e-12 * k), (params, q0, x)
 
 
-def test_negative_gap_is_refused(tmp_path):
+def test_negative_gap_is_refused(tmp_path, slider):
     """A gap is a width: a negative one, given or from a parameter's default, is an error
-    naming the file, the body and the key."""
+    naming the file, the body and the key; as a parameter value given to the compiled model,
+    one naming the model and the key."""
+    with pytest.raises(ModelError) as err:
+        slider.param_vector({"gw": -0.01})
+    message = str(err.value)
+    assert "slider_laws" in message and "dof.cart_tx.gap" in message and "gw = -0.01" in message
+    assert slider.param_vector({"gw": 0.01})[list(slider.parameters).index("gw")] == 0.01
     for gap, extra in (("-0.01", ""), ('"w"', "w = -0.002\n")):
         text = SLIDER.replace('gap = "gw"', f"gap = {gap}").replace(
             "[parameters]\n", "[parameters]\n" + extra)

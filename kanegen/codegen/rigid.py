@@ -349,6 +349,11 @@ def index_constants(sn, prefix, names, units, count_name) -> str:
 
 def model_metadata(eqs: KaneEquations) -> dict:
     model = eqs.model
+    free = [d for b in model.bodies for d in b.dofs if d.prescribed is None]
+    # a backlash's widths, for the check of parameter values given later (only in a model
+    # that has one: the others' metadata stay as they were)
+    gaps = {"gaps": [str(d.gap) for d in free]} if "backlash" in model.effects and any(
+        d.gap != 0 for d in free) else {}
     return {
         "name": model.name,
         "description": model.description,
@@ -376,6 +381,7 @@ def model_metadata(eqs: KaneEquations) -> dict:
                       if d.prescribed is None],
         "cubic_stiffness": [str(d.cubic_stiffness) for b in model.bodies for d in b.dofs
                             if d.prescribed is None],
+        **gaps,
     }
 
 

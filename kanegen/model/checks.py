@@ -193,8 +193,12 @@ def _metadata_expressions(meta: dict) -> dict:
            "rods": [(rod, key, parse_expression(str(spec[key]), symbols))
                     for rod, spec in meta.get("rods", {}).items()
                     for key in ("length", "offset") if key in spec]}
+    out["gaps"] = [(c, b, parse_expression(g, symbols))
+                   for c, b, g in zip(meta.get("coordinates", []),
+                                      meta.get("coordinate_bodies", []), meta.get("gaps", []),
+                                      strict=False) if g != "0"]
     out["names"] = {s.name for _, m, inertia in out["bodies"] for e in (m, *inertia)
-                    for s in e.free_symbols} | {s.name for *_, e in out["rods"]
+                    for s in e.free_symbols} | {s.name for *_, e in out["rods"] + out["gaps"]
                                                 for s in e.free_symbols}
     _COMPILED_EXPRESSIONS[id(meta)] = (meta, out)
     return out
@@ -204,9 +208,10 @@ def check_parameter_values(meta: dict, values: dict, given) -> None:
     """The model file's checks on values of its parameters given later (``values``: every
     parameter -> value; ``given``: the names set by the caller), from a compiled model's
     ``metadata``: masses >= 0, inertias a rigid body can have, mass behind every coordinate,
-    rod lengths > 0 and offsets >= 0. Raises :class:`ModelError` naming the model, the body,
-    the key, the parameters given that enter it and what is expected. Values equal to the
-    defaults (checked when the model file was read) are not checked again."""
+    rod lengths > 0 and offsets >= 0, backlash gaps >= 0. Raises :class:`ModelError` naming
+    the model, the body, the key, the parameters given that enter it and what is expected.
+    Values equal to the defaults (checked when the model file was read) are not checked
+    again."""
     changed = {k for k in given
                if values[k] != meta["defaults"][meta["parameters"].index(k)]}
     parsed = _metadata_expressions(meta) if changed else None
@@ -235,6 +240,13 @@ def check_parameter_values(meta: dict, values: dict, given) -> None:
             problem = rod_value_problem(key, value(expr, rod, key))
             if problem:
                 raise ModelError(problem + note(expr), source, rod, key)
+    for coordinate, body, expr in parsed["gaps"]:
+        if changed & {s.name for s in expr.free_symbols}:
+            key = f"dof.{coordinate}.gap"
+            width = value(expr, body, key)
+            if not width >= 0:
+                raise ModelError(f"gap (the backlash's total width) must be >= 0 m or rad, got "
+                                 f"{width:g}{note(expr)}", source, body, key)
     for body, mass, inertia in parsed["bodies"]:
         if changed & {s.name for e in (mass, *inertia) for s in e.free_symbols}:
             matrix = np.reshape([value(e, body, "inertia") for e in inertia], (3, 3))

@@ -8,9 +8,10 @@ g(q, u) = F_laws(q, u) - F0 - kd (q - q0) - cd u. K and C hold the laws' first-o
 the equilibrium q0 (the complex step of the whole forcing); kd, cd are the same terms from the
 same complex step of the laws alone (the kernels' ``joint_law_slopes``), so g is exactly what
 the linear part leaves out, also at a kink: there both take the slope on the side of
-increasing q or u (templates/kg_kinks.h) -- inside a gap its zero stiffness (at an edge the
-side above it), at a bilinear spring's rest the q >= rest side (no extra stiffness), and
-|u| u has none. Units: N or N m per coordinate."""
+increasing q or u (templates/kg_kinks.h). So inside a gap the gap's slope +k cancels the
+spring's (no stiffness in the linear part; at the lower edge the same, at the upper edge the
+side beyond it: the spring's k), at a bilinear spring's rest the q >= rest side (no extra
+stiffness), and |u| u has no slope at u = 0. Units: N or N m per coordinate."""
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -64,7 +64,7 @@ def test_a_delay_of_every_channel_is_found_and_measured(oscillator, workdir):
     assert best.shift < 0.01        # m, k, c stay the model's
     lag = next(i for i in best.items if i["kind"] == "phase_delay")
     assert lag["supports"] and abs(lag["value"] - 0.004) < 0.002
-    assert any("sensor candidates" in n for n in d.notes)
+    assert any("sensor_delay" in n and "were tried as well" in n for n in d.notes)
 
 
 def test_a_gain_error_on_one_channel_is_located_and_written_out(oscillator, workdir,

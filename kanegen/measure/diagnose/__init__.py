@@ -17,6 +17,10 @@ Candidate effects and their parameters (one per free coordinate, named after it)
                                 smoothing speed (m/s or rad/s), fitted from 20 % of the
                                 coordinate's rms speed in the record
   cubic_stiffness   k3_<coord>  cubic spring (N/m^3 or N m/rad^3), any sign
+  quadratic_damping c2_<coord>  drag -c2 |u| u (N s^2/m^2 or N m s^2/rad^2), >= 0
+  backlash          gap_<coord> the joint's spring acts only outside a gap of this width
+                                centred at rest (m or rad), >= 0
+  bilinear_stiffness dk_<coord> extra stiffness on the side q < rest (N/m or N m/rad), any sign
   gravity           g_fit       gravity along -z of the ground (m/s^2), >= 0; when the file
                     (or g_scale) gives a gravity vector but not the effect: that vector times
                                 g_scale (dimensionless, >= 0)
@@ -27,8 +31,9 @@ and the faults of the sensors, which act on the channels, not on the model (:mod
   sensor_delay      sensor.delay      every channel's delay behind the inputs (s), any sign
   sensor_gain       gain.<channel>    a channel's calibration error (1): it reads (1 + g) y
   sensor_offset     offset.<channel>  a channel's constant offset (the channel's unit)
-Unless named in ``candidates``, the sensor candidates are fitted only when no physical single
-candidate closes the gap (the model's physics is suspected first).
+Unless named in ``candidates``, the rarer joint laws (EXTENDED: quadratic_damping, backlash,
+bilinear_stiffness) and the sensor candidates are fitted only when no single of the others
+closes the gap (the common omissions are suspected first).
 centrifugal and coriolis apply to models with a prescribed rotation (a turntable, a rotating
 rod); they are switched at code generation, so each combination is its own build of the
 superset model (built in parallel, cached by the generated code's hash). coulomb_friction and
@@ -70,6 +75,7 @@ from .apply import (
 from .candidates import (
     CANDIDATES,
     COMPILED,
+    EXTENDED,
     NONLINEAR,
     PARAMETRIC,
     PER_DOF,
@@ -170,8 +176,10 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                      "improve it beyond what the noise allows, so none was fitted")
         results, rejected, tried_pairs = [], [], False
     else:
-        # unless named, the sensor faults are suspected only when the physics cannot explain
-        reserve = [c for c in cands if c in SENSOR] if candidates is None else []
+        # unless named, the rarer joint laws and the sensor faults are suspected only when
+        # the common effects cannot explain
+        reserve = [c for c in cands if c in SENSOR or c in EXTENDED] if candidates is None \
+            else []
         results, rejected, tried_pairs = search.run(
             [c for c in cands if c not in reserve], floor, pairs, notes, noise, reserve)
     how = fitter.describe()

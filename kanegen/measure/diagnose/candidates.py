@@ -21,13 +21,17 @@ from ...model.reader import model_from_dict
 from ...model.writer import to_toml
 from .sensors import PER_CHANNEL, SENSOR, is_sensor_parameter
 
-PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity")
+# the joint laws a model most often lacks; EXTENDED: rarer ones, tried (with the sensor
+# faults) when none of the first closes the gap, or when named
+EXTENDED = ("quadratic_damping", "backlash", "bilinear_stiffness")
+PARAMETRIC = ("viscous_damping", "coulomb_friction", "cubic_stiffness", "gravity") + EXTENDED
 COMPILED = ("centrifugal", "coriolis")          # one build per combination
 # no linear part: invisible in a transfer function
-NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness")
+NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness") + EXTENDED
 PHYSICAL = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
 CANDIDATES = PHYSICAL + SENSOR      # a sensor candidate acts on the channels (see .sensors)
-PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_"}
+PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_",
+           "quadratic_damping": "c2_", "backlash": "gap_", "bilinear_stiffness": "dk_"}
 # the candidates fitted where they tell first: per coordinate or per channel, by prefix
 LOCATED = {**PER_DOF, **PER_CHANNEL}
 
@@ -137,7 +141,11 @@ def _add_gravity(data: dict) -> dict:
 # on a translation and on a rotation
 PER_DOF_LAWS = {"viscous_damping": ("damping", "c_", ("N s/m", "N m s/rad")),
                 "coulomb_friction": ("friction", "Fc_", ("N", "N m")),
-                "cubic_stiffness": ("cubic_stiffness", "k3_", ("N/m^3", "N m/rad^3"))}
+                "cubic_stiffness": ("cubic_stiffness", "k3_", ("N/m^3", "N m/rad^3")),
+                "quadratic_damping": ("quadratic_damping", "c2_",
+                                      ("N s^2/m^2", "N m s^2/rad^2")),
+                "backlash": ("gap", "gap_", ("m", "rad")),
+                "bilinear_stiffness": ("bilinear_stiffness", "dk_", ("N/m", "N m/rad"))}
 
 
 def _add_per_dof(data: dict, effect: str, friction_velocity, coordinates) -> tuple:
@@ -225,9 +233,9 @@ SMOOTHING_SHARE = 0.2
 
 
 def parameter_bounds(name):
-    """Bounds of a candidate parameter: a cubic spring (k3_) and a sensor's delay, gain or
-    offset take any sign, the others are >= 0."""
-    return (-np.inf, np.inf) if name.startswith("k3_") or is_sensor_parameter(name) \
+    """Bounds of a candidate parameter: a cubic spring (k3_), a bilinear spring's extra
+    stiffness (dk_) and a sensor's delay, gain or offset take any sign, the others are >= 0."""
+    return (-np.inf, np.inf) if name.startswith(("k3_", "dk_")) or is_sensor_parameter(name) \
         else (0.0, np.inf)
 
 

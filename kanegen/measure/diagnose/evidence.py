@@ -39,6 +39,7 @@ QUANTITIES = {
                    "cross-spectrum, linear in frequency (s)",
     "channel_ratio": "measured / model size of a channel, window by window (-)",
     "channel_offset": "mean of measured - model of a channel, relative to its rms (-)",
+    "asymmetry": "(max + min) / (max - min) of the measured free response, about rest (-)",
     "error_before": "baseline mean NRMSE (-)",
     "error_after": "the candidate's mean NRMSE (-)",
 }
@@ -242,7 +243,11 @@ EXPECTED_EXPONENT = {"cubic_stiffness": ("above 1.3 (a stiffness that grows with
                      "large_motion": ("above 1.3 (terms of higher order in the motion)",
                                       lambda e: e > 1.3),
                      "coulomb_friction": ("below 0.7 (a force of fixed size)",
-                                          lambda e: e < 0.7)}
+                                          lambda e: e < 0.7),
+                     "quadratic_damping": ("above 1.3 (a force growing with the speed "
+                                           "squared)", lambda e: e > 1.3),
+                     "backlash": ("below 0.7 (a gap tells most at small amplitude)",
+                                  lambda e: e < 0.7)}
 
 
 def _forced_items(q, c, effects, f):
@@ -285,6 +290,12 @@ def _period_items(q, effects, f, ratio, drift):
                         "decays" + (": the frequency depends on amplitude"
                                     if abs(drift) > 0.01 else
                                     " (no amplitude dependence seen)")))
+    if "backlash" in effects and drift is not None:
+        q["period_drift"] = float(drift)
+        out.append(item("period_drift", drift, "above +1 % (a gap weighs more as the amplitude "
+                        "decays: the period lengthens)", "0", drift > 0.01,
+                        f"oscillation period changes by {100 * drift:+.1f} % as the amplitude "
+                        "decays" + (": it lengthens, as with a gap" if drift > 0.01 else "")))
     if "large_motion" in effects:
         expo = f.get("amplitude_exponent")
         if expo is not None:
@@ -419,6 +430,22 @@ def _sensor_items(q, c, data, reference):
     return out
 
 
+def _asymmetry_items(q, d, m, channel):
+    """A free response swings further to one side than to the other (a spring stiffer on one
+    side of rest) where the model's does not."""
+    def asym(x):
+        span = float(np.max(x) - np.min(x))
+        return float(np.max(x) + np.min(x)) / span if span > 0 else 0.0
+    a, a_m = asym(d), asym(m)
+    q["asymmetry"] = a
+    lopsided = abs(a - a_m) > 0.05
+    return [item("asymmetry", a, f"away from the model's {a_m:+.3f} (one side stiffer)",
+                 f"the model's {a_m:+.3f}", lopsided,
+                 f"{channel} swings " + ("further to one side" if lopsided else
+                                         "alike to both sides") +
+                 f": (max + min) / (max - min) = {a:+.3f}, the model's {a_m:+.3f}")]
+
+
 def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
                    without=None, reference=None) -> tuple:
     """The evidence of candidate ``c`` from the features ``f`` (the baseline error ``e0`` to
@@ -439,6 +466,10 @@ def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=Non
         items = _decay_items(q, effects, f, decay_d, decay_m)
     items += _forced_items(q, c, effects, f)
     items += _period_items(q, effects, f, ratio, drift)
+    if "bilinear_stiffness" in effects and data is not None and baseline is not None and \
+            data.kind == "time" and not f.get("forced") and f.get("channel") in data.channels:
+        items += _asymmetry_items(q, np.real(data.channels[f["channel"]]),
+                                  np.real(baseline.model[f["channel"]]), f["channel"])
     if c.negligible:
         items.append(item("fitted_value", 0.0, "a value of the order of its probe scale",
                           "0", False, "its fitted value is negligible: the gain is not its "

@@ -202,7 +202,8 @@ class TimeResidual:
         """A parameter that shifts a frequency (cubic spring, gravity) has narrow basins:
         17 points over four decades; a damper or friction level only changes the decay, whose
         error is smooth in it: 9 points."""
-        return 17 if any(n.startswith(("k3_", "g_")) or n == DELAY for n in fresh) else 9
+        return 17 if any(n.startswith(("k3_", "g_", "dk_", "gap_")) or n == DELAY
+                         for n in fresh) else 9
 
     def initial_state(self, model, params, linear, sq):
         """The initial state, refined again at ``params`` (the scan's start): the baseline's (a

@@ -106,13 +106,15 @@ def probe_scale(name, model, data, motion, lin):
         q_rms = float(np.sqrt(np.mean(np.real(q) ** 2)))
     elif motion is not None and coord in model.coordinates:
         qi = motion[:, i]
-        ref = model.rest_position()[i] if prefix == "k3" else np.mean(qi)
+        ref = model.rest_position()[i] if prefix in ("k3", "gap", "dk") else np.mean(qi)
         q_rms = float(np.sqrt(np.mean((qi - ref) ** 2)))
     else:
         q_rms = 0.1
     q_rms = max(q_rms, 1e-9)
-    scale = {"c": 2 * np.sqrt(k_i * m_i), "Fc": k_i * q_rms, "k3": k_i / q_rms ** 2}.get(
-        prefix, 1.0)
+    # a quadratic damper critical at the rms speed w q_rms (w^2 = k/m): c2 = 2 m / q_rms; a
+    # gap of half the rms deflection; a bilinear spring's extra stiffness of the joint's own
+    scale = {"c": 2 * np.sqrt(k_i * m_i), "Fc": k_i * q_rms, "k3": k_i / q_rms ** 2,
+             "c2": 2 * m_i / q_rms, "gap": 0.5 * q_rms, "dk": k_i}.get(prefix, 1.0)
     if name == "g_fit":
         scale = 9.81
     return scale

@@ -488,8 +488,8 @@ class Search:
         singles = self.fit_singles(cands, floor)
         if reserve and not any(closes_gap(c, floor) for c in singles):
             if cands:
-                notes.append(f"no physical candidate closes the gap: the sensor candidates "
-                             f"({', '.join(reserve)}) were tried as well")
+                notes.append(f"none of {', '.join(cands)} closes the gap alone: "
+                             f"{', '.join(reserve)} were tried as well")
             singles = sorted(singles + self.fit_singles(reserve, floor),
                              key=lambda c: rank_key(c, floor))
         supported, rejected = self.classify(singles, floor, sigma)

@@ -144,7 +144,9 @@ def build_parser():
                                           "(and build it)")
     a.add_argument("model", help="model TOML file (only read)")
     a.add_argument("effect", help="large_motion, centrifugal, coriolis, viscous_damping, "
-                                  "coulomb_friction, cubic_stiffness or gravity (a+b for two)")
+                                  "coulomb_friction, cubic_stiffness, gravity, "
+                                  "quadratic_damping, backlash or bilinear_stiffness (a+b for "
+                                  "two)")
     a.add_argument("--param", nargs="*", action="extend", metavar="NAME=VALUE",
                    help="values of the new (or existing) parameters, e.g. c_cart_tx=12")
     a.add_argument("-o", "--out", help="output file (default MODEL_<effect>.toml)")

@@ -4,6 +4,8 @@ kanegen.generated.<model>._kernels (the real kernels) and ._kernels_cs (the comp
 No -ffast-math."""
 from pathlib import Path
 
+import numpy
+
 from Cython.Build import cythonize
 from setuptools import Extension, find_packages, setup
 from setuptools.command.build_ext import build_ext
@@ -28,8 +30,12 @@ class BuildExt(build_ext):
         super().build_extensions()
 
 
+# the wrapper reads and makes arrays through numpy's C API (the per-call path of the rhs)
 wrapper = cythonize([Extension("kanegen.kernel_wrapper", ["kanegen/kernel_wrapper.pyx"],
-                               include_dirs=["templates"], extra_compile_args=["-O2"])],
+                               include_dirs=["templates", numpy.get_include()],
+                               define_macros=[("NPY_NO_DEPRECATED_API",
+                                               "NPY_1_7_API_VERSION")],
+                               extra_compile_args=["-O2"])],
                     compiler_directives={"language_level": 3}, quiet=True)
 HEADERS = sorted(str(p) for p in Path("templates").glob("kg_*.h"))
 # depends: a changed header (the model's own or a generic one) rebuilds the extension

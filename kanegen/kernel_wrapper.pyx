@@ -15,6 +15,10 @@ from cpython.pycapsule cimport PyCapsule_GetPointer, PyCapsule_IsValid
 
 import numpy as np
 
+cimport numpy as cnp
+
+cnp.import_array()
+
 cdef extern from "kg_table.h":
     int KG_ABI
     ctypedef struct kg_real_table:
@@ -122,12 +126,28 @@ cdef const void *_table(module, str capsule_name, str what) except NULL:
     return PyCapsule_GetPointer(table, name)
 
 
+cdef inline const double *_doubles(object a, Py_ssize_t n):
+    """The data of ``a`` when it is an ndarray of n C-contiguous float64 values, else NULL:
+    read through numpy's C API, with no memoryview object (a typed memoryview and np.empty
+    cost 0.2-0.4 us a call, most of the wrapper's time on a small model)."""
+    if type(a) is not np.ndarray:
+        return NULL
+    cdef cnp.ndarray arr = <cnp.ndarray>a
+    if cnp.PyArray_TYPE(arr) != cnp.NPY_DOUBLE or not cnp.PyArray_IS_C_CONTIGUOUS(arr) or \
+            cnp.PyArray_NDIM(arr) != 1 or cnp.PyArray_SIZE(arr) != n:
+        return NULL
+    return <const double *>cnp.PyArray_DATA(arr)
+
+
 cdef class Rhs:
-    """dx/dt = rhs(t, x) for scipy.integrate.solve_ivp, inputs from the model's time laws."""
+    """dx/dt = rhs(t, x) for scipy.integrate.solve_ivp, inputs from the model's time laws. The
+    parameters are the array given (not copied when it is contiguous doubles: changing it
+    changes the rhs); each call returns a new array (solve_ivp keeps the last one)."""
     cdef const kg_real_table *t
     cdef object owner
     cdef double[::1] p
     cdef double[::1] inp
+    cdef Py_ssize_t n2
 
     def __init__(self, Kernels kernels, p):
         self.owner = kernels          # keeps the model's extension loaded
@@ -135,15 +155,33 @@ cdef class Rhs:
         self.p = np.ascontiguousarray(p, dtype=np.float64)
         _length("p", self.p.shape[0], max(self.t.np, 1))
         self.inp = np.zeros(max(self.t.nin, 1))
+        self.n2 = 2 * self.t.nq
 
     def __call__(self, double t, x):
-        cdef const double[::1] xv = np.ascontiguousarray(x, dtype=np.float64)
-        _length("x", xv.shape[0], 2 * self.t.nq)
-        out = np.empty(2 * self.t.nq)
-        cdef double[::1] ov = out
-        self.t.inputs(t, &self.p[0], &self.inp[0])
-        self.t.rhs(t, &xv[0], &self.p[0], &self.inp[0], &ov[0])
-        return out
+        return _rhs_call(self.t, t, x, &self.p[0], &self.inp[0], self.n2)
+
+
+cdef object _vector_of(object x, Py_ssize_t n, str what):
+    """x as a 1-D C-contiguous float64 array of n values (a copy when it is not one)."""
+    xa = np.ascontiguousarray(x, dtype=np.float64)
+    if xa.ndim != 1:
+        raise ValueError(f"{what} needs {n} values in one dimension, got shape {xa.shape}")
+    _length(what, xa.shape[0], n)
+    return xa
+
+
+cdef object _rhs_call(const kg_real_table *tab, double t, object x, const double *p,
+                      double *inp, Py_ssize_t n2):
+    """A new array dx/dt at (t, x), the inputs from the model's time laws (into ``inp``)."""
+    cdef const double *xp = _doubles(x, n2)
+    if xp == NULL:                      # a list, another dtype or layout: converted
+        x = _vector_of(x, n2, "x")
+        xp = <const double *>cnp.PyArray_DATA(<cnp.ndarray>x)
+    cdef cnp.npy_intp dims = n2
+    cdef cnp.ndarray out = cnp.PyArray_EMPTY(1, &dims, cnp.NPY_DOUBLE, 0)
+    tab.inputs(t, p, inp)
+    tab.rhs(t, xp, p, inp, <double *>cnp.PyArray_DATA(out))
+    return out
 
 
 cdef class Kernels:
@@ -163,6 +201,7 @@ cdef class Kernels:
     cdef readonly int N_INPUTS      # input vector length: the model's inputs, at least 1
     cdef int n_in       # input vector length, at least 1
     cdef int n_p        # parameter vector length, at least 1
+    cdef double[::1] scratch_inputs   # rhs_at's inputs (used with the GIL held only)
 
     def __init__(self, module, metadata, complex_loader=None):
         self.real = <const kg_real_table *>_table(module, "kanegen.kg_real_table", "model")
@@ -173,6 +212,7 @@ cdef class Kernels:
         self.n_in = self.real.nin
         self.n_p = self.real.np
         self.N_INPUTS = self.real.nin
+        self.scratch_inputs = np.zeros(max(self.real.nin, 1))
         if len(metadata.get("coordinates", ())) != self.real.nq:
             raise ImportError(f"{getattr(module, '__file__', module)}: the metadata lists "
                               f"{len(metadata.get('coordinates', ()))} coordinates, the "
@@ -209,6 +249,15 @@ cdef class Kernels:
     def Rhs(self, p):
         """A solve_ivp callable rhs(t, x) with the parameter vector p."""
         return Rhs(self, p)
+
+    def rhs_at(self, double t, x, p):
+        """dx/dt at (t, x) with the parameter vector ``p`` (contiguous float64 arrays are read
+        in place, others converted) and the inputs from the model's time laws: a new array."""
+        cdef const double *pp = _doubles(p, self.n_p)
+        if pp == NULL:
+            p = _vector_of(p, self.n_p, "p")
+            pp = <const double *>cnp.PyArray_DATA(<cnp.ndarray>p)
+        return _rhs_call(self.real, t, x, pp, &self.scratch_inputs[0], 2 * self.real.nq)
 
     def inputs(self, double t, const double[::1] p, double[::1] out):
         """Input channels (N, N m, m/s^2) from the model's time laws at time t (s)."""

@@ -38,6 +38,7 @@ class CompiledModel:
         self.n = len(self.coordinates)
         self._n_in = max(len(self.inputs), 1)
         self._p_default = np.array(meta["defaults"] or [0.0], dtype=float)
+        self._rhs_default = kernels.Rhs(self._p_default)   # rhs(t, x) with the defaults
         self.rods = dict(meta.get("rods", {}))   # elastic rods: mode families per rod
         self._rod_lengths = {}                    # (rod, parameters) -> (length, offset), m
         self._per_parameters = {}                 # equilibria and linearisations (LRU)
@@ -183,7 +184,13 @@ class CompiledModel:
         return joint_law_remainder(self, pv, q0)
 
     def rhs(self, t, x, p=None, inputs=None) -> np.ndarray:
-        """dx/dt for x = (q, u): (u, M^-1 F)."""
+        """dx/dt for x = (q, u): (u, M^-1 F). With the default parameters and the model's own
+        time laws one compiled call (no parameter or input vector made per call)."""
+        if inputs is None:
+            if p is None:
+                return self._rhs_default(t, x)
+            if isinstance(p, np.ndarray):   # read in place (its length checked in C)
+                return self.kernels.rhs_at(t, x, p)
         pv = self.param_vector(p)
         out = np.empty(2 * self.n)
         self.kernels.rhs_inputs(float(t), self.checked(x, 2 * self.n, "x"), pv,

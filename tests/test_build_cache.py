@@ -234,6 +234,29 @@ def test_wrapper_refuses_arrays_of_the_wrong_length():
         model.kernels.rhs_jacobian(0.0, np.zeros(4), p, np.zeros(1), np.zeros((4, 3)))
 
 
+def test_the_rhs_call_path_reads_arrays_in_place_and_checks_them():
+    """model.rhs(t, x), model.rhs(t, x, p) and the solve_ivp callable read contiguous float64
+    arrays without copying (the per-call path, issue 13) and give the general path's numbers;
+    lists and other dtypes are converted; a wrong length or shape is a ValueError."""
+    model = kanegen.load("double_pendulum")
+    p = model.param_vector()
+    x = np.array([0.3, -0.2, 0.1, 0.4])
+    general = model.rhs(0.0, x, {})            # the general path: a parameter dictionary
+    for got in (model.rhs(0.0, x), model.rhs(0.0, x, p), model.rhs_function()(0.0, x),
+                model.rhs(0.0, list(x), list(p)),
+                model.rhs(0.0, np.stack([x, x], axis=1)[:, 0])):   # a strided view
+        np.testing.assert_array_equal(got, general)
+    np.testing.assert_allclose(model.rhs(0.0, x.astype(np.float32)), general, rtol=1e-5)
+    f = model.rhs_function()
+    assert f(0.0, x) is not f(0.0, x)          # a new array each call: solve_ivp keeps one
+    with pytest.raises(ValueError, match="x needs 4 values, got 3"):
+        model.rhs(0.0, x[:3])
+    with pytest.raises(ValueError, match=r"in one dimension, got shape \(2, 2\)"):
+        f(0.0, x.reshape(2, 2))
+    with pytest.raises(ValueError, match="p needs 5 values, got 2"):
+        model.rhs(0.0, x, p[:2].copy())
+
+
 def test_a_model_file_is_derived_once(tmp_path, monkeypatch):
     """The second load of an unchanged model file reuses its generated sources and its build:
     no derivation, no compile. An edited file, a damaged source or rebuild=True derive

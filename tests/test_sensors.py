@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import OSCILLATOR, OSCILLATOR_RIG
 
+import kanegen
 from kanegen.cli import main
 from kanegen.errors import InputError
 from kanegen.measure import read_measurement, synthetic_measurement
@@ -141,3 +142,56 @@ def test_transfer_functions_show_a_gain_and_say_what_else_fits(oscillator, workd
     assert list(d.best.parameters) == ["gain.cart_acc/drive"]
     assert abs(d.best.parameters["gain.cart_acc/drive"] - 0.05) < 2e-3
     assert "a gain at cart_tx/drive fits as well" in d.best.evidence
+
+
+SWING = """
+name = "swing"
+gravity = [0, 0, "-g"]
+effects = ["large_motion", "gravity", "viscous_damping"]
+[parameters]
+m = { value = 1.0, unit = "kg" }
+l = { value = 0.8, unit = "m" }
+g = { value = 9.81, unit = "m/s^2" }
+c = { value = 0.02, unit = "N m s/rad" }
+[[body]]
+name = "bob"
+parent = "ground"
+joint = "revolute"
+axis = "y"
+mass = "m"
+mass_centre = [0, 0, "-l"]
+inertia = [0.001, 0.001, 0.001]
+[body.dof]
+bob_ry = { damping = "c" }
+[[output]]
+name = "bob_acc"
+body = "bob"
+point = [0, 0, -0.8]
+quantity = "acceleration"
+axis = "x"
+"""
+
+
+def test_a_tilted_accelerometer_reads_the_other_axis(workdir):
+    """A pendulum swinging from 1 rad, its bob's x accelerometer tilted 0.04 rad towards z (it
+    reads 4 % of the vertical acceleration): the misalignment is found at bob_acc towards z,
+    not y, within 2 %, and the residual's share of the z acceleration says so."""
+    from kanegen.measure.channels import channels_from, measured_inputs
+    (workdir / "swing.toml").write_text(SWING)
+    m = kanegen.load(workdir / "swing.toml")
+    t = np.arange(0, 6, 1 / 100)
+    clean = synthetic_measurement(m, t, ["bob_ry", "bob_acc"], x0={"bob_ry": 1.0})
+    vectors = {}
+    channels_from(m, clean, m.param_vector(), measured_inputs(clean), False,
+                  np.array([1.0, 0.0]), 1e-10, vectors)
+    read = {"bob_ry": clean.channels["bob_ry"],
+            "bob_acc": clean.channels["bob_acc"] + 0.04 * vectors["bob_acc"][:, 2]}
+    rng = np.random.default_rng(2)
+    noisy = {k: v + NOISE * np.std(v) * rng.standard_normal(len(v)) for k, v in read.items()}
+    d = diagnose(workdir / "swing.toml", type(clean)("time", t, noisy, {}, "swing"),
+                 cache_dir=workdir / "cache")
+    assert d.verdict == "missing effect: sensor_misalignment"
+    assert list(d.best.parameters) == ["tilt.bob_acc.z"]
+    assert abs(d.best.parameters["tilt.bob_acc.z"] / 0.04 - 1) < 0.02
+    share = next(i for i in d.best.items if i["kind"] == "cross_axis_share")
+    assert share["supports"]

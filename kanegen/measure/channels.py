@@ -161,10 +161,11 @@ def measured_inputs(data):
     return SampledInputs(data.x, data.inputs) if data.inputs else None
 
 
-def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8):
+def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8, vectors=None):
     """The model's samples of every data channel, simulated from x0 (to the relative tolerance
     ``rtol`` where the integrator is adaptive); body-point outputs along the whole trajectory
-    in one C loop."""
+    in one C loop. ``vectors``: a dictionary that receives, for each body-point channel, its
+    quantity's three ground components (samples x 3: what a misaligned sensor reads from)."""
     t = data.x
     res = integrate(model, t, x0, pv, inputs, linear, rtol=rtol)
     out = {}
@@ -195,8 +196,10 @@ def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8):
     samples = model.points_along([(o["body"], o["point"]) for o in outs], t, res.q, res.u, qdd,
                                  pv, inputs) if points else []
     for name, o, s in zip(points, outs, samples, strict=True):
-        out[name] = s[o["quantity"] if o["quantity"] != "displacement" else "position"][
-            :, "xyz".index(o["axis"])]
+        v = s[o["quantity"] if o["quantity"] != "displacement" else "position"]
+        out[name] = v[:, "xyz".index(o["axis"])]
+        if vectors is not None:
+            vectors[name] = v
     return out, res
 
 

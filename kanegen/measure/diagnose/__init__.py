@@ -154,7 +154,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     data = data_file if isinstance(data_file, Measurement) else read_measurement(data_file,
                                                                                  model)
     cands = identifiable_candidates(cands, data, notes)
-    cands, sensor_params = applicable_sensors(cands, data, desc, candidates, notes)
+    cands, sensor_params = applicable_sensors(cands, data, desc, candidates, notes,
+                                              model.outputs)
     new_params.update(sensor_params)
     uncertain = uncertain_parameters(model, original, uncertain, model_file)
     fitter = Fitter(data, max_nfev, x0, fit_x0)

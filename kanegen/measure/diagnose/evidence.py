@@ -16,7 +16,7 @@ import numpy as np
 
 from .candidates import COMPILED, LOCATED, located_at
 from .features import frf_peaks, spectral_peaks, spin_rates
-from .sensors import DELAY, PER_CHANNEL, SENSOR
+from .sensors import DELAY, PER_CHANNEL, SENSOR, TILT
 
 # the numbers the sentences state, by name, with their units
 QUANTITIES = {
@@ -39,6 +39,8 @@ QUANTITIES = {
                    "cross-spectrum, linear in frequency (s)",
     "channel_ratio": "measured / model size of a channel, window by window (-)",
     "channel_offset": "mean of measured - model of a channel, relative to its rms (-)",
+    "cross_axis_share": "share of another axis's acceleration in an accelerometer's residual "
+                        "(rad)",
     "asymmetry": "(max + min) / (max - min) of the measured free response, about rest (-)",
     "error_before": "baseline mean NRMSE (-)",
     "error_after": "the candidate's mean NRMSE (-)",
@@ -373,7 +375,30 @@ def _windows(n):
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
-def _sensor_items(q, c, data, reference):
+def _tilt_items(q, p, data, reference, vectors):
+    """A misaligned accelerometer reads a share of the other axes' acceleration: the share of
+    each that the measured-minus-model residual holds (least squares), against the fitted."""
+    out, shares = [], {}
+    for name, v in p.items():
+        if not name.startswith(TILT):
+            continue
+        ch, axis = name[len(TILT):].rsplit(".", 1)
+        if ch not in data.channels or ch not in reference or ch not in (vectors or {}):
+            continue
+        other = np.real(vectors[ch][:, "xyz".index(axis)])
+        r = np.real(np.asarray(data.channels[ch]) - np.asarray(reference[ch]))
+        share = float(r @ other / max(other @ other, 1e-300))
+        shares[name] = share
+        agrees = v != 0 and np.sign(share) == np.sign(v) and abs(share - v) <= 0.5 * abs(v)
+        out.append(item("cross_axis_share", share, f"the fitted tilt, {v:+.4g} rad", "0",
+                        agrees, f"the residual of {ch} holds {share:+.4g} x the {axis} "
+                        "acceleration of its point"))
+    if shares:
+        q["cross_axis_share"] = shares
+    return out
+
+
+def _sensor_items(q, c, data, reference, vectors=None):
     """Items of a sensor candidate: a delay's phase growing linearly with frequency, a gain's
     constant ratio and an offset's constant mean, window by window, read from the data against
     the model without the fault (``reference``: the refit's channels)."""
@@ -381,6 +406,7 @@ def _sensor_items(q, c, data, reference):
     if reference is None:
         return out
     p = c.parameters
+    out += _tilt_items(q, p, data, reference, vectors)
     if DELAY in p:
         tau, band = _phase_delay(data, reference)
         if tau is not None:
@@ -447,7 +473,7 @@ def _asymmetry_items(q, d, m, channel):
 
 
 def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
-                   without=None, reference=None) -> tuple:
+                   without=None, reference=None, vectors=None) -> tuple:
     """The evidence of candidate ``c`` from the features ``f`` (the baseline error ``e0`` to
     the candidate's last): (items, {quantity: value}), the numbers by their names in
     :data:`QUANTITIES`; ``without(c, keep)``: the channels with only the effects ``keep`` of
@@ -476,7 +502,7 @@ def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=Non
                           "own (it comes from the refit)"))
     if any(e in SENSOR for e in effects) and data is not None:
         items += _sensor_items(q, c, data, reference if reference is not None else
-                               baseline.model if baseline is not None else None)
+                               baseline.model if baseline is not None else None, vectors)
     if any(e in COMPILED for e in effects) and data is not None:
         items += rotation_evidence(q, c, data, baseline, variants, base_p, f["channel"],
                                    without)

@@ -20,7 +20,7 @@ from ..channels import (
 )
 from ..files import RATE_SUFFIX
 from .candidates import parameter_bounds
-from .sensors import DELAY, distort, model_parameters, split
+from .sensors import DELAY, distort, model_parameters, split, tilted
 from .uncertainty import Uncertainty, parameter_uncertainty
 
 FAILURES = (InputError, ValueError, np.linalg.LinAlgError)   # an unstable or failed trial
@@ -179,9 +179,20 @@ class TimeResidual:
         pv = model.param_vector(params)
         x = self.start_state(model, pv, self.x_start if x0 is None else x0)
         self.simulations += 1   # (not a trial whose equilibrium failed)
-        sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol)
-        sim = distort(sim, sensor, self.data)
+        vectors = {} if tilted(sensor) else None
+        sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol,
+                               vectors)
+        sim = distort(sim, sensor, self.data, vectors)
         return stacked_residuals(sim, self.data), sim
+
+    def vectors(self, model, params, linear, x0=None) -> dict:
+        """Each accelerometer channel's three ground components at ``params`` from ``x0``
+        (samples x 3): what a misaligned sensor reads from."""
+        pv = model.param_vector(model_parameters(params))
+        x = self.start_state(model, pv, self.x_start if x0 is None else x0)
+        out = {}
+        channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol, out)
+        return out
 
     def start(self, model, params, linear):
         """The initial state from the data alone (a local quadratic through the first samples,

@@ -545,9 +545,16 @@ class Search:
     def describe(self, results):
         """Each candidate's evidence sentence (and where its per-coordinate effects act)."""
         f = features(self.data, self.baseline, self.refit_residual)
+        vectors = None
+        if any("sensor_misalignment" in c.effect.split("+") for c in results):
+            try:   # the refit's accelerometer components: what a tilt is read against
+                vectors = self.fitter.full.vectors(self.model, self.ref_p, self.linear_base,
+                                                   self.ref_x)
+            except FAILURES:
+                vectors = None
         for c in results:
             c.evidence, c.items, c.quantities = evidence(
                 c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
                 base_p=model_parameters(self.base_p), without=self.without,
-                reference=self.null()["model"])
+                reference=self.null()["model"], vectors=vectors)
             c.evidence = with_location(c, self.located)

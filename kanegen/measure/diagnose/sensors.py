@@ -4,9 +4,13 @@ model simulates, never on its equations:
   sensor_delay   sensor.delay      one delay of every channel behind the inputs (s), any sign
   sensor_gain    gain.<channel>    a calibration error of one channel (dimensionless)
   sensor_offset  offset.<channel>  a constant offset of one channel (the channel's unit)
+  sensor_misalignment  tilt.<channel>.<axis>  an accelerometer's sensing axis tilted towards
+                 each of the two other ground axes (rad, small: the share of that component
+                 it reads)
 
-so that a channel reads ``(1 + gain) y(t - delay) + offset``, y the true response (for transfer
-functions ``(1 + gain) H(f) exp(-2 pi i f delay)``; an offset does not apply there). A
+so that a channel reads ``(1 + gain) y(t - delay) + offset``, y the true response -- for an
+accelerometer y = a . (e + tilt_1 e_1 + tilt_2 e_2) -- (for transfer functions ``(1 + gain)
+H(f) exp(-2 pi i f delay)``; an offset and a tilt do not apply there). A
 parameter name holds a dot, which no model parameter can (model parameters are identifiers):
 the names never collide with the model's, and :func:`split` tells them apart. A delay needs a
 forced record: in a free response it is a shift of the initial state.
@@ -15,9 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-SENSOR = ("sensor_delay", "sensor_gain", "sensor_offset")
+SENSOR = ("sensor_delay", "sensor_gain", "sensor_offset", "sensor_misalignment")
 DELAY = "sensor.delay"
-PER_CHANNEL = {"sensor_gain": "gain.", "sensor_offset": "offset."}
+PER_CHANNEL = {"sensor_gain": "gain.", "sensor_offset": "offset.",
+               "sensor_misalignment": "tilt."}
+TILT = PER_CHANNEL["sensor_misalignment"]
 PREFIXES = ("sensor.",) + tuple(PER_CHANNEL.values())
 
 
@@ -39,11 +45,28 @@ def model_parameters(params) -> dict:
     return split(params)[0]
 
 
-def sensor_parameters(effect, channels) -> dict:
-    """{new parameter: 0} of a sensor candidate for the measured ``channels``."""
+def sensor_parameters(effect, channels, outputs=None) -> dict:
+    """{new parameter: 0} of a sensor candidate for the measured ``channels``; a misalignment
+    at the accelerometers among them (``outputs``: the model's [[output]] tables by name),
+    toward each of the two ground axes its own is not."""
     if effect == "sensor_delay":
         return {DELAY: 0.0}
+    if effect == "sensor_misalignment":
+        return {f"{TILT}{c}.{a}": 0.0 for c in accelerometers(channels, outputs)
+                for a in "xyz" if a != outputs[c]["axis"]}
     return {PER_CHANNEL[effect] + c: 0.0 for c in channels}
+
+
+def accelerometers(channels, outputs) -> list:
+    """The channels that are body-point accelerations along a ground axis."""
+    return [c for c in channels if c in (outputs or {}) and
+            outputs[c].get("quantity") == "acceleration"]
+
+
+def tilted(sensor) -> bool:
+    """Whether the sensor parameters hold a misalignment (the simulation must then keep the
+    three components of each accelerometer's point)."""
+    return any(k.startswith(TILT) for k in sensor)
 
 
 def unit(name, channel_units) -> str:
@@ -52,6 +75,8 @@ def unit(name, channel_units) -> str:
         return "s"
     if name.startswith(PER_CHANNEL["sensor_gain"]):
         return "1"
+    if name.startswith(TILT):
+        return "rad"
     return channel_units.get(name[len(PER_CHANNEL["sensor_offset"]):], "")
 
 
@@ -72,11 +97,18 @@ def fractional_delay(y, shift):
     return out
 
 
-def distort(sim, sensor, data):
+def distort(sim, sensor, data, vectors=None):
     """The simulated channels ``sim`` (name -> samples) as faulty sensors would read them, for
-    the sensor parameters ``sensor`` (see the module); ``data``: the record (its grid)."""
+    the sensor parameters ``sensor`` (see the module); ``data``: the record (its grid);
+    ``vectors``: each accelerometer's three ground components (a misalignment reads them)."""
     if not sensor:
         return sim
+    if vectors and tilted(sensor):
+        sim = dict(sim)
+        for k, e in sensor.items():
+            if k.startswith(TILT) and e:
+                c, axis = k[len(TILT):].rsplit(".", 1)
+                sim[c] = sim[c] + e * vectors[c][:, "xyz".index(axis)]
     delay = float(sensor.get(DELAY, 0.0))
     gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
     out = {}
@@ -101,7 +133,9 @@ def distort(sim, sensor, data):
 def corrected(data, sensor):
     """The record with a fitted sensor fault taken out: each channel (y - offset) / (1 +
     gain), read ``delay`` later (samples whose corrected time falls outside the record are
-    dropped, inputs kept on the samples that remain). Returns a Measurement."""
+    dropped, inputs kept on the samples that remain). A misalignment stays in: taking it out
+    needs the other axes' accelerations, which the record does not hold. Returns a
+    Measurement."""
     gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
     delay = float(sensor.get(DELAY, 0.0))
     t = np.asarray(data.x, dtype=float)
@@ -132,6 +166,8 @@ def probe_scale(name, data, content_frequency) -> float:
         return max(0.1 / (2 * np.pi * max(content_frequency, 1e-9)), dt)
     if name.startswith(PER_CHANNEL["sensor_gain"]):
         return 0.05
+    if name.startswith(TILT):
+        return 0.05      # rad, about 3 degrees
     d = data.channels[name[len(PER_CHANNEL["sensor_offset"]):]]
     return 0.05 * max(float(np.sqrt(np.mean(np.abs(d) ** 2))), 1e-12)
 
@@ -150,7 +186,7 @@ def _forced(data, desc) -> bool:
     return bool(data.inputs) or any(law.kind not in STEADY_LAWS for law in laws)
 
 
-def applicable_sensors(cands, data, desc, requested, notes) -> tuple:
+def applicable_sensors(cands, data, desc, requested, notes, outputs=None) -> tuple:
     """(candidates, {sensor effect: {new parameter: 0}}): the sensor candidates of ``cands``
     that the record can show -- no offset of a transfer function, no delay of a free response
     (there it is a shift of the initial state) -- the others as they are; a ``requested`` one
@@ -166,10 +202,14 @@ def applicable_sensors(cands, data, desc, requested, notes) -> tuple:
         elif c == "sensor_delay" and data.kind == "time" and not _forced(data, desc):
             why = ("a free response (no input, load or prescribed motion): a delay there is a "
                    "shift of the initial state")
+        elif c == "sensor_misalignment" and data.kind == "frequency":
+            why = "the transfer functions of the other axes are not measured"
+        elif c == "sensor_misalignment" and not accelerometers(data.channels, outputs):
+            why = "no channel is an accelerometer ([[output]] with quantity = \"acceleration\")"
         if why:
             if requested:
                 notes.append(f"{c}: not applicable ({why})")
             continue
         keep.append(c)
-        new[c] = sensor_parameters(c, data.channels)
+        new[c] = sensor_parameters(c, data.channels, outputs)
     return keep, new

@@ -112,3 +112,74 @@ def test_a_spring_stiffer_on_one_side(workdir):
     assert abs(d.best.parameters["dk_cart_tx"] / 400.0 - 1) < 0.01
     lop = next(i for i in d.best.items if i["kind"] == "asymmetry")
     assert lop["supports"]
+
+
+MOUNTED = '''name = "mounted"
+effects = ["large_motion", "viscous_damping"]
+[parameters]
+m = { value = 2.0, unit = "kg" }
+k = { value = 800.0, unit = "N/m" }
+c = { value = 2.0, unit = "N s/m" }
+[[body]]
+name = "mount"
+parent = "ground"
+joint = "fixed"
+mass = 5.0
+[[body]]
+name = "cart"
+parent = "mount"
+joint = "prismatic"
+axis = "x"
+mass = "m"
+[body.dof]
+cart_tx = { stiffness = "k", damping = "c" }
+[[output]]
+name = "cart_acc"
+body = "cart"
+quantity = "acceleration"
+axis = "x"
+'''
+
+
+def test_a_compliant_mount_is_released_and_written(workdir, monkeypatch):
+    """The data come from a model with one more DOF: the cart's mount (5 kg), drawn as fixed,
+    gives along x (20 kN/m, 20 N s/m). Marked as possibly compliant along x and z, the release
+    along x is found (z moves no channel), its spring and damper within 1 % and 3 %, the
+    residual's line of the mode the model lacks said as evidence; --apply's model file has the
+    released DOF and reproduces the record at the noise level."""
+    from kanegen.measure import compare
+    from kanegen.measure.diagnose import apply_candidate
+    monkeypatch.chdir(workdir)
+    truth = MOUNTED.replace('name = "mounted"', 'name = "mounted_truth"').replace(
+        'joint = "fixed"\nmass = 5.0', 'joint = "prismatic"\naxis = "x"\nmass = 5.0\n'
+        '[body.dof]\nmount_tx = { stiffness = 20000.0, damping = 20.0 }')
+    (workdir / "mounted.toml").write_text(MOUNTED)
+    (workdir / "mounted_truth.toml").write_text(truth)
+    data = synthetic_measurement(kanegen.load(workdir / "mounted_truth.toml"),
+                                 np.arange(0, 3, 1 / 400), ["cart_tx", "cart_acc"],
+                                 x0={"cart_tx": 0.03}, noise=NOISE, seed=3)
+    d = diagnose(workdir / "mounted.toml", data, cache_dir=workdir / "cache",
+                 compliant=["mount.tx", "mount.tz"])
+    assert d.verdict == "missing effect: compliant_joint"
+    best = d.best
+    assert best.released == "mount.tx"
+    assert abs(best.parameters["kc_mount_tx"] / 20000 - 1) < 0.01
+    assert abs(best.parameters["cc_mount_tx"] / 20 - 1) < 0.03
+    assert next(i for i in best.items if i["kind"] == "residual_lines_hz")["supports"]
+    written = apply_candidate(d, workdir / "released.toml")
+    fixed = kanegen.load(written)
+    assert "mount_tx" in fixed.coordinates
+    assert compare(fixed, data).error < 1.5 * NOISE + 1e-3
+
+
+@pytest.mark.parametrize("release, message", [
+    ("mast.tx", "no body 'mast'"), ("mount.qx", "the primitive must be one of"),
+    ("cart.tx", "already moves along tx")])
+def test_a_release_the_model_cannot_have_is_refused(workdir, release, message):
+    """--compliant names a body of the model and a direction its joint does not move in."""
+    from kanegen.errors import InputError
+    (workdir / "mounted.toml").write_text(MOUNTED)
+    data = synthetic_measurement(kanegen.load("pendulum"), np.arange(0, 1, 0.01), ["bob_ry"])
+    with pytest.raises(InputError, match=message):
+        diagnose(workdir / "mounted.toml", data, cache_dir=workdir / "cache",
+                 compliant=[release])

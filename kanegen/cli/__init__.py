@@ -127,6 +127,10 @@ def build_parser():
                                        "(default: of the physical parameters those the data "
                                        "identify; '' none)")
     d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
+    d.add_argument("--compliant", metavar="BODY.PRIMITIVE,...",
+                   help="degrees of freedom the model holds fixed that could be compliant "
+                        "(e.g. mount.tx,arm.rx): each released with a fitted spring and damper "
+                        "(the compliant_joint candidate)")
     add_x0_arguments(d)
     d.add_argument("--apply", action="store_true",
                    help="write a new model file with the best candidate and its fitted values "

@@ -299,7 +299,8 @@ def cmd_diagnose(args):
         raise KanegenError("--report DIR needs --apply (it compares the written model with the "
                            "data)")
     d = diagnose(model_file_arg(args.model), args.data, candidates=cands, uncertain=unc,
-                 pairs=not args.no_pairs, x0=x0_values(args.x0), fit_x0=args.fit_x0 == "yes")
+                 pairs=not args.no_pairs, x0=x0_values(args.x0), fit_x0=args.fit_x0 == "yes",
+                 compliant=args.compliant.split(",") if args.compliant else None)
     written = report = fixed = None
     if args.apply:
         if not d.candidates or d.verdict_kind in ("adequate", "refit"):

@@ -75,6 +75,7 @@ from .apply import (
 from .candidates import (
     CANDIDATES,
     COMPILED,
+    COMPLIANT,
     EXTENDED,
     NONLINEAR,
     PARAMETRIC,
@@ -89,6 +90,7 @@ from .candidates import (
     read_model_data,
     superset_model,
 )
+from .compliant import check_releases
 from .features import frf_peaks, spectral_peaks, spin_rates
 from .fit import Fitter
 from .locate import MAX_LOCAL, frf_noise_level, noise_level
@@ -113,7 +115,7 @@ __all__ = ["CANDIDATES", "COMPILED", "NONLINEAR", "PARAMETRIC", "PER_DOF", "MAX_
 
 
 def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
-             max_nfev=40, cache_dir=None, x0=None, fit_x0=True) -> Diagnosis:
+             max_nfev=40, cache_dir=None, x0=None, fit_x0=True, compliant=None) -> Diagnosis:
     """Rank the candidate effects by how much they reduce the model-vs-data error.
 
     model_file: a model TOML file; data_file: a measurement CSV (or a
@@ -125,14 +127,17 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
     pairs when no single candidate closes the gap; max_nfev: residual evaluations a least-squares
     fit may take; cache_dir: where the candidate models are built (default: the build cache);
     x0: known initial values {coordinate: q, <coordinate>_rate: u} (m or rad, and per s), used
-    as given (the other measured ones fitted); fit_x0=False: no initial value fitted."""
+    as given (the other measured ones fitted); fit_x0=False: no initial value fitted;
+    compliant: the degrees of freedom the model holds fixed that could be compliant,
+    ["body.primitive", ...] (primitive tx ... rz): each released with a fitted spring and
+    damper (the compliant_joint candidate, tried with the common ones)."""
     with ExitStack() as opened, single_blas_thread():
         return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
-                         cache_dir, opened, x0, fit_x0)
+                         cache_dir, opened, x0, fit_x0, compliant)
 
 
 def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir,
-              opened, x0=None, fit_x0=True):
+              opened, x0=None, fit_x0=True, compliant=None):
     t0 = time.perf_counter()
     model_file, notes = Path(model_file), []
     original = read_model_data(model_file)
@@ -141,7 +146,13 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
         raise InputError(f"{data_file.source}: diagnose works on time-domain data "
                          "(t,<channel>,...)")
     check_candidate_names(candidates)
+    releases = check_releases(compliant, original, model_file)
     cands = applicable_candidates(candidates, original, set(desc.effects), notes)
+    if COMPLIANT in cands and not releases:
+        if candidates:
+            notes.append("compliant_joint: not tried -- name what could be compliant with "
+                         "--compliant body.primitive (e.g. mount.tx)")
+        cands = [c for c in cands if c != COMPLIANT]
     # the user's own model is never compiled here: the superset with its new parameters at
     # zero is the same model; the compile-time effects are variants of it, built in the
     # background (the base first) while the fits go on
@@ -164,6 +175,7 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     search = Search(model, data, fitter, variants, new_params, uncertain,
                     linear_base="large_motion" not in desc.effects,
                     physical=physical_parameters(model, original), noise=noise)
+    search.releases = releases
     if uncertain is None:
         notes.append("refitted with every candidate (chosen by sensitivity and "
                      "identifiability): " + (", ".join(search.uncertain) or "none") +

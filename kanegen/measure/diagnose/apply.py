@@ -14,7 +14,15 @@ from ...model.edits import set_parameter
 from ...model.reader import read_model
 from ...model.writer import to_toml
 from ..files import write_measurement
-from .candidates import PER_DOF, PHYSICAL, SMOOTHING_PREFIX, add_effect, read_model_data
+from .candidates import (
+    COMPLIANT,
+    PER_DOF,
+    PHYSICAL,
+    SMOOTHING_PREFIX,
+    add_effect,
+    read_model_data,
+)
+from .compliant import released_model_data
 from .report import Diagnosis
 from .sensors import SENSOR, corrected, split
 
@@ -84,7 +92,7 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
                                                       "the model already has every candidate "
                                                       "effect") + ")")
     cand = diagnosis.candidates[index]
-    effects = [e for e in cand.effect.split("+") if e not in SENSOR]
+    effects = [e for e in cand.effect.split("+") if e not in SENSOR and e != COMPLIANT]
     # a per-coordinate effect goes where it was fitted (screened to its telling coordinates)
     where = {e: [n[len(PER_DOF[e]):] for n in cand.parameters if n.startswith(PER_DOF[e])]
              for e in effects if e in PER_DOF}
@@ -93,8 +101,13 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
               if not k.startswith(SMOOTHING_PREFIX)}
     speeds = {k[len(SMOOTHING_PREFIX):]: v for k, v in cand.parameters.items()
               if k.startswith(SMOOTHING_PREFIX)}
-    data, _ = with_effects(diagnosis.model_data, effects, values, coordinates=where,
+    released = cand.released if COMPLIANT in cand.effect else None
+    own = {k: v for k, v in values.items() if not (released and k.startswith(("kc_", "cc_")))}
+    data, _ = with_effects(diagnosis.model_data, effects, own, coordinates=where,
                            friction_velocity=speeds or 0.05)
+    if released:   # the degree of freedom released, its fitted spring and damper as defaults
+        body, prim = released.rsplit(".", 1)
+        data = released_model_data(data, body, prim, values)
     header = (f"{Path(diagnosis.model_file).name} + {cand.effect}, fitted by kanegen diagnose "
               f"(error {diagnosis.baseline['error']:.4g} -> {cand.error:.4g})")
     if len(effects) < len(cand.effect.split("+")):

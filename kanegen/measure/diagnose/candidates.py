@@ -29,7 +29,9 @@ COMPILED = ("centrifugal", "coriolis")          # one build per combination
 # no linear part: invisible in a transfer function
 NONLINEAR = ("large_motion", "coulomb_friction", "cubic_stiffness") + EXTENDED
 PHYSICAL = ("large_motion", "centrifugal", "coriolis") + PARAMETRIC
-CANDIDATES = PHYSICAL + SENSOR      # a sensor candidate acts on the channels (see .sensors)
+COMPLIANT = "compliant_joint"   # a released DOF: a change of structure (see .compliant)
+# a sensor candidate acts on the channels (see .sensors)
+CANDIDATES = PHYSICAL + (COMPLIANT,) + SENSOR
 PER_DOF = {"viscous_damping": "c_", "coulomb_friction": "Fc_", "cubic_stiffness": "k3_",
            "quadratic_damping": "c2_", "backlash": "gap_", "bilinear_stiffness": "dk_"}
 # the candidates fitted where they tell first: per coordinate or per channel, by prefix
@@ -68,6 +70,7 @@ class Candidate:
     reason: str = ""            # why it is not supported by the data ("" when it is)
     items: list = field(default_factory=list)   # the evidence as data (see .evidence)
     uncertainty: object = None  # the fit's standard errors and intervals (.fit.Uncertainty)
+    released: str = ""          # a compliant joint's released DOF, "body.primitive"
 
     def to_dict(self):
         out = {"effect": self.effect, "error": self.error, "improvement": self.improvement,
@@ -80,6 +83,8 @@ class Candidate:
             out["uncertainty"] = self.uncertainty.to_dict()
         if self.reason:
             out["reason"] = self.reason
+        if self.released:
+            out["released"] = self.released
         return out
 
 
@@ -197,6 +202,10 @@ def add_effect(data: dict, effect: str, friction_velocity=0.05, coordinates=None
     SMOOTHING_PARAMETER for one parameter ``vs_<coordinate>`` each (not among the returned
     new parameters: diagnose sets them from the data, it does not fit them)."""
     if effect not in PHYSICAL:
+        if effect == COMPLIANT:
+            raise InputError("a compliant joint is a released degree of freedom: diagnose "
+                             "fits it where --compliant body.primitive says, and --apply "
+                             "writes it")
         if effect in SENSOR:
             raise InputError(f"'{effect}' is a fault of the sensors, not an effect of the "
                              "model: it cannot be added to a model file (diagnose --apply "

@@ -500,6 +500,9 @@ def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=Non
         items.append(item("fitted_value", 0.0, "a value of the order of its probe scale",
                           "0", False, "its fitted value is negligible: the gain is not its "
                           "own (it comes from the refit)"))
+    if "compliant_joint" in effects and data is not None:
+        from .compliant import extra_resonance_items
+        items += extra_resonance_items(c, data, reference)
     if any(e in SENSOR for e in effects) and data is not None:
         items += _sensor_items(q, c, data, reference if reference is not None else
                                baseline.model if baseline is not None else None, vectors)
@@ -525,7 +528,8 @@ def with_location(c, located):
     where = []
     for e in c.effect.split("+"):
         if e in located:
-            at = [located_at(n) for n in c.parameters if n.startswith(LOCATED[e])]
+            at = [located_at(n) for n in c.parameters if n.startswith(LOCATED[e])] \
+                if e in LOCATED else [c.released]
             where.append(item("location", at, "", "", None,
                               f"located at {', '.join(at)} ({located[e]})"))
     c.items = where + list(c.items)

@@ -18,6 +18,7 @@ from ...simulation import integrate
 from ..compare import compare
 from .candidates import (
     COMPILED,
+    COMPLIANT,
     LOCATED,
     NONLINEAR,
     PER_DOF,
@@ -26,6 +27,7 @@ from .candidates import (
     Candidate,
     located_at,
 )
+from .compliant import fit_releases
 from .evidence import evidence, with_location
 from .features import features
 from .fit import FAILURES, content_frequency, mean_error
@@ -270,6 +272,7 @@ class Search:
         self.refit_per_channel, self.refit_model = {}, None
         self.ref_p, self.ref_x = dict(self.base_p), None   # where per-DOF effects are screened
         self.floor = 0.0   # the error the noise allows (set by run)
+        self.releases = []  # (body, primitive) a compliant joint may release (.compliant)
 
     def affordable(self, cands, requested, notes) -> list:
         """The candidates without large_motion when its nonlinear equations are too slow: for
@@ -447,7 +450,12 @@ class Search:
         order = sorted(cands, key=lambda e: e in COMPILED)
         for k, eff in enumerate(order):
             step(k + 1, len(order), f"fitting candidate {eff}")
-            if eff == "sensor_gain" and len(self.new_params[eff]) > 1:   # time or FRF
+            if eff == COMPLIANT:
+                cand = fit_releases(self, self.releases, self.variants.folder,
+                                    f"{self.variants.name}_released", floor)
+                if cand is not None:
+                    results.append(cand)
+            elif eff == "sensor_gain" and len(self.new_params[eff]) > 1:   # time or FRF
                 results.append(self.fit_gains(floor))
             elif eff in LOCATED and len(self.new_params.get(eff, {})) > 1 and \
                     not self.frequency:
@@ -497,6 +505,8 @@ class Search:
         # every single that changes the channels pairs, the supported ones first
         singles = supported + [c for c in rejected if not c.no_effect]
         if pairs and needs_pairs(singles, self.refit, floor):
+            # a release is its own structure: it pairs with nothing
+            singles = [c for c in singles if c.effect != COMPLIANT]
             pairs_only = [c for c in self.fit_pairs(singles, floor, notes)
                           if "+" in c.effect]
             more, less = self.classify(pairs_only, floor, sigma)

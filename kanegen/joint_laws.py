@@ -3,7 +3,8 @@
 A model without ``large_motion`` is simulated as M0 x'' + C x' + K x = B w + g: small-motion
 kinematics, but the joint laws that have no part a linearisation may keep whole -- Coulomb
 friction, cubic springs, quadratic dampers (-c2 |u| u), backlash (the spring acting outside a
-gap only) and bilinear springs (-dk min(q - rest, 0)) -- in full through
+gap only), bilinear springs (-dk min(q - rest, 0)) and the model's generalized forces (any
+expression of a coordinate's q and u, ``[[generalized_force]]``) -- in full through
 g(q, u) = F_laws(q, u) - F0 - kd (q - q0) - cd u. K and C hold the laws' first-order terms at
 the equilibrium q0 (the complex step of the whole forcing); kd, cd are the same terms from the
 same complex step of the laws alone (the kernels' ``joint_law_slopes``), so g is exactly what
@@ -19,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 # the generalized-force kinds of those laws (kanegen.derive.kane.FORCE_KINDS)
-NONLINEAR_LAW_KINDS = ("friction", "cubic_spring", "quadratic_damper", "gap", "bilinear_spring")
+NONLINEAR_LAW_KINDS = ("friction", "cubic_spring", "quadratic_damper", "gap", "bilinear_spring",
+                       "generalized")
 
 
 @dataclass

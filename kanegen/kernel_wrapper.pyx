@@ -318,8 +318,8 @@ cdef class Kernels:
     def joint_laws_trajectory(self, const double[:, ::1] q, const double[:, ::1] u,
                               const double[::1] p, double[:, ::1] out):
         """The joint laws a small-motion model keeps nonlinear (friction, cubic springs,
-        quadratic dampers, backlash, bilinear springs; N or N m, see kg_joint_laws.h) at every
-        row of q, u, in one C loop: out (rows x n)."""
+        quadratic dampers, backlash, bilinear springs, generalized forces; N or N m, see
+        kg_joint_laws.h) at every row of q, u, in one C loop: out (rows x n)."""
         cdef Py_ssize_t k, m = q.shape[0]
         cdef int n = self.real.nq
         _shape("q", q.shape[0], q.shape[1], m, n)

@@ -2,7 +2,8 @@
  * kanegen: the joint laws a small-motion model keeps nonlinear, included from templates/ at the
  * end of kg_rhs.h (once per scalar type: KG_SCALAR / KG_FN as in kg_tree.h; no include guard
  * on the function). They have no part a linearisation at the equilibrium may keep whole: Coulomb
- * friction, cubic springs, quadratic dampers, backlash and bilinear springs. The small-motion
+ * friction, cubic springs, quadratic dampers, backlash, bilinear springs and the model's
+ * generalized forces (expressions of q and u, nonlinear in general). The small-motion
  * model (no large_motion) simulates them in full: its linear part holds their first-order
  * terms at the equilibrium (the complex step's, kg_complex_part.h's kg_joint_law_slopes), the
  * remainder is integrated with them (kg_integrate_laws, kanegen.joint_laws).
@@ -11,7 +12,7 @@
 /* the kinds of those laws */
 #define KG_JOINT_LAW(kind) ((kind) == KG_KIND_FRICTION || (kind) == KG_KIND_CUBIC ||             \
                             (kind) == KG_KIND_QUADRATIC_DAMPER || (kind) == KG_KIND_GAP ||      \
-                            (kind) == KG_KIND_BILINEAR)
+                            (kind) == KG_KIND_BILINEAR || (kind) == KG_KIND_GENERALIZED)
 #endif
 
 /* the laws' forces at each coordinate, out[r] (N or N m) -- a tree's from its joint forces

@@ -21,6 +21,15 @@
 #define KG_MIN(a, b) KG_FN(kink_min)(a, b)
 #define KG_MAX(a, b) KG_FN(kink_max)(a, b)
 #define KG_SIGN(x) KG_FN(kink_sign)(x)
+/* the functions a generalized force may apply to its coordinate's q and u that have no KG_
+   macro in the model's .c files: C's complex function for a complex argument (the complex
+   step's derivative kept), the real one otherwise; atan2 below */
+#define KG_ASIN(x) _Generic((x), double complex: casin, default: asin)(x)
+#define KG_ACOS(x) _Generic((x), double complex: cacos, default: acos)(x)
+#define KG_ATAN(x) _Generic((x), double complex: catan, default: atan)(x)
+#define KG_SINH(x) _Generic((x), double complex: csinh, default: sinh)(x)
+#define KG_COSH(x) _Generic((x), double complex: ccosh, default: cosh)(x)
+#define KG_ATAN2(y, x) KG_FN(fn_atan2)(y, x)
 #endif
 
 /* a above b: by real part, at a tie by imaginary part (the complex step's side) */
@@ -48,4 +57,15 @@ static inline KG_SCALAR KG_FN(kink_abs)(KG_SCALAR x)
 static inline KG_SCALAR KG_FN(kink_sign)(KG_SCALAR x)
 {
     return (KG_SCALAR)((creal(x) > 0) - (creal(x) < 0));
+}
+
+/* atan2(y, x) of the real parts, with the complex step's first-order part (x dy - y dx) /
+   (x^2 + y^2) (no complex atan2 in C; the angle's branch cut is the real function's) */
+static inline KG_SCALAR KG_FN(fn_atan2)(KG_SCALAR y, KG_SCALAR x)
+{
+    const double yr = creal(y), xr = creal(x), r2 = xr * xr + yr * yr;
+    KG_SCALAR out = atan2(yr, xr);
+    if (r2 > 0 && (cimag(y) != 0 || cimag(x) != 0))
+        out += (KG_SCALAR)((xr * cimag(y) - yr * cimag(x)) / r2 * _Complex_I);
+    return out;
 }

@@ -85,6 +85,8 @@ def test_required_keys_are_required(section):
             "body": "b", "law": {"type": "constant", "value": 1}}.items() if k != drop}]),
         "output": lambda drop: _minimal(output=[{k: v for k, v in {
             "name": "acc", "body": "b"}.items() if k != drop}]),
+        "generalized_force": lambda drop: _minimal(generalized_force=[{k: v for k, v in {
+            "name": "drag", "coordinate": "b_tx", "expression": "-u"}.items() if k != drop}]),
     }
     if section not in tables:
         assert not required

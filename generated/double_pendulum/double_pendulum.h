@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "double_pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "9013b7540ff1d9344d4221b9f4ae66f1bb750a8f83c218fae5185568d94c9309"
+#define KG_SOURCES_SHA256 "f1c3fec7c680496afd2fc92534c6142f4e633b9016af6fecc4841b1a8887d092"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 2          /* free generalized coordinates */
@@ -24,9 +24,10 @@
 
 enum { KG_KIND_GRAVITY, KG_KIND_VELOCITY, KG_KIND_CENTRIFUGAL, KG_KIND_CORIOLIS, KG_KIND_EULER,
        KG_KIND_BASE, KG_KIND_APPLIED, KG_KIND_SPRING, KG_KIND_DAMPER, KG_KIND_FRICTION,
-       KG_KIND_CUBIC, KG_KIND_QUADRATIC_DAMPER, KG_KIND_GAP, KG_KIND_BILINEAR };
+       KG_KIND_CUBIC, KG_KIND_QUADRATIC_DAMPER, KG_KIND_GAP, KG_KIND_BILINEAR,
+       KG_KIND_GENERALIZED };
 /* rows of the joint forces (joint_forces), the kinds from KG_KIND_SPRING on */
-#define KG_NJOINT (KG_KIND_BILINEAR - KG_KIND_SPRING + 1)
+#define KG_NJOINT (KG_KIND_GENERALIZED - KG_KIND_SPRING + 1)
 /* which speeds joint_kinematics includes: the coordinates' rates, the prescribed coordinates'
    rates, the prescribed accelerations (splits velocity products into their kinds) */
 enum { KG_SPEEDS_FREE = 1, KG_SPEEDS_PRESCRIBED = 2, KG_ACCEL_PRESCRIBED = 4, KG_SPEEDS_ALL = 7 };

@@ -64,7 +64,8 @@ static void KG_FN(body_inertia)(const double *p, KG_SCALAR *mass, KG_SCALAR (*h)
 }
 
 /* joint forces per coordinate (N or N m): out[0] springs, out[1] dampers, out[2] friction,
-   out[3] cubic springs, out[4] quadratic dampers, out[5] backlash, out[6] bilinear springs */
+   out[3] cubic springs, out[4] quadratic dampers, out[5] backlash, out[6] bilinear springs,
+   out[7] the model's generalized forces */
 static void KG_FN(joint_forces)(const KG_SCALAR *q, const KG_SCALAR *u, const double *p,
                                 KG_SCALAR (*out)[KG_NQ])
 {

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain2"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "fbbdb38c7973ba3dac7e4ffcb7bd676b7d322f825b7aa9e756b9b37ec8162833"
+#define KG_SOURCES_SHA256 "c5b28e7e418e151a78719a4d572e9d1af6a7a5ef394b73bd1f7674d99de2f222"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 24          /* free generalized coordinates */
@@ -24,9 +24,10 @@
 
 enum { KG_KIND_GRAVITY, KG_KIND_VELOCITY, KG_KIND_CENTRIFUGAL, KG_KIND_CORIOLIS, KG_KIND_EULER,
        KG_KIND_BASE, KG_KIND_APPLIED, KG_KIND_SPRING, KG_KIND_DAMPER, KG_KIND_FRICTION,
-       KG_KIND_CUBIC, KG_KIND_QUADRATIC_DAMPER, KG_KIND_GAP, KG_KIND_BILINEAR };
+       KG_KIND_CUBIC, KG_KIND_QUADRATIC_DAMPER, KG_KIND_GAP, KG_KIND_BILINEAR,
+       KG_KIND_GENERALIZED };
 /* rows of the joint forces (joint_forces), the kinds from KG_KIND_SPRING on */
-#define KG_NJOINT (KG_KIND_BILINEAR - KG_KIND_SPRING + 1)
+#define KG_NJOINT (KG_KIND_GENERALIZED - KG_KIND_SPRING + 1)
 /* which speeds joint_kinematics includes: the coordinates' rates, the prescribed coordinates'
    rates, the prescribed accelerations (splits velocity products into their kinds) */
 enum { KG_SPEEDS_FREE = 1, KG_SPEEDS_PRESCRIBED = 2, KG_ACCEL_PRESCRIBED = 4, KG_SPEEDS_ALL = 7 };

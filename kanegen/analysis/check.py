@@ -5,8 +5,9 @@ Each rung is an independent truth about the equations, not the code compared wit
 1. the mass matrix is symmetric positive definite at random states;
 2. the exact (complex-step) Jacobian of the rhs agrees with central finite differences;
 3. energy balance: over a simulated motion, the change of kinetic + gravity + spring energy
-   equals the work of the non-conservative generalized forces (dampers, friction, loads, base
-   motion) -- Kane's velocity-product terms do no work;
+   equals the work of the non-conservative generalized forces (dampers, friction, the model's
+   [[generalized_force]] elements, loads, base motion) -- Kane's velocity-product terms do no
+   work;
 4. the linearised model and the nonlinear model agree at small amplitude: their difference,
    relative to the amplitude, falls at least 5x from amplitude 1e-3 to 1e-4 (second order:
    10x) and is below 1e-2 at 1e-4; at an unstable equilibrium the rung fails (the two motions
@@ -19,7 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NONCONSERVATIVE = ("damper", "friction", "quadratic_damper", "applied", "base_motion")
+# a generalized force (an expression of q and u) is counted by its work: non-conservative in
+# general, and its potential, when it has one, is not in the generated spring energy
+NONCONSERVATIVE = ("damper", "friction", "quadratic_damper", "generalized", "applied",
+                   "base_motion")
 
 
 @dataclass

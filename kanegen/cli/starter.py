@@ -189,7 +189,7 @@ def _model_lines(data: dict) -> list:
     lines.append("[parameters]")
     for pname, spec in data.get("parameters", {}).items():
         lines.append(f"{pname} = {toml_value(spec)}")
-    for section in ("body", "rod", "load", "output"):
+    for section in ("body", "rod", "load", "output", "generalized_force"):
         lines += ["", "# " + "-" * (WIDTH - 2)]
         lines += _comment(SECTIONS[section][0])
         items = data.get(section) or []

@@ -96,6 +96,34 @@ class KanegenCPrinter(C99CodePrinter):
             return super()._print_Max(expr)
         return self._nested("KG_MAX", expr.args)
 
+    # functions with no KG_ macro in the model's .c files: of a coordinate or a speed (a
+    # generalized force's expression) they are kg_kinks.h's type-generic KG_ASIN ... KG_ATAN2,
+    # which keep the complex step's derivative; of parameters only (doubles) C's own
+    def _type_generic(self, expr, macro):
+        if self.real or all(s.name in self.parameters for s in expr.free_symbols):
+            return super()._print_Function(expr)
+        return f"{macro}({', '.join(self._print(a) for a in expr.args)})"
+
+    def _print_asin(self, expr):
+        return self._type_generic(expr, "KG_ASIN")
+
+    def _print_acos(self, expr):
+        return self._type_generic(expr, "KG_ACOS")
+
+    def _print_atan(self, expr):
+        return self._type_generic(expr, "KG_ATAN")
+
+    def _print_sinh(self, expr):
+        return self._type_generic(expr, "KG_SINH")
+
+    def _print_cosh(self, expr):
+        return self._type_generic(expr, "KG_COSH")
+
+    def _print_atan2(self, expr):
+        if self.real or all(s.name in self.parameters for s in expr.free_symbols):
+            return super()._print_atan2(expr)
+        return f"KG_ATAN2({self._print(expr.args[0])}, {self._print(expr.args[1])})"
+
     def _print_Pow(self, expr):
         b, e = expr.base, expr.exp
         bs = self.parenthesize(b, 100)

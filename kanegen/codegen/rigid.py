@@ -177,6 +177,10 @@ def _joint_force_lines(eqs, sn, pr, free_index) -> tuple:
     jf_lines = ""
     for r_i, kind in enumerate(JOINT_FORCE_ROWS):
         for i, e in enumerate(eqs.joint_forces[kind]):
+            if e != 0 and kind == "generalized":   # which elements the row sums (names only)
+                names = [gf.name for gf in eqs.model.generalized_forces
+                         if gf.coordinate == eqs.coordinates[i]]
+                jf_lines += f"    /* generalized forces {c_comment(', '.join(names))} */\n"
             if e != 0:                          # zeros are set once (joint_forces' memset)
                 jf_lines += sn["assign"].substitute(lhs=f"out[{r_i}][KG_Q_{eqs.coordinates[i]}]",
                                                     expr=pr.doprint(e))
@@ -354,6 +358,10 @@ def model_metadata(eqs: KaneEquations) -> dict:
     # that has one: the others' metadata stay as they were)
     gaps = {"gaps": [str(d.gap) for d in free]} if "backlash" in model.effects and any(
         d.gap != 0 for d in free) else {}
+    forces = {"generalized_forces": [
+        {"name": gf.name, "coordinate": gf.coordinate, "expression": str(gf.expression),
+         "description": gf.description} for gf in model.generalized_forces]
+    } if model.generalized_forces else {}
     return {
         "name": model.name,
         "description": model.description,
@@ -382,6 +390,7 @@ def model_metadata(eqs: KaneEquations) -> dict:
         "cubic_stiffness": [str(d.cubic_stiffness) for b in model.bodies for d in b.dofs
                             if d.prescribed is None],
         **gaps,
+        **forces,
     }
 
 

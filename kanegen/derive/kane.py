@@ -22,14 +22,14 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from ..model.description import ModelDescription
+from ..model.description import FORCE_POSITION, FORCE_RATE, ModelDescription
 from .kinematics import coordinate_symbols, model_kinematics
 from .topology import Topology, build_topology
 
 # Generalized-force kinds, in the order of the rows of ``forcing_terms``.
 FORCE_KINDS = ("gravity", "velocity", "centrifugal", "coriolis", "euler", "base_motion", "applied",
                "spring", "damper", "friction", "cubic_spring", "quadratic_damper", "gap",
-               "bilinear_spring")
+               "bilinear_spring", "generalized")
 FORCE_KIND_DOC = {
     "gravity": "weight of every body (effect: gravity)",
     "velocity": "velocity products of the coordinates' own rates (quadratic in u: the "
@@ -50,6 +50,8 @@ FORCE_KIND_DOC = {
            "rest, g/2) (effect: backlash)",
     "bilinear_spring": "extra stiffness on one side -dk min(q - rest, 0) (effect: "
                        "bilinear_stiffness)",
+    "generalized": "the model's [[generalized_force]] expressions of each coordinate's q and u "
+                   "(summed per coordinate; always active)",
 }
 # the joint forces' rows (joint_forces in the kernels), in FORCE_KINDS' order
 JOINT_FORCE_KINDS = FORCE_KINDS[FORCE_KINDS.index("spring"):]
@@ -111,6 +113,13 @@ def joint_laws(d, q, u, effects) -> dict:
     }
 
 
+def generalized_forces(model: ModelDescription, coordinate: str, q, u) -> sp.Expr:
+    """The sum of the model's generalized forces on ``coordinate`` (N or N m), their q and u
+    replaced by ``q`` and ``u`` (that coordinate's symbols); 0 when none acts on it."""
+    return sp.Add(*[gf.expression.xreplace({FORCE_POSITION: q, FORCE_RATE: u})
+                    for gf in model.generalized_forces if gf.coordinate == coordinate])
+
+
 def derive(model: ModelDescription) -> KaneEquations:
     """Kane's equations of a validated model (bodies in parent-first order). A model of
     elastic rods has explicit equations instead (:func:`kanegen.derive.elastic.derive_rods`)."""
@@ -127,6 +136,7 @@ def derive(model: ModelDescription) -> KaneEquations:
         q, u, _ = coordinate_symbols(d.name)
         for kind, expr in joint_laws(d, q, u, effects).items():
             forces[kind].append(expr)
+        forces["generalized"].append(generalized_forces(model, d.name, q, u))
     kinds = ["velocity"]
     if any(d.prescribed is not None for b in model.bodies for d in b.dofs):
         kinds.append("euler")

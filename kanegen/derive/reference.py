@@ -13,7 +13,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from ..model.description import GROUND, ModelDescription
+from ..model.description import FORCE_POSITION, FORCE_RATE, GROUND, ModelDescription
 from .kinematics import build_joint_chain
 
 
@@ -116,7 +116,7 @@ def kanes_method(model: ModelDescription, simplify=False):
     M = kane.mass_matrix
     F = kane.forcing
     # the joint laws (springs with their backlash, dampers linear and quadratic, friction,
-    # cubic and bilinear springs) act directly on the coordinates
+    # cubic and bilinear springs) and the generalized forces act directly on the coordinates
     effects = set(model.effects)
     i = 0
     for b in model.bodies:
@@ -124,6 +124,11 @@ def kanes_method(model: ModelDescription, simplify=False):
             if d.prescribed is not None:
                 continue
             F[i] += _joint_law_force(d, q_all[i], u_all[i], effects)
+            # the model's generalized forces on it, each with q, u its coordinate and rate
+            for gf in model.generalized_forces:
+                if gf.coordinate == d.name:
+                    F[i] += gf.expression.subs({FORCE_POSITION: q_all[i], FORCE_RATE: u_all[i]},
+                                               simultaneous=True)
             i += 1
     qs = [sp.Symbol(f"q_{c}", real=True) for c in model.coordinates]
     us = [sp.Symbol(f"u_{c}", real=True) for c in model.coordinates]

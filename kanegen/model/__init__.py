@@ -13,6 +13,8 @@ from .checks import (  # noqa: F401
 from .description import (  # noqa: F401
     AXES,
     EFFECTS,
+    FORCE_POSITION,
+    FORCE_RATE,
     GROUND,
     JOINT_TYPES,
     LAW_KINDS,
@@ -23,6 +25,7 @@ from .description import (  # noqa: F401
     ROD_SHAPES,
     Body,
     Dof,
+    GeneralizedForce,
     GroundMotion,
     Law,
     Load,

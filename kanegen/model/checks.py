@@ -87,8 +87,8 @@ def check_subtree_masses(source, parents: dict, masses: dict, moving, note=None)
 
 def _check_namespace(model: ModelDescription):
     """One namespace for every name in a model: parameters, bodies (and rods), coordinates
-    (prescribed ones included), loads and outputs never share a name, so no name can stand
-    for two things in the equations or in the generated code."""
+    (prescribed ones included), loads, outputs and generalized forces never share a name, so
+    no name can stand for two things in the equations or in the generated code."""
     seen = {}
 
     def claim(name, what, body, key):
@@ -96,8 +96,8 @@ def _check_namespace(model: ModelDescription):
             other, other_body = seen[name]
             where = f" of body '{other_body}'" if other_body else ""
             raise ModelError(f"{what} name '{name}' is already used by a {other}{where}; every "
-                             "name in a model (parameter, body, coordinate, load, output) must "
-                             "be unique", model.source, body, key)
+                             "name in a model (parameter, body, coordinate, load, output, "
+                             "generalized force) must be unique", model.source, body, key)
         seen[name] = (what, body)
 
     for p in model.parameters:
@@ -111,6 +111,8 @@ def _check_namespace(model: ModelDescription):
         claim(ld.name, "load", None, f"load[{i}].name")
     for i, od in enumerate(model.outputs):
         claim(od.name, "output", None, f"output[{i}].name")
+    for i, gf in enumerate(model.generalized_forces):
+        claim(gf.name, "generalized force", None, f"generalized_force[{i}].name")
 
 
 def _validate_rods(model: ModelDescription):

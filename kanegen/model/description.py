@@ -182,6 +182,25 @@ class Output:
     axis: str            # x | y | z
 
 
+#: the symbols a generalized force's expression uses for its coordinate's position (m or rad)
+#: and rate (m/s or rad/s); the derivation puts the coordinate's own q_/u_ symbols in their place
+FORCE_POSITION = sp.Symbol("q", real=True)
+FORCE_RATE = sp.Symbol("u", real=True)
+
+
+@dataclass
+class GeneralizedForce:
+    """A generalized force (``[[generalized_force]]``) acting on one free coordinate only: N for
+    a translation, N m for a rotation, an expression of numbers, parameters and the
+    coordinate's own position and rate :data:`FORCE_POSITION` (q, m or rad) and
+    :data:`FORCE_RATE` (u, m/s or rad/s). Always active (no effect gates it); several on one
+    coordinate add."""
+    name: str
+    coordinate: str
+    expression: sp.Expr
+    description: str = ""
+
+
 @dataclass
 class GroundMotion:
     """Prescribed translation of the ground (base) frame: acceleration (m/s^2) along direction."""
@@ -200,6 +219,7 @@ class ModelDescription:
     loads: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
     ground_motion: GroundMotion | None = None
+    generalized_forces: list = field(default_factory=list)   # GeneralizedForce, file order
     effects: tuple = ()
     source: str = "<python>"
     source_hash: str = ""

@@ -224,3 +224,47 @@ def add_output(model: Model, name: str, body: str, quantity: str = "acceleration
     out.data.setdefault("output", []).append({"name": name, "body": body, "point": list(point),
                                               "quantity": quantity, "axis": axis})
     return out
+
+
+def _coordinates(model: Model) -> tuple:
+    """(free, prescribed) coordinate names of a model's bodies, as the reader names them."""
+    free, prescribed = [], []
+    for b in model.tables("body"):
+        own = joint_primitives(b)
+        names = b.get("coordinates") or [f"{b.get('name')}_{p}" for p in own]
+        if len(set(names)) != len(names):
+            names = [f"{b.get('name')}_q{i + 1}" for i in range(len(own))]
+        laws = b.get("dof") or {}
+        for c in names:
+            law = laws.get(c)
+            (prescribed if isinstance(law, dict) and "prescribed" in law else free).append(c)
+    return free, prescribed
+
+
+def add_generalized_force(model: Model, name: str, coordinate: str, expression: str,
+                          description: str = "") -> Model:
+    """A ``[[generalized_force]]`` acting on the free coordinate ``coordinate``: ``expression``
+    (N or N m) of numbers, parameters, ``q`` and ``u`` (that coordinate's position in m or
+    rad, rate in m/s or rad/s), e.g. ``"-c2*abs(u)*u"``. The name must be free among the
+    model's names; the parameters it uses must be the model's (add them with
+    :func:`set_parameters`: the expression itself is checked when the model is described)."""
+    names = {str(k) for k in model.data.get("parameters") or {}}
+    for kind in ("body", "rod", "load", "output", "generalized_force"):
+        names |= {str(t.get("name")) for t in model.tables(kind)}
+    free, prescribed = _coordinates(model)
+    if name in names or name in free + prescribed:
+        raise ModelError(f"the name '{name}' is already used in the model; a generalized force "
+                         "needs a name of its own", model.source, key="generalized_force.name")
+    if coordinate not in free:
+        what = ("is prescribed (a driven motion), not a free coordinate"
+                if coordinate in prescribed else
+                f"is not a coordinate of the model{did_you_mean(coordinate, free)}")
+        raise ModelError(f"generalized force '{name}': '{coordinate}' {what}; the free "
+                         f"coordinates are {', '.join(free) or 'none'}", model.source,
+                         key="generalized_force.coordinate")
+    out = _copy(model)
+    table = {"name": name, "coordinate": coordinate, "expression": expression}
+    if description:
+        table["description"] = description
+    out.data.setdefault("generalized_force", []).append(table)
+    return out

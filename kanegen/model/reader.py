@@ -16,10 +16,13 @@ from .context import ReadContext, check_keys, check_name, checked_choice, read_t
 from .description import (
     AXES,
     EFFECTS,
+    FORCE_POSITION,
+    FORCE_RATE,
     GROUND,
     JOINT_TYPES,
     Body,
     Dof,
+    GeneralizedForce,
     GroundMotion,
     Law,
     Load,
@@ -30,8 +33,11 @@ from .description import (
 )
 from .expressions import (
     MAX_MAGNITUDE,
+    ExpressionError,
+    UnknownName,
     name_problem,
     numeric_value,
+    parse_expression,
     shown_text,
     text_problem,
     unit_problem,
@@ -194,6 +200,7 @@ def _read_inertia(ctx: ReadContext, value) -> tuple:
 
 
 TOP_KEYS = allowed("model")
+GENERALIZED_FORCE_KEYS = allowed("generalized_force")
 
 
 def model_from_dict(data: dict, source: str = "<python>",
@@ -229,6 +236,8 @@ def model_from_dict(data: dict, source: str = "<python>",
                      for i, od in enumerate(tables_of(ctx, data, "output"))]
     if data.get("ground_motion") is not None:
         model.ground_motion = _read_ground_motion(ctx, data["ground_motion"])
+    model.generalized_forces = [_read_generalized_force(ctx, gf, i, model) for i, gf in
+                                enumerate(tables_of(ctx, data, "generalized_force"))]
     model.effects = _read_effects(ctx, data.get("effects"), model)
     validate(model)
     return model
@@ -292,6 +301,86 @@ def _read_output(ctx: ReadContext, od: dict, i: int) -> Output:
             and abs(v) <= MAX_MAGNITUDE for v in point)):
         raise ctx.error("point must be 3 finite numbers (m, body axes)", f"{key}.point")
     return Output(oname, str(od.get("body")), tuple(float(v) for v in point), quantity, axis)
+
+
+def _read_generalized_force(ctx: ReadContext, gf: dict, i: int,
+                            model: ModelDescription) -> GeneralizedForce:
+    """A ``[[generalized_force]]`` table: its name, the free coordinate it acts on and its
+    expression of parameters, q and u (that coordinate's position and rate), read by the safe
+    parser; every problem names the element and the key."""
+    ctx.body = None
+    key = f"generalized_force[{i}]"
+    name = gf.get("name")
+    label = f"generalized force {shown_text(name) if isinstance(name, str) else f'#{i + 1}'}"
+
+    def error(message, sub):
+        return ctx.error(f"{label}: {message}", f"{key}.{sub}" if sub else key)
+    for k in gf:
+        if k not in GENERALIZED_FORCE_KEYS:
+            raise error(f"unknown key{did_you_mean(k, GENERALIZED_FORCE_KEYS)}; expected one "
+                        f"of {', '.join(sorted(GENERALIZED_FORCE_KEYS))}", k)
+    for k in ("name", "coordinate", "expression"):
+        if k not in gf:
+            raise error(f"missing '{k}' ({section_keys('generalized_force')[k].doc})", k)
+    problem = name_problem(name)
+    if problem:
+        raise error(f"name: {problem}", "name")
+    problem = text_problem(gf.get("description", ""), "description")
+    if problem:
+        raise error(problem, "description")
+    if any(b.elastic is not None for b in model.bodies):
+        raise error("generalized forces act on the coordinates of rigid-body models; a model "
+                    "of elastic rods has none", "coordinate")
+    coordinate = gf["coordinate"]
+    prescribed = [d.name for b in model.bodies for d in b.dofs if d.prescribed is not None]
+    if not isinstance(coordinate, str) or coordinate not in model.coordinates:
+        text = shown_text(str(coordinate))
+        if coordinate in prescribed:
+            raise error(f"coordinate {text} is prescribed (a driven motion): a force on it does "
+                        "nothing; expected a free coordinate, one of "
+                        f"{', '.join(model.coordinates)}", "coordinate")
+        raise error(f"unknown coordinate {text}{did_you_mean(str(coordinate), model.coordinates)}"
+                    f"; expected a free coordinate, one of {', '.join(model.coordinates)}",
+                    "coordinate")
+    return GeneralizedForce(name, coordinate, _force_expression(ctx, gf["expression"], model,
+                                                                error), gf.get("description", ""))
+
+
+def _force_expression(ctx: ReadContext, value, model: ModelDescription, error):
+    """A generalized force's expression (N or N m) of numbers, parameters, q and u."""
+    prescribed = [d.name for b in model.bodies for d in b.dofs if d.prescribed is not None]
+    clash = [p for p in (FORCE_POSITION.name, FORCE_RATE.name) if p in model.parameters]
+    if clash:
+        what = "position" if clash[0] == FORCE_POSITION.name else "rate"
+        raise error(f"the model has a parameter named '{clash[0]}', which a generalized force's "
+                    f"expression reads as its coordinate's {what}; rename the parameter",
+                    "expression")
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = repr(value)     # a constant force: read (and bounded) as the text of a number
+    if not isinstance(value, str):
+        raise error(f"expected an expression of parameters, q and u, got "
+                    f"{type(value).__name__} {shown_text(str(value))}", "expression")
+    symbols = {**ctx.symbols, FORCE_POSITION.name: FORCE_POSITION, FORCE_RATE.name: FORCE_RATE}
+    try:
+        expr = parse_expression(value, symbols)
+    except UnknownName as exc:
+        other = (f"; '{exc.name}' is a coordinate: a generalized force sees only its own, as q "
+                 "and u" if exc.name in model.coordinates + prescribed else
+                 did_you_mean(exc.name, symbols))
+        raise error(f"unknown symbol '{exc.name}' in {shown_text(value)}{other}; an expression "
+                    "may use the parameters (declared under [parameters]), q and u",
+                    "expression") from None
+    except ExpressionError as exc:
+        raise error(f"cannot read expression {shown_text(value)}: {exc.args[0]}",
+                    "expression") from None
+    if not isinstance(expr, sp.Expr):
+        raise error(f"expected an expression, got {shown_text(value)}", "expression")
+    # the parameter defaults must leave a function of q and u (1/(a - b) with a = b does not)
+    with_defaults = expr.xreplace(ctx.values)
+    if with_defaults.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise error(f"{shown_text(value)} has no finite value with the parameter defaults",
+                    "expression")
+    return expr
 
 
 def _read_ground_motion(ctx: ReadContext, gm) -> GroundMotion:

@@ -67,6 +67,8 @@ SECTIONS = {
         Key("output", "tables", "named body-point channels (for FRFs and measurements)",
             section="output"),
         Key("ground_motion", "table", "prescribed base motion", section="ground_motion"),
+        Key("generalized_force", "tables", "forces acting directly on one coordinate, given "
+            "as an expression of its position and rate", section="generalized_force"),
         Key("effects", "names", "the physics the model includes; default: what its data imply "
             "(large_motion always, gravity when `gravity` is not zero, viscous_damping when a "
             "damper is set, ...)", choices=EFFECTS),
@@ -186,6 +188,20 @@ SECTIONS = {
             "displacement)", unit="m/s^2", choices=SIGNAL_LAWS),
         Key("displacement", "law", "displacement law (differentiated twice: harmonic only; "
             "other motions as `acceleration`)", unit="m", choices=("harmonic",)),
+    )),
+    "generalized_force": ("`[[generalized_force]]`: a generalized force acting directly on one "
+                          "free coordinate of a rigid-body model, an expression of numbers, "
+                          "parameters and the two symbols `q` and `u`, that coordinate's "
+                          "position and rate (no other coordinate), e.g. `expression = "
+                          "\"-cd2*abs(u)*u - k3x*(q - 0.01)**3\"`. Always active (no effect "
+                          "switches it); several on one coordinate add. A model without "
+                          "`large_motion` keeps it in full, as its nonlinear joint laws; it is "
+                          "non-conservative in general (`kanegen check` counts its work).", (
+        Key("name", "name", "the force's name (unique among the model's names)", REQUIRED),
+        Key("coordinate", "name", "the free (not prescribed) coordinate it acts on", REQUIRED),
+        Key("expression", "expression", "the force, of numbers, parameters, `q` (m or rad) and "
+            "`u` (m/s or rad/s)", REQUIRED, _dof_unit("N", "N m")),
+        Key("description", "text", "what the force is", ""),
     )),
 }
 

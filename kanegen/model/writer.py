@@ -40,7 +40,7 @@ def toml_value(v) -> str:
 
 
 SECTION_TABLES = ("parameters", "ground_motion")      # [name]
-ARRAY_TABLES = ("body", "rod", "load", "output")      # [[name]]
+ARRAY_TABLES = ("body", "rod", "load", "output", "generalized_force")      # [[name]]
 
 
 def to_toml(data: dict) -> str:

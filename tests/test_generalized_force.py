@@ -301,6 +301,18 @@ def test_duplicate_names_and_a_parameter_named_q(tmp_path):
     assert err.value.key == "generalized_force[0].expression"
 
 
+def test_a_rod_model_has_no_coordinate_for_it():
+    """A model of elastic rods (modal coordinates, no joint-force rows) refuses the element."""
+    from kanegen.model import model_from_dict
+    rod = {"name": "r", "rod": [{"name": "rod", "length": 1, "density": 1, "area": 1,
+                                 "young": 1}],
+           "generalized_force": [{"name": "drag", "coordinate": "rod_u1", "expression": "-u"}]}
+    with pytest.raises(ModelError, match="generalized force 'drag': generalized forces act on "
+                                         "the coordinates of rigid-body models") as err:
+        model_from_dict(rod)
+    assert err.value.key == "generalized_force[0].coordinate"
+
+
 def test_edit_refuses_a_taken_name_or_a_missing_coordinate():
     """add_generalized_force checks its name is free and its coordinate free and present."""
     model = Model.from_dict(__import__("tomllib").loads(BARE), "gf_cart.toml")
@@ -352,3 +364,41 @@ def test_discovery_edits_load_and_act(carts, tmp_path):
         want = (-800.0 * q - 0.5 * u - 2.0 * abs(u) * u - 0.3 * np.tanh(u / 0.01)
                 - 1e5 * (q - 0.001) ** 3)
         assert compiled.forcing([q], [u])[0] == pytest.approx(want, rel=1e-13)
+
+
+
+def test_six_coordinates_of_eight_terms_generate(tmp_path, capsys):
+    """What discovery may write at most -- 6 coordinates, 8 terms each -- derives and renders
+    one row entry per coordinate (compiled by hand: about 1 s at -O2, not here), and
+    `kanegen info --json` lists the elements."""
+    import json
+    import time
+
+    from kanegen.cli import main
+    from kanegen.codegen import generate
+    model = Model("gf_six", parameters={"m": 1.0, "k": 500.0})
+    for i in range(6):
+        joint, axis, c = (("prismatic", "x", f"b{i}_tx") if i % 2 == 0 else
+                          ("revolute", "z", f"b{i}_rz"))
+        model.add_body(f"b{i}", parent="ground" if i == 0 else f"b{i - 1}", joint=joint,
+                       axis=axis, location=[0.1, 0, 0], mass="m", mass_centre=[0.1, 0, 0],
+                       inertia=[0.01, 0.01, 0.01], dof={c: {"stiffness": "k"}})
+    coordinates = model.describe().coordinates
+    terms = ("u", "abs(u)*u", "tanh(u/0.01)", "(q - 0.001)**3", "abs(q)*q", "abs(q)", "q**5",
+             "q*u")
+    for c in coordinates:
+        names = [f"d_{c}_{k}" for k in range(len(terms))]
+        model = set_parameters(model, {n: (0.1, None, None) for n in names})
+        model = add_generalized_force(model, f"d_{c}", c, " + ".join(
+            f"{n}*{t}" for n, t in zip(names, terms, strict=True)))
+    path = tmp_path / "gf_six.toml"
+    path.write_text(to_toml(model.to_dict()))
+    start = time.perf_counter()
+    folder = generate(read_model(path), tmp_path / "generated")
+    assert time.perf_counter() - start < 10.0
+    text = (folder / "gf_six_model.h").read_text()
+    assert sum(line.lstrip().startswith("out[7][") for line in text.splitlines()) == 6
+    capsys.readouterr()
+    assert main(["info", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert [g["coordinate"] for g in info["generalized_forces"]] == coordinates

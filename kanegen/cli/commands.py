@@ -119,6 +119,10 @@ def cmd_info(args):
             "bodies": [{"name": b.name, "parent": b.parent, "joint": b.joint,
                         "coordinates": [d.name for d in b.dofs]} for b in model.bodies],
             "lower_body_L1": list(topo.lower_body)}
+    if model.generalized_forces:    # only in a model that has them (the others' JSON as before)
+        info["generalized_forces"] = [
+            {"name": g.name, "coordinate": g.coordinate, "expression": str(g.expression),
+             "description": g.description} for g in model.generalized_forces]
     if args.json:
         emit("info", info, indent=1)
         return
@@ -133,6 +137,11 @@ def cmd_info(args):
     for k, v in model.parameters.items():
         print(f"  {k} = {v:g} {model.units.get(k, '')}")
     print(f"inputs: {', '.join(model.inputs) or 'none'}")
+    if model.generalized_forces:
+        print("generalized forces (q, u: the coordinate's position and rate):")
+        for g in model.generalized_forces:
+            about = f"  ({' '.join(g.description.split())})" if g.description else ""
+            print(f"  {g.name} on {g.coordinate}: {g.expression}{about}")
 
 
 

@@ -160,6 +160,9 @@ OUTPUTS = {
         Field("effects", "the effects the model includes"),
         Field("bodies", "list of {name, parent, joint, coordinates}"),
         Field("lower_body_L1", "parent index of each body (0: ground), Featherstone's lambda"),
+        Field("generalized_forces", "list of {name, coordinate, expression, description}: the "
+              "model's [[generalized_force]] elements (expression of q and u, SymPy's "
+              "spelling)", "the model has any"),
     )),
 }
 

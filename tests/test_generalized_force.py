@@ -39,8 +39,9 @@ BARE = CART.replace('name = "gf_cart_law"', 'name = "gf_cart"').replace(
     ', quadratic_damping = "c2", cubic_stiffness = "k3"', "")
 
 # A planar 3-DOF tree (base on a prismatic joint, an arm and a flap on revolute joints), the
-# base and the arm each with a generalized force: a drag, a smoothed Coulomb level, a hardening
-# spring about an offset; a saturating spring (atan) with a one-sided stop (min).
+# base and the arm each with generalized forces: a drag, a hardening spring about an offset and
+# a weak damper through atan2; a smoothed Coulomb level; a saturating spring (atan) with a
+# one-sided stop (min).
 TREE = """
 name = "gf_tree"
 [parameters]
@@ -82,7 +83,7 @@ flap_rz = { stiffness = 10.0, damping = 0.01 }
 [[generalized_force]]
 name = "base_drag"
 coordinate = "base_tx"
-expression = "-cdb*abs(u)*u - k3b*(q - 1e-5)**3"
+expression = "-cdb*abs(u)*u - k3b*(q - 1e-5)**3 + 0.02*atan2(u, q + 1)"
 description = "air drag and a hardening mount"
 [[generalized_force]]
 name = "arm_friction"
@@ -177,12 +178,13 @@ def test_tree_matches_kanes_method(tree, tmp_path):
     terms = tree.forcing_terms(q, u)
     assert terms["generalized"][2] == 0.0
     assert terms["generalized"][0] == pytest.approx(
-        -30.0 * abs(u[0]) * u[0] - 2e11 * (q[0] - 1e-5) ** 3, rel=1e-13)
+        -30.0 * abs(u[0]) * u[0] - 2e11 * (q[0] - 1e-5) ** 3 + 0.02 * np.arctan2(u[0], q[0] + 1),
+        rel=1e-13)
 
 
 def test_exact_jacobian_matches_central_differences(tree):
-    """The complex-step Jacobian through abs, tanh, atan and min of a generalized force (the
-    kernels' type-generic KG_ATAN keeps the step's derivative) against central differences
+    """The complex-step Jacobian through abs, tanh, atan, atan2 and min of a generalized force
+    (kg_kinks.h's KG_ATAN and KG_ATAN2 keep the step's derivative) against central differences
     of the real kernels, away from the stop's kink."""
     rng = np.random.default_rng(3)
     pv = tree.param_vector({"k3b": 2e9})   # the differences' error h^2 k3b stays small
@@ -215,7 +217,7 @@ def test_small_motion_model_keeps_them_in_full(tree, build_model):
     kd_base = -3 * 2e11 * (q0[0] - 1e-5) ** 2
     kd_arm = -0.05 / 0.002 / (1 + (q0[1] / 0.002) ** 2)        # above the stop
     np.testing.assert_allclose(law.kd, [kd_base, kd_arm, 0.0], rtol=1e-12)
-    np.testing.assert_allclose(law.cd, [0.0, -0.002 / 0.01, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(law.cd, [0.02 / (q0[0] + 1), -0.002 / 0.01, 0.0], rtol=1e-12)
     lin = small.linearize()
     np.testing.assert_allclose(np.diag(lin.K)[:2], [400.0 - kd_base, 30.0 - kd_arm],
                                rtol=1e-9)

@@ -194,7 +194,8 @@ class GeneralizedForce:
     a translation, N m for a rotation, an expression of numbers, parameters and the
     coordinate's own position and rate :data:`FORCE_POSITION` (q, m or rad) and
     :data:`FORCE_RATE` (u, m/s or rad/s). Always active (no effect gates it); several on one
-    coordinate add."""
+    coordinate add. Counted by its work, not as a potential: the model's spring energy leaves
+    it out even when it has one (-k3 q^3)."""
     name: str
     coordinate: str
     expression: sp.Expr

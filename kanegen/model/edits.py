@@ -227,15 +227,16 @@ def add_output(model: Model, name: str, body: str, quantity: str = "acceleration
 
 
 def _coordinates(model: Model) -> tuple:
-    """(free, prescribed) coordinate names of a model's bodies, as the reader names them."""
+    """(free, prescribed) coordinate names of a model's bodies, named by the reader's own rules
+    (given, ``<body>_<primitive>``, or ``<body>_q<i>``)."""
+    from .context import ReadContext
+    from .reader import _coordinate_names, _primitive_list
+    ctx = ReadContext(model.source, {})
     free, prescribed = [], []
     for b in model.tables("body"):
-        own = joint_primitives(b)
-        names = b.get("coordinates") or [f"{b.get('name')}_{p}" for p in own]
-        if len(set(names)) != len(names):
-            names = [f"{b.get('name')}_q{i + 1}" for i in range(len(own))]
-        laws = b.get("dof") or {}
-        for c in names:
+        ctx.body = b.get("name")
+        laws = b.get("dof") if isinstance(b.get("dof"), dict) else {}
+        for c in _coordinate_names(ctx, b, b.get("name"), _primitive_list(ctx, b)):
             law = laws.get(c)
             (prescribed if isinstance(law, dict) and "prescribed" in law else free).append(c)
     return free, prescribed

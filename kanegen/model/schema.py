@@ -195,8 +195,9 @@ SECTIONS = {
                           "position and rate (no other coordinate), e.g. `expression = "
                           "\"-cd2*abs(u)*u - k3x*(q - 0.01)**3\"`. Always active (no effect "
                           "switches it); several on one coordinate add. A model without "
-                          "`large_motion` keeps it in full, as its nonlinear joint laws; it is "
-                          "non-conservative in general (`kanegen check` counts its work).", (
+                          "`large_motion` keeps it in full, as its nonlinear joint laws. It is "
+                          "non-conservative in general: `kanegen check` counts its work, and "
+                          "the spring energy leaves it out.", (
         Key("name", "name", "the force's name (unique among the model's names)", REQUIRED),
         Key("coordinate", "name", "the free (not prescribed) coordinate it acts on", REQUIRED),
         Key("expression", "expression", "the force, of numbers, parameters, `q` (m or rad) and "

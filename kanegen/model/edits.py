@@ -230,13 +230,13 @@ def _coordinates(model: Model) -> tuple:
     """(free, prescribed) coordinate names of a model's bodies, named by the reader's own rules
     (given, ``<body>_<primitive>``, or ``<body>_q<i>``)."""
     from .context import ReadContext
-    from .reader import _coordinate_names, _primitive_list
+    from .reader import coordinate_names, primitive_list
     ctx = ReadContext(model.source, {})
     free, prescribed = [], []
     for b in model.tables("body"):
         ctx.body = b.get("name")
         laws = b.get("dof") if isinstance(b.get("dof"), dict) else {}
-        for c in _coordinate_names(ctx, b, b.get("name"), _primitive_list(ctx, b)):
+        for c in coordinate_names(ctx, b, b.get("name"), primitive_list(ctx, b)):
             law = laws.get(c)
             (prescribed if isinstance(law, dict) and "prescribed" in law else free).append(c)
     return free, prescribed

@@ -49,7 +49,7 @@ from .schema import allowed, section_keys
 def _primitives(ctx: ReadContext, spec: dict) -> list:
     """Joint spec -> list of (kind, axis vector, default suffix), with no primitive that
     repeats an earlier one (a singular mass matrix)."""
-    prims = _primitive_list(ctx, spec)
+    prims = primitive_list(ctx, spec)
     for j, (kind, axis, _) in enumerate(prims):
         for i in range(j - 1, -1, -1):
             k_i, a_i, _ = prims[i]
@@ -63,7 +63,9 @@ def _primitives(ctx: ReadContext, spec: dict) -> list:
     return prims
 
 
-def _primitive_list(ctx: ReadContext, spec: dict) -> list:
+def primitive_list(ctx: ReadContext, spec: dict) -> list:
+    """A body table's joint as (kind, axis vector, default suffix) per primitive, in joint
+    order (repeats not checked; :func:`coordinate_names` names them)."""
     jtype = spec.get("joint", "fixed")
     if not isinstance(jtype, str) or jtype not in JOINT_TYPES:
         raise ctx.error(f"unknown joint type {jtype!r}{did_you_mean(str(jtype), JOINT_TYPES)}; "
@@ -116,7 +118,7 @@ def _read_body(ctx: ReadContext, spec: dict, index: int) -> Body:
     if not isinstance(parent, str):
         raise ctx.error(f"expected the parent body's name or '{GROUND}'", "parent")
     prims = _primitives(ctx, spec)
-    coords = _coordinate_names(ctx, spec, name, prims)
+    coords = coordinate_names(ctx, spec, name, prims)
     dof_specs = spec.get("dof", {})
     if not isinstance(dof_specs, dict):
         raise ctx.error("'dof' must be a table of coordinate name -> settings", "dof")
@@ -139,7 +141,7 @@ def _read_body(ctx: ReadContext, spec: dict, index: int) -> Body:
                 inertia, orientation)
 
 
-def _coordinate_names(ctx: ReadContext, spec: dict, name: str, prims: list) -> list:
+def coordinate_names(ctx: ReadContext, spec: dict, name: str, prims: list) -> list:
     """The joint's coordinate names: given, or ``<body>_<primitive>`` (``<body>_q<i>`` when
     primitives repeat)."""
     coords = spec.get("coordinates")

@@ -40,6 +40,8 @@ RIGID = {
     "ground_motion": {"direction": "z",
                       "acceleration": {"type": "sweep", "amplitude": "g", "f_start": 1,
                                        "f_end": "2*l", "duration": "l"}},
+    "generalized_force": [{"name": "drag", "coordinate": "arm_ry",
+                           "expression": "-0.1*k*abs(u)*u - m*q**3", "description": "probe"}],
 }
 ROD = {
     "name": "rodprobe", "parameters": {"L": 1.0, "rho": 7800.0},
@@ -59,6 +61,7 @@ RIGID_FIELDS = [
     ("load", 0, "law", "phase"),
     ("ground_motion", "acceleration", "amplitude"), ("ground_motion", "acceleration", "f_end"),
     ("ground_motion", "acceleration", "duration"), ("parameters", "l"),
+    ("generalized_force", 0, "expression"),
 ]
 ROD_FIELDS = [("rod", 0, k) for k in ("length", "density", "area", "young", "damping", "offset")]
 ROD_FIELDS += [("rod", 0, "rotation", "rate"), ("rod", 0, "rotation", "duration")]
@@ -216,6 +219,7 @@ def test_names_like_the_generated_code_s_are_harmless_outside_parameters():
     data["body"][1]["parent"] = "tip"
     data["load"][0].update(name="x0", body="tip")
     data["output"] = [{"name": "p_out", "body": "tip"}]
+    data["generalized_force"][0]["coordinate"] = "tip_ry"
     files = render(derive(model_from_dict(data)))
     plain = render(derive(model_from_dict(copy.deepcopy(RIGID))))
     code = files["probe_model.h"].replace("tip", "arm")
@@ -229,6 +233,7 @@ def test_names_like_the_generated_code_s_are_harmless_outside_parameters():
 def test_a_rotation_between_repeats_is_a_real_joint():
     data = copy.deepcopy(RIGID)
     data["body"][0].update(joint="dofs", dofs=["tz", "ry", "tz"], dof={})
+    data.pop("generalized_force")
     assert len(model_from_dict(data).coordinates) == 3
 
 
@@ -246,6 +251,7 @@ def test_free_text_reaches_generated_code_escaped(tmp_path):
     desc = 'ends """ here\nimport os; os.system("touch PWNED")\n\\ and a trailing quote"'
     data = copy.deepcopy(RIGID)
     data["description"] = desc
+    data["generalized_force"][0]["description"] = desc     # metadata.json only, never the C
     path = tmp_path / 'evil\nimport os\nos.system("touch PWNED") *.toml'
     path.write_text(to_toml(data))
     files = render(derive(read_model(path)))
@@ -253,6 +259,7 @@ def test_free_text_reaches_generated_code_escaped(tmp_path):
     assert [type(n).__name__ for n in init.body] == ["Expr", "ImportFrom", "Assign"]
     meta = json.loads(files["metadata.json"])
     assert meta["description"] == desc
+    assert meta["generalized_forces"][0]["description"] == desc
     label = meta["provenance"]["source"]
     assert label.startswith("evil_import_os_os.system__touch_PWNED") and '"' not in label
     for fname, text in files.items():
@@ -321,7 +328,10 @@ FIELDS = RIGID_FIELDS + [("name",), ("description",), ("effects",), ("body", 0, 
                          ("body", 1, "dof", "spinner_rz", "prescribed"), ("load", 0, "law"),
                          ("load", 0, "direction"), ("load", 0, "frame"), ("load", 0, "kind"),
                          ("load", 0, "body"), ("ground_motion",), ("gravity",), ("parameters",),
-                         ("parameters", "m"), ("body", 0, "sequence"), ("output",)]
+                         ("parameters", "m"), ("body", 0, "sequence"), ("output",),
+                         ("generalized_force",), ("generalized_force", 0, "name"),
+                         ("generalized_force", 0, "coordinate"),
+                         ("generalized_force", 0, "description")]
 
 
 @FUZZ

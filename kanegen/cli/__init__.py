@@ -127,6 +127,9 @@ def build_parser():
                                        "(default: of the physical parameters those the data "
                                        "identify; '' none)")
     d.add_argument("--no-pairs", action="store_true", help="do not try pairs of effects")
+    d.add_argument("--no-discover", action="store_true",
+                   help="when no candidate explains the data, do not look for the form of the "
+                        "missing force (a sparse library of terms)")
     d.add_argument("--compliant", metavar="BODY.PRIMITIVE,...",
                    help="degrees of freedom the model holds fixed that could be compliant "
                         "(e.g. mount.tx,arm.rx): each released with a fitted spring and damper "

@@ -294,7 +294,7 @@ def cmd_check(args):
 
 
 def cmd_diagnose(args):
-    from ..measure.diagnose import CANDIDATES, apply_candidate, correct_record, diagnose
+    from ..measure.diagnose import CANDIDATES, diagnose
     cands = args.candidates.split(",") if args.candidates else None
     for cnd in cands or []:
         if cnd not in CANDIDATES:
@@ -309,25 +309,9 @@ def cmd_diagnose(args):
                            "data)")
     d = diagnose(model_file_arg(args.model), args.data, candidates=cands, uncertain=unc,
                  pairs=not args.no_pairs, x0=x0_values(args.x0), fit_x0=args.fit_x0 == "yes",
-                 compliant=args.compliant.split(",") if args.compliant else None)
-    written = report = fixed = None
-    if args.apply:
-        if not d.candidates or d.verdict_kind in ("adequate", "refit"):
-            raise KanegenError(f"nothing to apply: {d.verdict}")
-        model_path = Path(model_file_arg(args.model))
-        # beside the user, never into the installed package (a bundled model's folder)
-        out = out_folder(args.out, None) or Path.cwd() / (
-            f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
-        written = apply_candidate(d, out, overwrite=args.force)
-        # a sensor fault goes into the record, beside the model file written
-        fixed = correct_record(d, written.with_name(f"{Path(args.data).stem}_corrected.csv"),
-                               overwrite=args.force)
-        from ..loader import load
-        load(written)   # regenerate and rebuild it through the ordinary path
-        if args.report:
-            from ..measure.diagnose import write_report
-            report = write_report(d, args.report, fixed_model_file=written,
-                                  fixed_record=fixed[1] if fixed else None)
+                 compliant=args.compliant.split(",") if args.compliant else None,
+                 discover=not args.no_discover)
+    written, fixed, report = _diagnose_apply(args, d) if args.apply else (None, None, None)
     if args.json:
         out = d.to_dict()
         if written:
@@ -346,6 +330,32 @@ def cmd_diagnose(args):
             print(f"wrote {written}; compare it with: kanegen compare {written} {args.data}")
         if report:
             print(f"wrote {report} (with overlay.png, errors.png)")
+
+
+def _diagnose_apply(args, d):
+    """diagnose --apply: (model file written, (corrected record path, record) or None, report
+    or None) -- the best candidate, or when the catalogue fails the discovered force; beside
+    the user, never into the installed package (a bundled model's folder)."""
+    from ..loader import load
+    from ..measure.diagnose import apply_candidate, apply_discovery, correct_record, write_report
+    model_path = Path(model_file_arg(args.model))
+    fixed = None
+    if d.verdict_kind == "unexplained" and d.discovery is not None:
+        out = out_folder(args.out, None) or Path.cwd() / f"{model_path.stem}_discovered.toml"
+        written = apply_discovery(d, out, overwrite=args.force)
+    elif not d.candidates or d.verdict_kind in ("adequate", "refit"):
+        raise KanegenError(f"nothing to apply: {d.verdict}")
+    else:
+        out = out_folder(args.out, None) or Path.cwd() / (
+            f"{model_path.stem}_{d.candidates[0].effect.replace('+', '_')}.toml")
+        written = apply_candidate(d, out, overwrite=args.force)
+        # a sensor fault goes into the record, beside the model file written
+        fixed = correct_record(d, written.with_name(f"{Path(args.data).stem}_corrected.csv"),
+                               overwrite=args.force)
+    load(written)   # regenerate and rebuild it through the ordinary path
+    report = write_report(d, args.report, fixed_model_file=written,
+                          fixed_record=fixed[1] if fixed else None) if args.report else None
+    return written, fixed, report
 
 
 def cmd_add_effect(args):

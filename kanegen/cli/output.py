@@ -122,6 +122,11 @@ OUTPUTS = {
         Field("seconds", "wall time (s)"),
         Field("build_seconds", "of which builds (s)"),
         Field("simulations", "number of simulations run"),
+        Field("discovery", "when no candidate explains the data: a generalized force found "
+              "from a library of terms, {coordinates, terms: [{coordinate, term, expression, "
+              "parameter, coefficient, unit, standard_error, interval_95, share}], error, "
+              "error_before, path: [{terms, held_out_error}], expressions, refitted}; else "
+              "null"),
         Field("applied", "the model file written", "--apply"),
         Field("corrected_record", "the record with a sensor fault taken out, written beside "
               "the model file (a sensor candidate)", "--apply"),

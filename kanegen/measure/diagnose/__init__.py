@@ -64,10 +64,12 @@ from ...blas import single_blas_thread
 from ...build import cache_root
 from ...errors import InputError
 from ...model.reader import read_model
+from ...progress import step
 from ..files import Measurement, read_measurement
 from .apply import (
     add_effect_to_file,
     apply_candidate,
+    apply_discovery,
     correct_record,
     with_effects,
     write_model,
@@ -91,6 +93,7 @@ from .candidates import (
     superset_model,
 )
 from .compliant import check_releases
+from .discover import Discoverer
 from .features import frf_peaks, spectral_peaks, spin_rates
 from .fit import Fitter
 from .locate import MAX_LOCAL, frf_noise_level, noise_level
@@ -111,11 +114,13 @@ __all__ = ["CANDIDATES", "COMPILED", "NONLINEAR", "PARAMETRIC", "PER_DOF", "MAX_
            "diagnose", "read_model_data", "free_coordinates", "has_prescribed_rotation",
            "add_effect", "noise_level", "frf_noise_level", "spectral_peaks", "frf_peaks",
            "spin_rates", "with_effects", "write_model", "apply_candidate", "correct_record",
+           "apply_discovery",
            "add_effect_to_file", "write_report"]
 
 
 def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
-             max_nfev=40, cache_dir=None, x0=None, fit_x0=True, compliant=None) -> Diagnosis:
+             max_nfev=40, cache_dir=None, x0=None, fit_x0=True, compliant=None,
+             discover=True) -> Diagnosis:
     """Rank the candidate effects by how much they reduce the model-vs-data error.
 
     model_file: a model TOML file; data_file: a measurement CSV (or a
@@ -130,14 +135,16 @@ def diagnose(model_file, data_file, candidates=None, uncertain=None, pairs=True,
     as given (the other measured ones fitted); fit_x0=False: no initial value fitted;
     compliant: the degrees of freedom the model holds fixed that could be compliant,
     ["body.primitive", ...] (primitive tx ... rz): each released with a fitted spring and
-    damper (the compliant_joint candidate, tried with the common ones)."""
+    damper (the compliant_joint candidate, tried with the common ones); discover: when no
+    candidate explains the data (an unexplained verdict on a time record), look for the form
+    of the missing generalized force (:mod:`.discover`)."""
     with ExitStack() as opened, single_blas_thread():
         return _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev,
-                         cache_dir, opened, x0, fit_x0, compliant)
+                         cache_dir, opened, x0, fit_x0, compliant, discover)
 
 
 def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cache_dir,
-              opened, x0=None, fit_x0=True, compliant=None):
+              opened, x0=None, fit_x0=True, compliant=None, discover=True):
     t0 = time.perf_counter()
     model_file, notes = Path(model_file), []
     original = read_model_data(model_file)
@@ -201,9 +208,19 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     search.describe(results + rejected)
     search.suggest_channels(results)
     text, adequate = judge(e0, floor, search.refit, results, search.base_p, tried_pairs)
+    found = None
+    if discover and text.startswith("unexplained") and data.kind == "time":
+        closest = min([c.error for c in results + rejected if not c.no_effect] +
+                      ([search.refit["error"]] if search.refit else [e0]))
+        step(1, 1, "discovering the form of the missing force")
+        found = Discoverer(search, original, variants.folder,
+                           f"{original['name']}_diagnose").run(closest, notes)
+        if found is not None:
+            text += (f"; discovered: a generalized force at {', '.join(found.coordinates)} "
+                     f"takes the error to {found.error:.4g} (see discovery)")
     return Diagnosis({"error": e0, "per_channel": baseline.per_channel}, baseline.failures,
                      results, adequate, text, noise, search.refit, time.perf_counter() - t0,
                      str(model_file), original, notes=notes, tried_pairs=tried_pairs,
                      floor=floor, build_seconds=variants.build_seconds,
                      simulations=fitter.simulations, comparison=baseline, measurement=data,
-                     not_supported=rejected)
+                     not_supported=rejected, discovery=found)

@@ -20,9 +20,11 @@ from .candidates import (
     PHYSICAL,
     SMOOTHING_PREFIX,
     add_effect,
+    free_dofs,
     read_model_data,
 )
 from .compliant import released_model_data
+from .discover import with_discovery
 from .report import Diagnosis
 from .sensors import SENSOR, corrected, split
 
@@ -113,6 +115,23 @@ def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) ->
     if len(effects) < len(cand.effect.split("+")):
         header += ("\nthe sensor fault is not in this model: compare it with the corrected "
                    "record diagnose wrote")
+    return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])
+
+
+def apply_discovery(diagnosis: Diagnosis, out_path, overwrite=False) -> Path:
+    """Write a new model file with the discovered generalized force (see
+    :mod:`.discover`): the user's model plus a ``[[generalized_force]]`` at each coordinate it
+    acts on, its coefficients as parameters (fitted values, units) and the uncertain
+    parameters refitted with it. Never overwrites a file unless ``overwrite``."""
+    found = diagnosis.discovery
+    if found is None:
+        raise InputError("no discovered force to apply (discovery runs when no candidate "
+                         "explains the data)")
+    kinds = {c: k for _, c, k in free_dofs(diagnosis.model_data)}
+    data = with_discovery(diagnosis.model_data, found, kinds)
+    header = (f"{Path(diagnosis.model_file).name} + a discovered generalized force at "
+              f"{', '.join(found.coordinates)}, fitted by kanegen diagnose (error "
+              f"{diagnosis.baseline['error']:.4g} -> {found.error:.4g})")
     return write_model(data, out_path, header, overwrite, protect=[diagnosis.model_file])
 
 

@@ -243,9 +243,10 @@ SMOOTHING_SHARE = 0.2
 
 def parameter_bounds(name):
     """Bounds of a candidate parameter: a cubic spring (k3_), a bilinear spring's extra
-    stiffness (dk_) and a sensor's delay, gain or offset take any sign, the others are >= 0."""
-    return (-np.inf, np.inf) if name.startswith(("k3_", "dk_")) or is_sensor_parameter(name) \
-        else (0.0, np.inf)
+    stiffness (dk_), a discovered force's coefficients (discovered_) and a sensor's delay,
+    gain or offset take any sign, the others are >= 0."""
+    return (-np.inf, np.inf) if name.startswith(("k3_", "dk_", "discovered_")) or \
+        is_sensor_parameter(name) else (0.0, np.inf)
 
 
 # ----------------------------------------------------------------------------------------

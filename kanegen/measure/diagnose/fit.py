@@ -389,7 +389,8 @@ class Fitter:
         trials = [dict(fixed)]
         for sign in signs:
             for mult in np.logspace(-3, 1, self.kind.scan_points(fresh)):
-                trials.append({**fixed, **{n: sign * mult * scales[n] for n in fresh}})
+                trials.append({**fixed, **{n: (sign if parameter_bounds(n)[0] < 0 else 1.0) *
+                                                 mult * scales[n] for n in fresh}})
         # two at a time: the simulations run in C with the GIL released
         errors = list(self.pool.map(lambda p: self.sq(model, p, linear, x_scan), trials))
         e_start = errors[0]

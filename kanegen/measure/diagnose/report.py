@@ -36,6 +36,7 @@ class Diagnosis:
     comparison: object = field(default=None, repr=False)    # baseline Comparison
     measurement: object = field(default=None, repr=False)
     not_supported: list = field(default_factory=list)   # fitted, not supported by the data
+    discovery: object = None    # a discovered generalized force (.discover.Discovery)
 
     @property
     def verdict_kind(self) -> str:
@@ -83,7 +84,8 @@ class Diagnosis:
                 "not_supported": [c.to_dict() for c in self.not_supported],
                 "verdict": self.verdict, "noise_level": self.noise_level, "refit": self.refit,
                 "pairs_tried": self.tried_pairs, "notes": self.notes, "seconds": self.seconds,
-                "build_seconds": self.build_seconds, "simulations": self.simulations}
+                "build_seconds": self.build_seconds, "simulations": self.simulations,
+                "discovery": self.discovery.to_dict() if self.discovery else None}
 
     def to_json(self):
         return json.dumps(self.to_dict(), indent=1)
@@ -117,6 +119,13 @@ class Diagnosis:
             lines.append("closest fits: " + ", ".join(f"{c['effect']} {c['error']:.4f}"
                                                       for c in self.closest()) +
                          f" (noise level {self.noise_level:.4f})")
+        if self.discovery is not None:
+            lines.append(self.discovery.sentence())
+            for t in self.discovery.terms:
+                lo, hi = t["interval_95"] or (float("nan"), float("nan"))
+                lines.append(f"      {t['coefficient']:+.4g} [{lo:.4g}, {hi:.4g}] "
+                             f"{t['unit']} x {t['expression']}  ({100 * t['share']:.0f} % of "
+                             "its gain)")
         if self.refit or self.candidates:
             lines.append("(fitted values with their 95 % intervals in brackets" +
                          self._interval_method() + ")")
@@ -143,7 +152,9 @@ class Diagnosis:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        best = self.best
+        best, found = self.best, self.discovery
+        if after is None and found is not None and (best is None or found.error < best.error):
+            after, after_label = found.model, "with the discovered force"
         if after is None and best is not None:
             after, after_label = best.model, f"with {best.effect}"
         t = self.measurement.x
@@ -258,6 +269,8 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0,
     d = diagnosis
     cand = d.candidates[index] if d.candidates else None
     after, label = None, ""
+    discovered = fixed_model_file is not None and d.discovery is not None and \
+        d.verdict_kind == "unexplained"
     if cand is not None:
         after, label = cand.model, f"with {cand.effect}"
         after_err = dict(cand.per_channel)
@@ -291,6 +304,9 @@ def write_report(diagnosis: Diagnosis, folder, fixed_model_file=None, index=0,
                   "(the 'after' errors are against the corrected record)"
                   if fixed_record is not None else
                   f"The model was changed by adding **{cand.effect}**")
+        if discovered:
+            change = ("No candidate explained the data; the model was changed by adding the "
+                      f"**discovered force** ({d.discovery.sentence()})")
         lines += [change +
                   (f", written to `{Path(fixed_model_file).name}`" if fixed_model_file else "") +
                   ", fitted values (95 % intervals in brackets): " + (", ".join(

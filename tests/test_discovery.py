@@ -50,7 +50,8 @@ def workdir(tmp_path_factory):
 def test_a_force_outside_the_catalogue_is_discovered_and_written(workdir, monkeypatch,
                                                                    capsys):
     """The cart's damping grows with its deflection squared (-3e4 x^2 u, N): no candidate or
-    pair closes the gap, so the verdict is unexplained -- and discovery names the term, its
+    pair closes the gap (all of them: tests/test_uncertainty.py's force of time alone; here
+    the two that come closest), so the verdict is unexplained -- and discovery names the term, its
     sign and size (within 1 %), the error with it at the noise level; --apply writes it as a
     [[generalized_force]] whose model reproduces the record."""
     monkeypatch.chdir(workdir)
@@ -59,7 +60,9 @@ def test_a_force_outside_the_catalogue_is_discovered_and_written(workdir, monkey
     data = synthetic_measurement(kanegen.load(workdir / "truth.toml"), np.arange(0, 3, 1 / 200),
                                  ["cart_tx"], x0={"cart_tx": 0.05}, noise=NOISE, seed=5,
                                  path=workdir / "decay.csv")
-    main(["diagnose", "osc.toml", "decay.csv", "--apply", "--json"])
+    # two candidates that come close (a damper growing with speed, a stiffening spring)
+    main(["diagnose", "osc.toml", "decay.csv", "--candidates",
+          "quadratic_damping,cubic_stiffness", "--apply", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert out["unexplained"] is True
     found = out["discovery"]

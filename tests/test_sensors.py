@@ -81,7 +81,8 @@ def test_a_gain_error_on_one_channel_is_located_and_written_out(oscillator, work
                                      data.channels["cart_acc"]]),
                delimiter=",", header="t,cart_tx,cart_acc", comments="")
     before = csv.read_text()
-    main(["diagnose", "rig.toml", "rig.csv", "--apply", "--report", "report", "--json"])
+    main(["diagnose", "rig.toml", "rig.csv", "--candidates", "sensor_gain,sensor_offset",
+          "--apply", "--report", "report", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert out["verdict"] == "missing effect: sensor_gain"
     gain = out["candidates"][0]["parameters"]

@@ -345,7 +345,7 @@ def _solve_ivp(model, t_span, x, pv, t_eval, inputs, method, rtol, atol, linear,
 
 
 def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
-              method="auto") -> SimulationResult:
+              method="auto", lsoda=True) -> SimulationResult:
     """The response at the samples ``t`` (s) from the state ``x0`` (2n array) with the
     parameter vector ``pv``: :func:`simulate`'s engine, without its argument handling, for fits
     that simulate thousands of times. ``inputs``: None (the model's time laws), a dict as
@@ -354,7 +354,9 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
     "exponential", "dopri" or "lsoda" (module docstring); "auto" takes the exact or
     exponential solution of a small-motion model when the grid is uniform and every input is
     sampled on it, else "dopri" for the nonlinear kernels (LSODA where it meets a stiff
-    system, or for inputs given as callables)."""
+    system, or for inputs given as callables). ``lsoda=False``: a system the fast methods
+    cannot solve is a ValueError instead of an LSODA run (a fit's trial at an extreme
+    parameter value, which LSODA took 30 s to simulate on 30,000 samples, is not worth it)."""
     t = np.asarray(t, dtype=float)
     x = np.array(x0, dtype=float)
     if linear is None:
@@ -375,6 +377,9 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
         if res is not None or method == "auto":
             if res is not None:
                 return res
+            if not lsoda and ws.law is not None:
+                raise ValueError(f"model '{model.name}': the joint laws are too stiff for the "
+                                 "exponential integrator (LSODA not asked for)")
         else:
             raise InputError(f"integrate: method {method!r} needs a uniform grid with every "
                              "input sampled on it (or none); use 'lsoda'")
@@ -387,7 +392,7 @@ def integrate(model, t, x0, pv, inputs=None, linear=None, rtol=1e-8, atol=1e-10,
     use_c = (not linear and method in ("auto", "dopri") and (sampled or inputs is None or
                                                             not model.inputs))
     return _integrate_pieces(model, t, x, pv, inputs, ws, pieces, use_c, method,
-                             w, None if all_sampled else flags, rtol, atol)
+                             w, None if all_sampled else flags, rtol, atol, lsoda)
 
 
 def _linear_on_grid(model, t, x, pv, ws, w):
@@ -407,7 +412,7 @@ def _linear_on_grid(model, t, x, pv, ws, w):
 
 
 def _integrate_pieces(model, t, x, pv, inputs, ws, pieces, use_c, method, w, flags, rtol,
-                      atol):
+                      atol, lsoda=True):
     """dopri (or LSODA) from piece to piece of ``pieces``, the state carried across edges."""
     n = model.n
     bound2 = (1e8 * (1.0 + float(np.max(np.abs(x))))) ** 2   # a diverging trial stops early
@@ -429,6 +434,9 @@ def _integrate_pieces(model, t, x, pv, inputs, ws, pieces, use_c, method, w, fla
                     raise InputError(f"integration of model '{model.name}' is too stiff for "
                                      "the explicit method near t = "
                                      f"{info['t_stiff']:g} s; use method='lsoda'")
+            if y is None and use_c and not lsoda:
+                raise ValueError(f"model '{model.name}' is too stiff for the explicit method "
+                                 f"near t = {info.get('t_stiff', a):g} s (LSODA not asked for)")
             if y is None:
                 y = lsoda_on_grid(model, grid, x, pv, inputs, ws, rtol, atol, bound2)
                 info["method"] = "lsoda"

@@ -128,3 +128,35 @@ BAND = np.linspace(0.2, 12.0, 300)   # Hz: around the chain's five resonances (1
 def chain(build_model):
     """The compiled 5-mass chain :data:`CHAIN`."""
     return build_model(CHAIN, "reduction_chain")
+
+
+# A pendulum of 1 kg on 0.8 m with a small damper at its pivot (large motion, gravity): the
+# hidden drag and sensor-fault tests' swing; SWING_ACCELEROMETER adds an accelerometer on the
+# bob along the ground x axis
+SWING = """name = "swing"
+gravity = [0, 0, "-g"]
+effects = ["large_motion", "gravity", "viscous_damping"]
+[parameters]
+m = { value = 1.0, unit = "kg" }
+l = { value = 0.8, unit = "m" }
+g = { value = 9.81, unit = "m/s^2" }
+c = { value = 0.01, unit = "N m s/rad" }
+[[body]]
+name = "bob"
+parent = "ground"
+joint = "revolute"
+axis = "y"
+mass = "m"
+mass_centre = [0, 0, "-l"]
+inertia = [0.001, 0.001, 0.001]
+[body.dof]
+bob_ry = { damping = "c" }
+"""
+SWING_ACCELEROMETER = """
+[[output]]
+name = "bob_acc"
+body = "bob"
+point = [0, 0, -0.8]
+quantity = "acceleration"
+axis = "x"
+"""

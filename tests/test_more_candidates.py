@@ -3,7 +3,7 @@ one side -- found where they act, with 0.5 % noise and fixed seeds. They are tri
 sensor faults, when none of the common candidates closes the gap."""
 import numpy as np
 import pytest
-from conftest import OSCILLATOR
+from conftest import OSCILLATOR, SWING
 
 import kanegen
 from kanegen.measure import synthetic_measurement
@@ -11,25 +11,6 @@ from kanegen.measure.diagnose import diagnose
 
 NOISE = 0.005
 
-SWING = '''name = "swing"
-gravity = [0, 0, "-g"]
-effects = ["large_motion", "gravity", "viscous_damping"]
-[parameters]
-m = { value = 1.0, unit = "kg" }
-l = { value = 0.8, unit = "m" }
-g = { value = 9.81, unit = "m/s^2" }
-c = { value = 0.01, unit = "N m s/rad" }
-[[body]]
-name = "bob"
-parent = "ground"
-joint = "revolute"
-axis = "y"
-mass = "m"
-mass_centre = [0, 0, "-l"]
-inertia = [0.001, 0.001, 0.001]
-[body.dof]
-bob_ry = { damping = "c" }
-'''
 
 # two carts in series on springs (the second rides on the first), both positions measured
 TWO = '''name = "two"

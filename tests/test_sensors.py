@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import OSCILLATOR, OSCILLATOR_RIG
+from conftest import OSCILLATOR, OSCILLATOR_RIG, SWING, SWING_ACCELEROMETER
 
 import kanegen
 from kanegen.cli import main
@@ -145,32 +145,6 @@ def test_transfer_functions_show_a_gain_and_say_what_else_fits(oscillator, workd
     assert "a gain at cart_tx/drive fits as well" in d.best.evidence
 
 
-SWING = """
-name = "swing"
-gravity = [0, 0, "-g"]
-effects = ["large_motion", "gravity", "viscous_damping"]
-[parameters]
-m = { value = 1.0, unit = "kg" }
-l = { value = 0.8, unit = "m" }
-g = { value = 9.81, unit = "m/s^2" }
-c = { value = 0.02, unit = "N m s/rad" }
-[[body]]
-name = "bob"
-parent = "ground"
-joint = "revolute"
-axis = "y"
-mass = "m"
-mass_centre = [0, 0, "-l"]
-inertia = [0.001, 0.001, 0.001]
-[body.dof]
-bob_ry = { damping = "c" }
-[[output]]
-name = "bob_acc"
-body = "bob"
-point = [0, 0, -0.8]
-quantity = "acceleration"
-axis = "x"
-"""
 
 
 def test_a_tilted_accelerometer_reads_the_other_axis(workdir):
@@ -178,7 +152,7 @@ def test_a_tilted_accelerometer_reads_the_other_axis(workdir):
     reads 4 % of the vertical acceleration): the misalignment is found at bob_acc towards z,
     not y, within 2 %, and the residual's share of the z acceleration says so."""
     from kanegen.measure.channels import channels_from, measured_inputs
-    (workdir / "swing.toml").write_text(SWING)
+    (workdir / "swing.toml").write_text(SWING + SWING_ACCELEROMETER)
     m = kanegen.load(workdir / "swing.toml")
     t = np.arange(0, 6, 1 / 100)
     clean = synthetic_measurement(m, t, ["bob_ry", "bob_acc"], x0={"bob_ry": 1.0})

@@ -161,13 +161,14 @@ def measured_inputs(data):
     return SampledInputs(data.x, data.inputs) if data.inputs else None
 
 
-def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8, vectors=None):
+def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8, vectors=None, lsoda=True):
     """The model's samples of every data channel, simulated from x0 (to the relative tolerance
     ``rtol`` where the integrator is adaptive); body-point outputs along the whole trajectory
     in one C loop. ``vectors``: a dictionary that receives, for each body-point channel, its
-    quantity's three ground components (samples x 3: what a misaligned sensor reads from)."""
+    quantity's three ground components (samples x 3: what a misaligned sensor reads from);
+    ``lsoda=False``: a system too stiff for the fast integrators is a ValueError."""
     t = data.x
-    res = integrate(model, t, x0, pv, inputs, linear, rtol=rtol)
+    res = integrate(model, t, x0, pv, inputs, linear, rtol=rtol, lsoda=lsoda)
     out = {}
     need_acc = any(n in model.outputs and model.outputs[n]["quantity"] == "acceleration"
                    for n in data.channels)

@@ -139,6 +139,10 @@ class TimeResidual:
         self.motion = None       # the baseline's coordinates (samples x n)
         self.simulations = 0
         self.map_ = map          # how independent simulations run (a Fitter's pool: two at once)
+        # during a scan a trial the fast integrators cannot solve counts as failed: an extreme
+        # trial (a drag ten times critical) sent the exponential integrator to LSODA, 30 s a
+        # trial on 30,000 samples, for a start no fit would take
+        self.scanning = False
 
     def _state_indices(self, model):
         """(taken from a given state, moved by a fit) state indices, once per coordinate
@@ -181,7 +185,7 @@ class TimeResidual:
         self.simulations += 1   # (not a trial whose equilibrium failed)
         vectors = {} if tilted(sensor) else None
         sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol,
-                               vectors)
+                               vectors, lsoda=not self.scanning)
         sim = distort(sim, sensor, self.data, vectors)
         return stacked_residuals(sim, self.data), sim
 
@@ -392,7 +396,11 @@ class Fitter:
                 trials.append({**fixed, **{n: (sign if parameter_bounds(n)[0] < 0 else 1.0) *
                                                  mult * scales[n] for n in fresh}})
         # two at a time: the simulations run in C with the GIL released
-        errors = list(self.pool.map(lambda p: self.sq(model, p, linear, x_scan), trials))
+        self.kind.scanning = True
+        try:
+            errors = list(self.pool.map(lambda p: self.sq(model, p, linear, x_scan), trials))
+        finally:
+            self.kind.scanning = False
         e_start = errors[0]
         changed = any(abs(e - e_start) > 1e-9 * e_start for e in errors[1:])
         best = min(range(len(trials)), key=lambda k: (errors[k], k))   # the first of equals

@@ -106,7 +106,7 @@ from .search import (
     physical_parameters,
     uncertain_parameters,
 )
-from .sensors import SENSOR, applicable_sensors
+from .sensors import SENSOR, applicable_sensors, channel_groups
 from .verdict import NEGLIGIBLE, REFIT_SHIFT, judge
 
 __all__ = ["CANDIDATES", "COMPILED", "NONLINEAR", "PARAMETRIC", "PER_DOF", "MAX_LOCAL",
@@ -177,6 +177,8 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
     new_params.update(sensor_params)
     uncertain = uncertain_parameters(model, original, uncertain, model_file)
     fitter = Fitter(data, max_nfev, x0, fit_x0)
+    for kind in {fitter.kind, fitter.full}:   # the channels' groups, for delays by group
+        kind.groups = channel_groups(data.channels, model.outputs)
     opened.callback(fitter.close)
     noise = frf_noise_level(data) if data.kind == "frequency" else noise_level(data)
     search = Search(model, data, fitter, variants, new_params, uncertain,

@@ -26,7 +26,7 @@ from .candidates import (
 from .compliant import released_model_data
 from .discover import with_discovery
 from .report import Diagnosis
-from .sensors import SENSOR, corrected, split
+from .sensors import SENSOR, channel_groups, corrected, split
 
 
 def with_effects(data: dict, effects, values=None, coordinates=None,
@@ -152,7 +152,9 @@ def correct_record(diagnosis: Diagnosis, out_path, index=0, overwrite=False):
     if out_path.exists() and not overwrite:
         raise InputError(f"{out_path} exists; choose another name or pass --force")
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    record = corrected(diagnosis.measurement, sensor)
+    outputs = {o.get("name"): o for o in diagnosis.model_data.get("output", [])}
+    record = corrected(diagnosis.measurement, sensor,
+                       channel_groups(diagnosis.measurement.channels, outputs))
     write_measurement(record, out_path)
     return out_path, record
 

@@ -398,25 +398,30 @@ def _tilt_items(q, p, data, reference, vectors):
     return out
 
 
-def _sensor_items(q, c, data, reference, vectors=None):
+def _sensor_items(q, c, data, reference, vectors=None, groups_of=None):
     """Items of a sensor candidate: a delay's phase growing linearly with frequency, a gain's
     constant ratio and an offset's constant mean, window by window, read from the data against
     the model without the fault (``reference``: the refit's channels)."""
     out = []
     if reference is None:
         return out
+    groups_of = groups_of or {}
     p = c.parameters
     out += _tilt_items(q, p, data, reference, vectors)
-    if DELAY in p:
-        tau, band = _phase_delay(data, reference)
+    for name in [n for n in p if n.startswith(DELAY)]:
+        group = name[len(DELAY) + 1:]       # "" for the delay of every channel
+        chans = {ch: v for ch, v in reference.items() if not group or
+                 groups_of.get(ch) == group}
+        tau, band = _phase_delay(data, chans)
         if tau is not None:
-            fit = p[DELAY]
-            q["phase_delay"] = float(tau)
+            fit = p[name]
+            q.setdefault("phase_delay", {})[name] = float(tau)
             agrees = fit != 0 and np.sign(tau) == np.sign(fit) and abs(tau - fit) <= 0.5 * abs(fit)
+            who = f"the {group}" if group else "the measured channels"
             out.append(item("phase_delay", tau, f"the fitted delay, {1e3 * fit:.3g} ms", "0",
-                            agrees, f"the measured channels lag the model by a phase growing "
-                            f"linearly with frequency: {1e3 * tau:.3g} ms from "
-                            f"{band[0]:.3g}-{band[1]:.3g} Hz"))
+                            agrees, f"{who} lag the model by a phase growing linearly with "
+                            f"frequency: {1e3 * tau:.3g} ms from {band[0]:.3g}-{band[1]:.3g} "
+                            "Hz"))
     gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
     ratios, means = {}, {}
     for name, v in p.items():
@@ -473,7 +478,7 @@ def _asymmetry_items(q, d, m, channel):
 
 
 def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=None,
-                   without=None, reference=None, vectors=None) -> tuple:
+                   without=None, reference=None, vectors=None, groups=None) -> tuple:
     """The evidence of candidate ``c`` from the features ``f`` (the baseline error ``e0`` to
     the candidate's last): (items, {quantity: value}), the numbers by their names in
     :data:`QUANTITIES`; ``without(c, keep)``: the channels with only the effects ``keep`` of
@@ -505,7 +510,8 @@ def evidence_items(c, f, e0, data=None, baseline=None, variants=None, base_p=Non
         items += extra_resonance_items(c, data, reference)
     if any(e in SENSOR for e in effects) and data is not None:
         items += _sensor_items(q, c, data, reference if reference is not None else
-                               baseline.model if baseline is not None else None, vectors)
+                               baseline.model if baseline is not None else None, vectors,
+                               groups)
     if any(e in COMPILED for e in effects) and data is not None:
         items += rotation_evidence(q, c, data, baseline, variants, base_p, f["channel"],
                                    without)

@@ -143,6 +143,7 @@ class TimeResidual:
         # trial (a drag ten times critical) sent the exponential integrator to LSODA, 30 s a
         # trial on 30,000 samples, for a start no fit would take
         self.scanning = False
+        self.groups = None       # channel -> group, for the sensor delays by group
 
     def _state_indices(self, model):
         """(taken from a given state, moved by a fit) state indices, once per coordinate
@@ -186,7 +187,7 @@ class TimeResidual:
         vectors = {} if tilted(sensor) else None
         sim, _ = channels_from(model, self.data, pv, self.inputs, linear, x, self.rtol,
                                vectors, lsoda=not self.scanning)
-        sim = distort(sim, sensor, self.data, vectors)
+        sim = distort(sim, sensor, self.data, vectors, self.groups)
         return stacked_residuals(sim, self.data), sim
 
     def vectors(self, model, params, linear, x0=None) -> dict:
@@ -217,7 +218,7 @@ class TimeResidual:
         """A parameter that shifts a frequency (cubic spring, gravity) has narrow basins:
         17 points over four decades; a damper or friction level only changes the decay, whose
         error is smooth in it: 9 points."""
-        return 17 if any(n.startswith(("k3_", "g_", "dk_", "gap_")) or n == DELAY
+        return 17 if any(n.startswith(("k3_", "g_", "dk_", "gap_", DELAY))
                          for n in fresh) else 9
 
     def initial_state(self, model, params, linear, sq):
@@ -271,12 +272,14 @@ class FrequencyResidual:
         self.n_res = 2 * sum(len(v) for v in data.channels.values())
         self.x_start = self.x_data = self.motion = None
         self.simulations = 0
+        self.groups = None
 
     def residual(self, model, params, linear=True, x0=None):
         """(stacked residual, channel transfer functions); ``linear`` and ``x0`` unused."""
         self.simulations += 1
         params, sensor = split(params)
-        sim = distort(model_frfs(model, self.data, params), sensor, self.data)
+        sim = distort(model_frfs(model, self.data, params), sensor, self.data,
+                      groups=self.groups)
         parts = []
         for name, d in self.data.channels.items():
             sc = np.sqrt(np.mean(np.abs(d) ** 2)) or 1.0

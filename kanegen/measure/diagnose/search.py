@@ -566,5 +566,6 @@ class Search:
             c.evidence, c.items, c.quantities = evidence(
                 c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
                 base_p=model_parameters(self.base_p), without=self.without,
-                reference=self.null()["model"], vectors=vectors)
+                reference=self.null()["model"], vectors=vectors,
+                groups=self.fitter.full.groups)
             c.evidence = with_location(c, self.located)

@@ -1,7 +1,10 @@
 """Sensor candidates: faults of the measurement, not of the model. Each acts on the channels the
 model simulates, never on its equations:
 
-  sensor_delay   sensor.delay      one delay of every channel behind the inputs (s), any sign
+  sensor_delay   sensor.delay      one delay of every channel behind the inputs (s), any sign;
+                 sensor.delay.<group> one a group of channels when the record mixes groups
+                 (coordinates -- encoders and their rates --, accelerometers, other body
+                 points: each its own acquisition chain)
   sensor_gain    gain.<channel>    a calibration error of one channel (dimensionless)
   sensor_offset  offset.<channel>  a constant offset of one channel (the channel's unit)
   sensor_misalignment  tilt.<channel>.<axis>  an accelerometer's sensing axis tilted towards
@@ -45,12 +48,32 @@ def model_parameters(params) -> dict:
     return split(params)[0]
 
 
+def channel_groups(channels, outputs) -> dict:
+    """channel -> its group: "coordinates" (a coordinate or its rate), "accelerometers" (an
+    acceleration [[output]]) or "points" (another [[output]]); a transfer function by its
+    output (the part before '/')."""
+    out = {}
+    for c in channels:
+        name = c.split("/", 1)[0]
+        o = (outputs or {}).get(name)
+        out[c] = "coordinates" if o is None else (
+            "accelerometers" if o.get("quantity") == "acceleration" else "points")
+    return out
+
+
+def delay_of(sensor, channel, groups) -> float:
+    """A channel's fitted delay (s): its group's, else the one of every channel."""
+    g = (groups or {}).get(channel)
+    return float(sensor.get(f"{DELAY}.{g}", sensor.get(DELAY, 0.0)))
+
+
 def sensor_parameters(effect, channels, outputs=None) -> dict:
     """{new parameter: 0} of a sensor candidate for the measured ``channels``; a misalignment
     at the accelerometers among them (``outputs``: the model's [[output]] tables by name),
     toward each of the two ground axes its own is not."""
     if effect == "sensor_delay":
-        return {DELAY: 0.0}
+        groups = sorted(set(channel_groups(channels, outputs).values()))
+        return {DELAY: 0.0} if len(groups) < 2 else {f"{DELAY}.{g}": 0.0 for g in groups}
     if effect == "sensor_misalignment":
         return {f"{TILT}{c}.{a}": 0.0 for c in accelerometers(channels, outputs)
                 for a in "xyz" if a != outputs[c]["axis"]}
@@ -71,7 +94,7 @@ def tilted(sensor) -> bool:
 
 def unit(name, channel_units) -> str:
     """A sensor parameter's unit: s, 1, or its channel's (``channel_units``: name -> unit)."""
-    if name == DELAY:
+    if name.startswith(DELAY):
         return "s"
     if name.startswith(PER_CHANNEL["sensor_gain"]):
         return "1"
@@ -97,10 +120,11 @@ def fractional_delay(y, shift):
     return out
 
 
-def distort(sim, sensor, data, vectors=None):
+def distort(sim, sensor, data, vectors=None, groups=None):
     """The simulated channels ``sim`` (name -> samples) as faulty sensors would read them, for
     the sensor parameters ``sensor`` (see the module); ``data``: the record (its grid);
-    ``vectors``: each accelerometer's three ground components (a misalignment reads them)."""
+    ``vectors``: each accelerometer's three ground components (a misalignment reads them);
+    ``groups``: channel -> group (:func:`channel_groups`, for delays by group)."""
     if not sensor:
         return sim
     if vectors and tilted(sensor):
@@ -109,14 +133,13 @@ def distort(sim, sensor, data, vectors=None):
             if k.startswith(TILT) and e:
                 c, axis = k[len(TILT):].rsplit(".", 1)
                 sim[c] = sim[c] + e * vectors[c][:, "xyz".index(axis)]
-    delay = float(sensor.get(DELAY, 0.0))
     gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
     out = {}
     frequency = data.kind == "frequency"
-    if delay and not frequency:
-        dt = float(data.x[1] - data.x[0])
+    dt = float(data.x[1] - data.x[0]) if len(data.x) > 1 else 1.0
     for c, y in sim.items():
         y = np.asarray(y)
+        delay = delay_of(sensor, c, groups)
         if delay:
             y = y * np.exp(-2j * np.pi * data.x * delay) if frequency else \
                 fractional_delay(y, delay / dt)
@@ -130,27 +153,27 @@ def distort(sim, sensor, data, vectors=None):
     return out
 
 
-def corrected(data, sensor):
+def corrected(data, sensor, groups=None):
     """The record with a fitted sensor fault taken out: each channel (y - offset) / (1 +
     gain), read ``delay`` later (samples whose corrected time falls outside the record are
     dropped, inputs kept on the samples that remain). A misalignment stays in: taking it out
     needs the other axes' accelerations, which the record does not hold. Returns a
     Measurement."""
     gains, offsets = PER_CHANNEL["sensor_gain"], PER_CHANNEL["sensor_offset"]
-    delay = float(sensor.get(DELAY, 0.0))
     t = np.asarray(data.x, dtype=float)
     keep = np.ones(len(t), bool)
     channels = {}
     for c, y in data.channels.items():
         y = (np.asarray(y) - sensor.get(offsets + c, 0.0)) / (1.0 + sensor.get(gains + c, 0.0))
+        delay = delay_of(sensor, c, groups)
         if delay:
             if data.kind == "frequency":
                 y = y * np.exp(2j * np.pi * t * delay)
             else:
                 y = fractional_delay(y, -delay / float(t[1] - t[0]))
         channels[c] = y
-    if delay and data.kind == "time":
-        keep = (t + delay >= t[0]) & (t + delay <= t[-1])
+        if delay and data.kind == "time":
+            keep &= (t + delay >= t[0]) & (t + delay <= t[-1])
     return type(data)(data.kind, t[keep], {c: v[keep] for c, v in channels.items()},
                       {k: np.asarray(v)[keep] for k, v in data.inputs.items()}, data.source)
 
@@ -159,7 +182,7 @@ def probe_scale(name, data, content_frequency) -> float:
     """Typical size of a sensor parameter: a delay of a tenth of a radian at the top of the
     record's content (``content_frequency``, Hz; at least a sample), a 5 % gain, an offset
     of 5 % of its channel's rms."""
-    if name == DELAY:
+    if name.startswith(DELAY):
         if data.kind == "frequency":
             return 0.1 / (2 * np.pi * max(float(np.max(data.x)), 1e-9))
         dt = float(data.x[1] - data.x[0])

@@ -104,13 +104,13 @@ def test_a_residual_that_is_not_white_gets_intervals_from_a_window_bootstrap(
     from kanegen.measure.diagnose import uncertainty
     data = coloured_decay(oscillator, 7)
     d = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", candidates=[],
-                 uncertain=["k", "c"])
+                 uncertain=["k", "c"], discover=False)
     sure = d.refit["uncertainty"]
     assert sure["method"] == "window bootstrap" and sure["residual_lag1"] > 0.5
     assert "from a bootstrap over windows of the record" in d.summary()
     monkeypatch.setattr(uncertainty, "WHITE_LAG1", 2.0)     # the Jacobian's alone
     narrow = diagnose(workdir / "osc.toml", data, cache_dir=workdir / "cache", candidates=[],
-                      uncertain=["k", "c"]).refit["uncertainty"]
+                      uncertain=["k", "c"], discover=False).refit["uncertainty"]
     assert narrow["method"] == "jacobian"
     width = {n: np.diff(u["parameters"]["c"]["interval_95"])[0] for n, u in
              (("boot", sure), ("jac", narrow))}
@@ -126,8 +126,10 @@ def test_bootstrap_intervals_cover_the_truth_under_coloured_noise(oscillator, wo
     intervals of k and c hold the truth 90-99 % of the time (the Jacobian's: about 35 %)."""
     hits = 0
     for seed in range(50):
+        # (no discovery: the coloured noise, smooth, reads as a model error)
         d = diagnose(workdir / "osc.toml", coloured_decay(oscillator, 100 + seed),
-                     cache_dir=workdir / "cache", candidates=[], uncertain=["k", "c"])
+                     cache_dir=workdir / "cache", candidates=[], uncertain=["k", "c"],
+                     discover=False)
         for name, truth in (("k", 900.0), ("c", 3.0)):
             lo, hi = d.refit["uncertainty"]["parameters"][name]["interval_95"]
             hits += lo <= truth <= hi

@@ -98,8 +98,13 @@ def window_covariance(jac, fun, blocks, basis, seed=0):
     A, b = np.array(A), np.array(b)
     rng = np.random.default_rng(seed)
     counts = rng.multinomial(windows, np.full(windows, 1.0 / windows), size=REPLICATES)
-    steps = np.array([-np.linalg.lstsq(np.tensordot(c, A, 1), c @ b, rcond=None)[0]
-                      for c in counts])
+    As = np.einsum("bw,wij->bij", counts, A)     # every draw's normal equations at once
+    bs = counts @ b
+    try:
+        steps = -np.linalg.solve(As, bs[..., None])[..., 0]
+    except np.linalg.LinAlgError:                 # a draw without some direction: one by one
+        steps = np.array([-np.linalg.lstsq(a_, b_, rcond=None)[0] for a_, b_ in zip(As, bs,
+                                                                                   strict=True)])
     dz = (steps @ V) / norms                     # back in the fit's own variables
     return np.cov(dz.T).reshape(len(norms), len(norms))
 

@@ -86,13 +86,13 @@ def forced_case(folder, n_dof, samples, channels, hidden):
     return model, data, effect
 
 
-def free_case(folder, samples):
+def free_case(folder, samples, n_dof=3):
     import kanegen
     from kanegen.measure import synthetic_measurement
     truth = folder / "truth.toml"
-    truth.write_text(rig(3, ["viscous_damping"], "rig3_truth"))
+    truth.write_text(rig(n_dof, ["viscous_damping"], f"rig{n_dof}_truth"))
     model = folder / "rig.toml"
-    model.write_text(rig(3, [], "rig3"))
+    model.write_text(rig(n_dof, [], f"rig{n_dof}"))
     m = kanegen.load(truth)
     t = np.arange(samples) / 4000.0
     x0 = {c: (0.03 if c.startswith("slider") else 0.2) for c in m.coordinates}
@@ -109,7 +109,8 @@ def timed(fn):
 
 ROWS = [("forced", 3, 15_000, 2, "cubic"), ("forced", 3, 60_000, 3, "cubic"),
         ("forced", 5, 250_000, 5, "friction"), ("free", 3, 15_000, 3, None),
-        ("free", 3, 60_000, 3, None), ("forced", 3, 60_000, 3, "delay")]
+        ("free", 3, 60_000, 3, None), ("forced", 3, 60_000, 3, "delay"),
+        ("free", 5, 250_000, 5, None)]
 
 
 def main():
@@ -130,7 +131,7 @@ def main():
         folder.mkdir()
         os.environ["KANEGEN_CACHE"] = str(folder / "kanegen-cache")
         model, data, effect = (forced_case(folder, n, samples, channels, hidden)
-                               if kind == "forced" else free_case(folder, samples))
+                               if kind == "forced" else free_case(folder, samples, n))
         cold, t_cold, c_cold = timed(lambda: diagnose(model, data, cache_dir=folder / "cache"))
         d, t_warm, c_warm = timed(lambda: diagnose(model, data, cache_dir=folder / "cache"))
         best = d.best

@@ -68,12 +68,10 @@ def test_a_delay_of_every_channel_is_found_and_measured(oscillator, workdir):
         # an interval of 0.01 ms can miss)
         assert lo < best.parameters[name] < hi and hi - lo < 0.05e-3
     assert best.shift < 0.01        # m, k, c stay the model's
-    # the accelerometer's cross-spectrum with the refit says the same; the position's (little
-    # content above 7 Hz) is read too, against the refit that took up part of the lag
+    # each group's cross-spectrum with the fault-free fit says the same (3.9-4.0 ms)
     lags = {i["text"].split(" lag")[0]: i for i in best.items if i["kind"] == "phase_delay"}
     assert set(lags) == {"the accelerometers", "the coordinates"}
-    assert lags["the accelerometers"]["supports"]
-    assert abs(lags["the accelerometers"]["value"] - 0.004) < 0.002
+    assert all(i["supports"] and abs(i["value"] - 0.004) < 0.3e-3 for i in lags.values())
     assert any("sensor_delay" in n and "were tried as well" in n for n in d.notes)
 
 

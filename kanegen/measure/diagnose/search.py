@@ -552,6 +552,23 @@ class Search:
                                                          model_parameters(self.ref_p),
                                                          self.linear_base, self.ref_x, pairs)
 
+    def fault_free(self, c):
+        """What a sensor fault is read against: the candidate's own fit with its sensor
+        parameters at zero -- the model it found, as true sensors would read it (the refit,
+        without the fault, had taken up part of a delay into the damping); the refit's channels
+        for any other candidate."""
+        own = model_parameters(c.parameters)
+        if len(own) == len(c.parameters):
+            return self.null()["model"]
+        effects = [e for e in c.effect.split("+") if e in COMPILED]
+        linear = self.linear_base and "large_motion" not in c.effect.split("+")
+        try:
+            return self.fitter.residual(self.variants.get(tuple(effects)),
+                                        {**self.base_p, **own, **c.refitted}, linear, c.x0,
+                                        whole=True)[1]
+        except FAILURES:
+            return self.null()["model"]
+
     def describe(self, results):
         """Each candidate's evidence sentence (and where its per-coordinate effects act)."""
         f = features(self.data, self.baseline, self.refit_residual)
@@ -566,6 +583,6 @@ class Search:
             c.evidence, c.items, c.quantities = evidence(
                 c, f, self.e0, data=self.data, baseline=self.baseline, variants=self.variants,
                 base_p=model_parameters(self.base_p), without=self.without,
-                reference=self.null()["model"], vectors=vectors,
+                reference=self.fault_free(c), vectors=vectors,
                 groups=self.fitter.full.groups)
             c.evidence = with_location(c, self.located)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from filelock import FileLock
 
+from .atomic import write_atomic
 from .errors import BuildError, ModelError
 from .progress import stage
 from .version import __version__
@@ -82,10 +83,7 @@ def cached_model_file(text: str, name: str) -> Path:
     folder.mkdir(exist_ok=True)
     path = folder / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.toml"
     if not path.is_file():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+        write_atomic(path, text)
     return path
 
 
@@ -192,9 +190,7 @@ def build_folder(folder, part="real", name=None) -> Path:
 
 
 def _write_manifest(target: Path, manifest: dict):
-    tmp = target / f".{MANIFEST}.tmp"
-    tmp.write_text(json.dumps(manifest, indent=1))
-    tmp.replace(target / MANIFEST)
+    write_atomic(target / MANIFEST, json.dumps(manifest, indent=1))
 
 
 def compiler_command(source: Path, out: Path, part="real") -> list:

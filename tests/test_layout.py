@@ -10,7 +10,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "kanegen"
 
 # the pipeline's stages, in order: a module may import from its stage and the ones before
 STAGES = [
-    ("kanegen.errors", "kanegen.version", "kanegen.progress"),
+    ("kanegen.errors", "kanegen.version", "kanegen.progress", "kanegen.atomic"),
     ("kanegen.model", "kanegen.models"),            # descriptions; the bundled model files
     ("kanegen.derive",),
     ("kanegen.codegen",),

@@ -15,12 +15,14 @@ column."""
 from __future__ import annotations
 
 import csv
+import io
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import write_atomic
 from ..errors import InputError, did_you_mean
 
 MIN_SAMPLES = 16
@@ -362,8 +364,7 @@ def write_measurement(data: Measurement, path) -> Path:
     else:
         cols = [data.x, *data.inputs.values(), *(np.real(v) for v in data.channels.values())]
         header = ["t", *data.inputs, *data.channels]
-    tmp = path.with_name(path.name + ".tmp")
-    np.savetxt(tmp, np.column_stack(cols), delimiter=",", comments="", header=",".join(header),
+    text = io.StringIO()
+    np.savetxt(text, np.column_stack(cols), delimiter=",", comments="", header=",".join(header),
                fmt="%.17g")
-    tmp.replace(path)
-    return path
+    return write_atomic(path, text.getvalue())

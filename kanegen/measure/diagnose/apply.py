@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
+from ...atomic import write_atomic
 from ...errors import InputError, ModelError, did_you_mean
 from ...loader import load
 from ...model import Model
@@ -67,19 +68,14 @@ def write_model(data: dict, out_path, header="", overwrite=False, protect=()) ->
         raise InputError(f"{out_path} exists; choose another name (-o/--out) or pass --force")
     out_path.parent.mkdir(parents=True, exist_ok=True)
     text = "".join(f"# {line}\n" for line in header.splitlines()) + to_toml(data)
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    tmp.write_text(text)
-    try:
-        read_model(tmp)   # it must be a valid model
-    except ModelError as exc:      # named as the file asked for, not the temporary one
-        tmp.unlink()
-        raise ModelError(f"{exc.reason} (so {out_path.name} was not written)", str(out_path),
-                         exc.body, exc.key) from None
-    except Exception:
-        tmp.unlink()
-        raise
-    tmp.replace(out_path)
-    return out_path
+
+    def valid(tmp):   # it must be a valid model, its errors named as the file asked for
+        try:
+            read_model(tmp)
+        except ModelError as exc:
+            raise ModelError(f"{exc.reason} (so {out_path.name} was not written)",
+                             str(out_path), exc.body, exc.key) from None
+    return write_atomic(out_path, text, check=valid)
 
 
 def apply_candidate(diagnosis: Diagnosis, out_path, index=0, overwrite=False) -> Path:

@@ -161,6 +161,19 @@ def measured_inputs(data):
     return SampledInputs(data.x, data.inputs) if data.inputs else None
 
 
+def linear_forcing(model, lin, t, Q, U, pv, inputs=None) -> np.ndarray:
+    """The small-motion model's generalized force along a trajectory (samples x n; N or N m):
+    -K (q - q0) - C u + B w + the joint laws' remainder in full, as the model is integrated --
+    its M0 q'' (``lin``: the linearisation at ``pv``)."""
+    F = -(Q - lin.q0) @ lin.K.T - U @ lin.C.T
+    if model.inputs:
+        F += model.input_samples(t, pv, inputs)[:, :len(model.inputs)] @ lin.B.T
+    law = model.joint_law_remainder(pv, lin.q0)
+    if law is not None:
+        F += law.along(Q, U)
+    return F
+
+
 def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8, vectors=None, lsoda=True):
     """The model's samples of every data channel, simulated from x0 (to the relative tolerance
     ``rtol`` where the integrator is adaptive); body-point outputs along the whole trajectory
@@ -177,14 +190,8 @@ def channels_from(model, data, pv, inputs, linear, x0, rtol=1e-8, vectors=None, 
         # the linear trajectory's own acceleration (the nonlinear rhs at its states is not
         # the derivative of its rates)
         lin = model.linearize(p=pv)
-        w = model.input_samples(t, pv, inputs)[:, :len(model.inputs)]
-        rhs = -(res.q - lin.q0) @ lin.K.T - res.u @ lin.C.T
-        if model.inputs:
-            rhs += w @ lin.B.T
-        law = model.joint_law_remainder(pv, lin.q0)   # the laws in full, as integrated
-        if law is not None:
-            rhs += law.along(res.q, res.u)
-        qdd = np.linalg.solve(lin.M, rhs.T).T
+        qdd = np.linalg.solve(lin.M, linear_forcing(model, lin, t, res.q, res.u, pv,
+                                                    inputs).T).T
     elif need_acc:
         qdd = model.accelerations(t, res.q, res.u, pv, inputs)
     points = []

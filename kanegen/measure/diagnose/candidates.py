@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...atomic import write_atomic
 from ...errors import InputError, ModelError, did_you_mean
 from ...loader import load
 from ...model import Model
@@ -293,6 +294,18 @@ def superset_model(original: dict, has, cands) -> tuple:
     return superset, new_params
 
 
+def cached_model_file(folder, name, text) -> Path:
+    """A model file a diagnosis builds (a variant, a release, the discovery library) in the
+    diagnose cache, in a subfolder named by its text's hash: the same model reached again is
+    the same file, so its build is found in the cache; written only when it differs."""
+    sub = Path(folder) / hashlib.sha256(text.encode()).hexdigest()[:16]
+    sub.mkdir(parents=True, exist_ok=True)
+    path = sub / f"{name}.toml"
+    if not path.is_file() or path.read_text() != text:
+        write_atomic(path, text)
+    return path
+
+
 class Variants:
     """The superset model and its builds with the compile-time effects (centrifugal, coriolis)
     switched on: one model file and one compilation each. Builds run in the background, two
@@ -325,11 +338,7 @@ class Variants:
             if key in self.futures:
                 continue
             name, text = self.text(key)
-            sub = self.folder / hashlib.sha256(text.encode()).hexdigest()[:16]
-            sub.mkdir(parents=True, exist_ok=True)
-            path = sub / f"{name}.toml"
-            if not path.is_file() or path.read_text() != text:
-                path.write_text(text)
+            path = cached_model_file(self.folder, name, text)
             if self.pool is None:
                 self.pool = ThreadPoolExecutor(max_workers=2)
             self.futures[key] = self.pool.submit(self._build, path)

@@ -14,7 +14,6 @@ test."""
 from __future__ import annotations
 
 import copy
-import hashlib
 from contextlib import contextmanager
 
 import numpy as np
@@ -24,10 +23,11 @@ from ...loader import load
 from ...model import Model
 from ...model.edits import PRIMITIVES, joint_primitives, release_dof, set_parameters
 from ...model.writer import to_toml
-from .candidates import Candidate
+from .candidates import Candidate, cached_model_file
 from .features import spectral_peaks
 from .fit import FAILURES, content_frequency, mean_error
 from .sensors import model_parameters
+from .verdict import rank_key, relative_shift
 
 EFFECT = "compliant_joint"
 # the released mode starts this many times above the record's content (a stiff joint), and
@@ -84,13 +84,7 @@ def release_model(superset: dict, body, prim, folder, name):
     coord = f"{body}_{prim}"
     data = released_model_data(superset, body, prim)
     data["name"] = f"{name}_{coord}"
-    text = to_toml(data)
-    sub = folder / hashlib.sha256(text.encode()).hexdigest()[:16]
-    sub.mkdir(parents=True, exist_ok=True)
-    path = sub / f"{data['name']}.toml"
-    if not path.is_file() or path.read_text() != text:
-        path.write_text(text)
-    return load(path), coord
+    return load(cached_model_file(folder, data["name"], to_toml(data))), coord
 
 
 def start_values(model, coord, base_p, data) -> dict:
@@ -134,7 +128,7 @@ def fit_releases(search, releases, folder, name, floor) -> Candidate | None:
     """Each release fitted (its spring and damper with the uncertain parameters); the best one
     (by the ranking of the other candidates) is the candidate, the others named in its
     location."""
-    from .verdict import rank_key
+    from .search import channel_errors  # (search imports this module)
     fits = []
     for body, prim in releases:
         try:
@@ -152,8 +146,6 @@ def fit_releases(search, releases, folder, name, floor) -> Candidate | None:
             continue
         p, r, sim, x0, sure = fitted
         e = mean_error(r, search.data)
-        from .search import channel_errors
-        from .verdict import relative_shift
         cand = Candidate(EFFECT, e, search.e0 / max(e, 1e-300), {n: p[n] for n in own}, "",
                          channel_errors(sim, search.data),
                          {k: p[k] for k in search.uncertain},

@@ -11,23 +11,22 @@ The library (force = sum of coefficient x term, N or N m; each coefficient any s
 
 (``v``: 20 % of the coordinate's rms speed, the smoothing of the friction candidate). The
 terms enter the model file as a ``[[generalized_force]]`` element whose coefficients are
-parameters at zero, so the fits are the ordinary output-error fits of diagnose (any channel
-works: accelerometers, points, rates), not a regression on differentiated data. Sparsity by
-sequentially thresholded least squares on the fit's own statistics: all terms are fitted on
-the first TRAIN share of the record, the term with the smallest |coefficient| / standard error
-dropped and the rest refitted, down to one term; each set's error on the held-out rest of the
-record (the model simulated on, from its fitted initial state) picks the set -- the smallest
-within HELD_OUT_SLACK of the best, so a term the held-out data do not ask for stays out. The
-chosen set is then fitted on the whole record, and each term's share is the part of the
-discovered force's gain that setting it to zero loses. SINDy (pysindy) regresses on
-derivatives of measured states; here the states of a multibody model are rarely all measured
-and the output-error fit needs no differentiation, so the thresholding is written here (a few
-lines over the existing fitter) rather than taken from a library built for the other case.
+parameters at zero. Sparsity by sequentially thresholded least squares: from all terms, each
+step dropping the one with the smallest |coefficient| / standard error, down to one term, the
+set kept the smallest whose held-out error is within HELD_OUT_SLACK of the best. With every
+coordinate measured by position the path is a linear regression on the generalized force the
+model lacks along the measured motion (:func:`missing_force`), cross-validated on FOLDS
+windows of the record -- no simulation; otherwise each set is an output-error fit of the first
+TRAIN share of the record (any channel works: accelerometers, points, rates), judged on the
+held-out rest. The chosen set is then fitted on the whole record by the ordinary output-error
+fit of diagnose, and each term's share is the part of the discovered force's gain that setting
+it to zero loses. pysindy does the regression part for a record with every state measured, but
+pulls in scikit-learn and knows nothing of the output-error fit that judges the terms here, so
+the thresholding is these few lines over the existing least squares.
 """
 from __future__ import annotations
 
 import copy
-import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +36,7 @@ from ...model import Model
 from ...model.edits import add_generalized_force, set_parameter, set_parameters
 from ...model.writer import to_toml
 from ..files import Measurement
-from .candidates import PER_DOF, SMOOTHING_SHARE, free_dofs, located_at
+from .candidates import PER_DOF, SMOOTHING_SHARE, cached_model_file, free_dofs, located_at
 from .fit import FAILURES, Fitter, content_frequency, mean_error
 from .locate import screen_coordinates
 from .sensors import model_parameters
@@ -146,7 +145,7 @@ def missing_force(model, data, params, linear, t, Q, U, A):
     """The generalized force (N or N m per coordinate) the model lacks along a measured motion
     (q, u, u'): M(q) u' - F(q, u, t), with the small-motion equations when ``linear`` (and the
     joint laws in full, as simulated)."""
-    from ..channels import measured_inputs
+    from ..channels import linear_forcing, measured_inputs
     pv = model.param_vector(params)
     inputs = measured_inputs(data)
     if inputs is not None:    # the inputs on the trimmed grid
@@ -154,13 +153,7 @@ def missing_force(model, data, params, linear, t, Q, U, A):
                                   for k, v in data.inputs.items()})
     if linear:
         lin = model.linearize(p=pv)
-        F = -(Q - lin.q0) @ lin.K.T - U @ lin.C.T
-        if model.inputs:
-            F += model.input_samples(t, pv, inputs)[:, :len(model.inputs)] @ lin.B.T
-        law = model.joint_law_remainder(pv, lin.q0)
-        if law is not None:
-            F += law.along(Q, U)
-        return A @ lin.M.T - F
+        return A @ lin.M.T - linear_forcing(model, lin, t, Q, U, pv, inputs)
     dA = A - model.accelerations(t, Q, U, pv, inputs)
     return np.array([model.mass_matrix(q, pv, tt) @ d for q, tt, d in zip(Q, t, dA,
                                                                            strict=True)])
@@ -258,13 +251,7 @@ class Discoverer:
         model = set_parameters(model, params)
         data = model.to_dict()
         data["name"] = f"{self.name}_discovery"
-        text = to_toml(data)
-        sub = self.folder / hashlib.sha256(text.encode()).hexdigest()[:16]
-        sub.mkdir(parents=True, exist_ok=True)
-        path = sub / f"{data['name']}.toml"
-        if not path.is_file() or path.read_text() != text:
-            path.write_text(text)
-        return load(path), data
+        return load(cached_model_file(self.folder, data["name"], to_toml(data)))
 
     def scales(self, model, coords, q0, speeds):
         """Probe scale of each coefficient: the force of the coordinate's own spring at its
@@ -315,7 +302,7 @@ class Discoverer:
         for c in coords:
             u = np.gradient(s.fitter.motion[:, s.model.coordinates.index(c)], t)
             speeds[c] = max(SMOOTHING_SHARE * float(np.sqrt(np.mean(u ** 2))), 1e-9)
-        model, data = self.library_model(coords, q0, speeds)
+        model = self.library_model(coords, q0, speeds)
         scales = self.scales(model, coords, q0, speeds)
         base = {**s.ref_p, **{coefficient_name(c, term): 0.0 for c in coords
                               for term in TERMS}}

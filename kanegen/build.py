@@ -57,9 +57,10 @@ def compile_args(part="real") -> list:
 
 def cache_root() -> Path:
     """The build cache: ``$KANEGEN_CACHE`` (an empty value counts as unset) or
-    ``~/.cache/kanegen``."""
+    ``~/.cache/kanegen``, as an absolute path (the compiler runs in the build folder: a
+    relative cache path sent it looking for the source below itself)."""
     value = os.environ.get("KANEGEN_CACHE", "").strip()
-    return Path(value).expanduser() if value else Path.home() / ".cache" / "kanegen"
+    return (Path(value).expanduser() if value else Path.home() / ".cache" / "kanegen").absolute()
 
 
 def _writable_cache() -> Path:

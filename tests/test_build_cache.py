@@ -115,6 +115,14 @@ def test_unwritable_cache_is_one_clear_error(tmp_path, monkeypatch):
     assert "KANEGEN_CACHE" in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_relative_cache_path_builds(tmp_path, monkeypatch):
+    # the compiler runs inside the build folder: a relative path must not reach it as such
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("KANEGEN_CACHE", "relative-cache")
+    so = build_folder(_folder(tmp_path, 105.0))
+    assert so.is_file() and so.is_relative_to(tmp_path / "relative-cache")
+
+
 def test_empty_cache_variable_means_the_default(monkeypatch):
     monkeypatch.setenv("KANEGEN_CACHE", "")
     assert kanegen.build.cache_root() == Path.home() / ".cache" / "kanegen"

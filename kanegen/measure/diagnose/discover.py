@@ -122,15 +122,17 @@ FOLDS = 5    # contiguous windows of the record the regression is cross-validate
 
 def measured_states(model, data):
     """(t, q, u, u') along the measured motion when every coordinate is measured by position:
-    local cubic (Savitzky-Golay) smoothing and derivatives over about a quarter of the
-    record's shortest period; None otherwise."""
+    local cubic (Savitzky-Golay) smoothing and derivatives over a sixteenth of the record's
+    shortest period (at least 7 samples): over a quarter period a cubic bends the second
+    derivative of an oscillation by some per cent, which the regression then read as extra
+    terms; None otherwise."""
     from scipy.signal import savgol_filter
     if data.kind != "time" or not all(c in data.channels for c in model.coordinates):
         return None
     t = np.asarray(data.x, dtype=float)
     dt = float(t[1] - t[0])
     top = content_frequency(data)
-    w = int(max(7, min(len(t) // 4, 0.25 / (max(top, 1e-9) * dt))))
+    w = int(max(7, min(len(t) // 4, 1.0 / (16 * max(top, 1e-9) * dt))))
     w += 1 - w % 2
     if len(t) < 3 * w:
         return None

@@ -35,24 +35,29 @@ LSQ_TOL = 1e-6
 # (see coarse_record); the fits then end on the whole record at full rate
 SAMPLES_PER_CYCLE = 16
 MAX_DECIMATION = 8
-COARSE_MIN_SAMPLES = 4000    # shorter records are fitted as they are
+COARSE_MIN_SAMPLES = 4000    # shorter records are fitted as they are, and no coarse record
+                             # is shorter
 POLISH_NFEV = 4              # evaluations of the whole-record least squares after a coarse fit
 
 
 def content_frequency(data, share=0.999) -> float:
     """The frequency (Hz) below which ``share`` of the energy of every channel and measured
     input lies, above the noise floor (the median power of the upper half of the spectrum,
-    taken off each line): the band a coarse record must keep."""
+    taken off each line): the band a coarse record must keep. The spectrum is the cosine
+    transform's (the record extended evenly, so its two ends meet): an FFT's periodic
+    extension jumps from the last sample to the first, and that step's 1/f tail put the band
+    of a free decay whose modes all lie below 10 Hz at 197 Hz (4 kHz, 250,000 samples)."""
+    from scipy.fft import dct
     dt = float(data.x[1] - data.x[0])
-    f = np.fft.rfftfreq(len(data.x), dt)
     top = 0.0
     for v in list(data.channels.values()) + list(data.inputs.values()):
-        P = np.abs(np.fft.rfft(np.real(v) - np.mean(np.real(v)))) ** 2
+        v = np.real(v)
+        P = dct(v - np.mean(v), type=2) ** 2
         P = np.clip(P - np.median(P[len(P) // 2:]), 0.0, None)
         total = P.sum()
         if total > 0:
-            top = max(top, float(f[min(np.searchsorted(np.cumsum(P), share * total),
-                                       len(f) - 1)]))
+            k = min(np.searchsorted(np.cumsum(P), share * total), len(P) - 1)
+            top = max(top, float(k / (2 * len(P) * dt)))   # line k of a DCT-II, Hz
     return top
 
 
@@ -73,7 +78,8 @@ def coarse_record(data):
     f_top = content_frequency(data)
     if not f_top > 0:
         return data, 1
-    D = int(min(MAX_DECIMATION, np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top))))
+    D = int(min(MAX_DECIMATION, n // COARSE_MIN_SAMPLES,
+                np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top))))
     if D < 2:
         return data, 1
     from scipy.signal import butter, sosfiltfilt
@@ -319,6 +325,7 @@ class Fitter:
     def __init__(self, data, max_nfev, x0=None, fit_x0=True):
         self.data, self.max_nfev = data, max_nfev
         self.decimation = 1
+        self.unpolished = 0   # coarse fits not polished: no gain over the null at their optimum
         self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0
         self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
         if data.kind == "frequency":
@@ -352,9 +359,12 @@ class Fitter:
         """How the fits use the record (a note), or "" when they fit it whole."""
         if self.decimation == 1:
             return ""
+        skipped = (f" ({self.unpolished} whose coarse optimum did not beat the refit on the "
+                   "whole record were not: they are not supported either way)"
+                   if self.unpolished else "")
         return (f"the scans and least-squares iterations ran on every {self.decimation}th "
-                "sample (inputs low-passed), each fit then a few steps on the whole record; "
-                "every error reported is on the whole record at full rate")
+                "sample (inputs low-passed), each fit then a few steps on the whole record"
+                f"{skipped}; every error reported is on the whole record at full rate")
 
     def start(self, model, params, linear):
         """Initial states from the data and the baseline (time-domain data), estimated on the
@@ -459,11 +469,14 @@ class Fitter:
             return np.where(np.isfinite(r), r, 1e3)
         return res
 
-    def run(self, model, names, fixed, linear, logs, scales, polish=True):
+    def run(self, model, names, fixed, linear, logs, scales, polish=True, polish_below=None):
         """Fit ``names`` (log scale for the uncertain parameters in ``logs``, the others in
         units of their probe scale ``scales``) and the measured initial state; returns (params,
         residual, channel samples, x0) -- the residual and samples of the whole record -- or
-        None when the new parameters change none of the channels (nothing to fit)."""
+        None when the new parameters change none of the channels (nothing to fit). A coarse
+        fit is polished on the whole record only if its error there is below ``polish_below``
+        (None: always): one that does not beat the null hypothesis at its coarse optimum is
+        not supported, and a few full-rate Jacobians would not change that."""
         fixed = dict(fixed)
         fresh = [n for n in names if n not in logs]
         if fresh:
@@ -489,7 +502,7 @@ class Fitter:
         z = self.least_squares(res, z0, lo, hi) if len(z0) else z0
         p, x0 = unpack(z)
         if kind is not self.full:
-            p, x0 = self.finish(model, names, p, x0, linear, logs, scales, polish)
+            p, x0 = self.finish(model, names, p, x0, linear, logs, scales, polish, polish_below)
         sure = self.uncertainty(names, p, logs, scales)
         for n in sure.blind or []:
             # no channel sees it, so the least squares had no gradient in it and let it drift
@@ -508,14 +521,25 @@ class Fitter:
         return parameter_uncertainty(np.asarray(last.jac), np.asarray(last.fun), last.x,
                                      names, p, logs, scales, self.kind.diff_step, blocks)
 
-    def finish(self, model, names, p, x0, linear, logs, scales, polish=True):
-        """A coarse fit's end on the whole record: with ``polish`` a few least-squares steps
-        of the parameters and the initial state on the whole record at full rate. Returns
+    def finish(self, model, names, p, x0, linear, logs, scales, polish=True,
+               polish_below=None):
+        """A coarse fit's end on the whole record: with ``polish`` (and, given
+        ``polish_below``, a whole-record error below it) a few least-squares steps of the
+        parameters and the initial state on the whole record at full rate. Returns
         (params, x0)."""
         x0 = self.full.start_state(model, model.param_vector(model_parameters(p)),
                                    x0 if x0 is not None else self.full.x_start)
         if not polish or not (names or self.full.fitted(model)):
             return p, x0
+        if polish_below is not None:
+            with np.errstate(all="ignore"):
+                try:
+                    e = mean_error(self.full.residual(model, p, linear, x0)[0], self.data)
+                except FAILURES:
+                    e = np.inf
+            if not e < polish_below:
+                self.unpolished += 1
+                return p, x0
         unpack, z0, lo, hi = self._problem(self.full, model, names, p, logs, scales, x0)
         res = self._residual_of(self.full, model, linear, unpack)
         return unpack(self.least_squares(res, z0, lo, hi, POLISH_NFEV))

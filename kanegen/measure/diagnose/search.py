@@ -344,7 +344,8 @@ class Search:
         m = self.variants.get(tuple(e for e in effects if e in COMPILED))
         own = [n for e_ in effects for n in active.get(e_, [])] + speeds
         fitted = self.fitter.run(m, names, start or self.base_p, linear,
-                                 self.logs | set(speeds) | set(logs), self.scales)
+                                 self.logs | set(speeds) | set(logs), self.scales,
+                                 polish_below=self.null()["error"])
         if fitted is None:
             # its parameters change no channel (gravity along a slider's free axis measured
             # by accelerometers): what it would fit is the refit, so it is not fitted again

@@ -247,20 +247,26 @@ static void KG_FN(crba)(const KG_FN(joints_t) *J, const KG_SCALAR *mass, const K
  * In-place L^T D L factorisation of the mass matrix along the DOF tree (Featherstone's LTDL):
  * fill-in stays inside the tree's sparsity pattern, so the cost is O(n d^2), d the tree depth.
  * Only arithmetic, no square roots or pivoting: valid for complex-step arguments.
+ *
+ * The ancestors of a coordinate are walked in runs of consecutive coordinates (KG_DOF_RUN[i]:
+ * the first of the run that ends at i; a body's own coordinates and a chain of one-DOF joints
+ * are one run), so the inner loops are contiguous row segments the compiler vectorises,
+ * instead of one parent link at a time. Entries off the tree pattern are never read.
  */
 static void KG_FN(ltdl)(KG_SCALAR *H)
 {
     for (int k = KG_NQ - 1; k >= 0; --k) {
-        int i = KG_DOF_PARENT[k];
-        while (i >= 0) {
-            KG_SCALAR a = H[k * KG_NQ + i] / H[k * KG_NQ + k];
-            int j = i;
-            while (j >= 0) {
-                H[i * KG_NQ + j] -= a * H[k * KG_NQ + j];
-                j = KG_DOF_PARENT[j];
+        KG_SCALAR *Hk = H + k * KG_NQ;
+        const KG_SCALAR dk = Hk[k];
+        for (int top = KG_DOF_PARENT[k]; top >= 0; top = KG_DOF_PARENT[KG_DOF_RUN[top]]) {
+            for (int i = top; i >= KG_DOF_RUN[top]; --i) {
+                const KG_SCALAR a = Hk[i] / dk;
+                KG_SCALAR *Hi = H + i * KG_NQ;
+                /* row i over the ancestors of i and i itself; Hk[j], j <= i, not yet scaled */
+                for (int jt = i; jt >= 0; jt = KG_DOF_PARENT[KG_DOF_RUN[jt]])
+                    for (int j = KG_DOF_RUN[jt]; j <= jt; ++j) Hi[j] -= a * Hk[j];
+                Hk[i] = a;
             }
-            H[k * KG_NQ + i] = a;
-            i = KG_DOF_PARENT[i];
         }
     }
 }
@@ -269,19 +275,18 @@ static void KG_FN(ltdl)(KG_SCALAR *H)
 static void KG_FN(ltdl_solve)(const KG_SCALAR *H, KG_SCALAR *b)
 {
     for (int i = KG_NQ - 1; i >= 0; --i) {
-        int j = KG_DOF_PARENT[i];
-        while (j >= 0) {
-            b[j] -= H[i * KG_NQ + j] * b[i];
-            j = KG_DOF_PARENT[j];
-        }
+        const KG_SCALAR *Hi = H + i * KG_NQ;
+        const KG_SCALAR bi = b[i];
+        for (int jt = KG_DOF_PARENT[i]; jt >= 0; jt = KG_DOF_PARENT[KG_DOF_RUN[jt]])
+            for (int j = KG_DOF_RUN[jt]; j <= jt; ++j) b[j] -= Hi[j] * bi;
     }
     for (int i = 0; i < KG_NQ; ++i) b[i] /= H[i * KG_NQ + i];
     for (int i = 0; i < KG_NQ; ++i) {
-        int j = KG_DOF_PARENT[i];
-        while (j >= 0) {
-            b[i] -= H[i * KG_NQ + j] * b[j];
-            j = KG_DOF_PARENT[j];
-        }
+        const KG_SCALAR *Hi = H + i * KG_NQ;
+        KG_SCALAR s = b[i];
+        for (int jt = KG_DOF_PARENT[i]; jt >= 0; jt = KG_DOF_PARENT[KG_DOF_RUN[jt]])
+            for (int j = KG_DOF_RUN[jt]; j <= jt; ++j) s -= Hi[j] * b[j];
+        b[i] = s;
     }
 }
 

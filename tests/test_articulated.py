@@ -143,3 +143,31 @@ def test_a_model_leaving_a_velocity_kind_out_keeps_the_mass_matrix_solve(build_m
     model = build_model(text, "mixed_nc")
     assert "coriolis" not in model.kinds
     _check(model, seed=9)
+
+
+def test_the_coordinate_runs_the_factorisation_walks():
+    """Each coordinate's run starts at the first of the consecutive coordinates (each the
+    parent of the next) that end at it: a six-DOF body is one run, a branch starts a new one."""
+    from kanegen.codegen.rigid import dof_runs
+    #        base 0-5, a child 6-7 on 5, a branch 8 on 3, a root 9, its child 10
+    parent = [-1, 0, 1, 2, 3, 4, 5, 6, 3, -1, 9]
+    assert dof_runs(parent) == [0, 0, 0, 0, 0, 0, 0, 0, 8, 9, 9]
+    assert dof_runs([-1, -1, -1]) == [0, 1, 2]
+
+
+@pytest.mark.parametrize("name", ["rod_chain2", "rod_chain3"])
+def test_rod_models_solve_their_mass_matrix(name):
+    """The rod chains' explicit equations take the mass-matrix path (L^T D L along one run)."""
+    _check(kanegen.load(name), seed=len(name), trials=2)
+
+
+def test_a_branched_tree_on_the_mass_matrix_path(build_model):
+    """Every joint type on a branched tree (runs that end where a branch starts), a prescribed
+    spin and the Coriolis terms left out: the factorisation walks the runs of each branch."""
+    text = ALL_JOINTS.replace('name = "all_joints"', 'name = "all_joints_nc"\neffects = ['
+                              '"large_motion", "gravity", "centrifugal", "viscous_damping", '
+                              '"coulomb_friction", "cubic_stiffness"]')
+    text += '[body.dof]\ntail_rz = { prescribed = { type = "constant_rate", rate = 2.0 } }\n'
+    model = build_model(text, "all_joints_nc")
+    assert "coriolis" not in model.kinds and model.n == 16
+    _check(model, seed=11)

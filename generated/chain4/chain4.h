@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "chain4"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "5c775303d215f533bc5b882d2dd26aff52ad61d46aa5aa2586804f8a4910d7dd"
+#define KG_SOURCES_SHA256 "ab59412bc4a1818032bd320f776ab81959bb065a5c725122b55b4006781d77e8"
 
 #define KG_NB 4          /* bodies */
 #define KG_NQ 12          /* free generalized coordinates */
@@ -59,11 +59,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1, 0, 1, 2};
 static const int KG_DOF_START[KG_NB] = {0, 3, 6, 9};
 static const int KG_DOF_COUNT[KG_NB] = {3, 3, 3, 3};
 static const int KG_DOF_PARENT[KG_NQ] = {-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+static const int KG_DOF_RUN[KG_NQ] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 
 /* input channels from the model's time laws: none */
 static void kg_inputs(double t, const double *p, double *inputs)

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "double_pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "f1c3fec7c680496afd2fc92534c6142f4e633b9016af6fecc4841b1a8887d092"
+#define KG_SOURCES_SHA256 "b218c144de19ddc2f715fb3bf54a9d08d53523806e0137ca36040c20c8510f24"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 2          /* free generalized coordinates */
@@ -51,11 +51,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1, 0};
 static const int KG_DOF_START[KG_NB] = {0, 1};
 static const int KG_DOF_COUNT[KG_NB] = {1, 1};
 static const int KG_DOF_PARENT[KG_NQ] = {-1, 0};
+static const int KG_DOF_RUN[KG_NQ] = {0, 0};
 
 /* input channels from the model's time laws: none */
 static void kg_inputs(double t, const double *p, double *inputs)

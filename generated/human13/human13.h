@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "human13"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "128730f9b3ea7bace62b253434afb12c5fd210ee359b8f8c9e26baff0fdda2a1"
+#define KG_SOURCES_SHA256 "5d4fd425fefdf0c316bf7499987b2eac8497d05d4c0684ae6797da590f8497db"
 
 #define KG_NB 13          /* bodies */
 #define KG_NQ 78          /* free generalized coordinates */
@@ -185,11 +185,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1, 0, 1, 2, 3, -1, 5, -1, 7, -1, 9, -1, 11};
 static const int KG_DOF_START[KG_NB] = {0, 6, 12, 18, 24, 30, 36, 42, 48, 54, 60, 66, 72};
 static const int KG_DOF_COUNT[KG_NB] = {6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6};
 static const int KG_DOF_PARENT[KG_NQ] = {-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, -1, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, -1, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, -1, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, -1, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76};
+static const int KG_DOF_RUN[KG_NQ] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 30, 30, 30, 30, 30, 30, 30, 30, 30, 30, 30, 30, 42, 42, 42, 42, 42, 42, 42, 42, 42, 42, 42, 42, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 54, 66, 66, 66, 66, 66, 66, 66, 66, 66, 66, 66, 66};
 
 /* input channels from the model's time laws: impulse, ground_acceleration */
 static void kg_inputs(double t, const double *p, double *inputs)

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "pendulum"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "163ce69fbe80d966f1f2ec8482ad3035379754c97986061cca02c439b087b4ca"
+#define KG_SOURCES_SHA256 "5c01294445d34c01516378797b2ec9b08913a71082591af04d85aa6269ffc8c7"
 
 #define KG_NB 1          /* bodies */
 #define KG_NQ 1          /* free generalized coordinates */
@@ -48,11 +48,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1};
 static const int KG_DOF_START[KG_NB] = {0};
 static const int KG_DOF_COUNT[KG_NB] = {1};
 static const int KG_DOF_PARENT[KG_NQ] = {-1};
+static const int KG_DOF_RUN[KG_NQ] = {0};
 
 /* input channels from the model's time laws: none */
 static void kg_inputs(double t, const double *p, double *inputs)

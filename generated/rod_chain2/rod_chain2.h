@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain2"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "c5b28e7e418e151a78719a4d572e9d1af6a7a5ef394b73bd1f7674d99de2f222"
+#define KG_SOURCES_SHA256 "65953580e1e9c076f3ec80e62802ce24ad621f0819a1ce80c1863a005c9c9a1b"
 
 #define KG_NB 2          /* bodies */
 #define KG_NQ 24          /* free generalized coordinates */
@@ -78,11 +78,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1, 0};
 static const int KG_DOF_START[KG_NB] = {0, 12};
 static const int KG_DOF_COUNT[KG_NB] = {12, 12};
 static const int KG_DOF_PARENT[KG_NQ] = {-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22};
+static const int KG_DOF_RUN[KG_NQ] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 
 /* input channels from the model's time laws: F */
 static void kg_inputs(double t, const double *p, double *inputs)

@@ -14,7 +14,7 @@
 #define KG_MODEL_NAME "rod_chain3"
 /* sha256 of this model's C sources and kanegen's kg_*.h headers (this line blanked): lets
    kanegen tell a stale compiled extension from its sources (kanegen.codegen.sources_hash) */
-#define KG_SOURCES_SHA256 "ab48885a842e54e5896f52a806d211f77b9cdd17c780d4df20341206a4edd837"
+#define KG_SOURCES_SHA256 "3b045dc6ea6c45d6e9b423f39b7faa235a1f4839afaf9ddbf2156d29164b2392"
 
 #define KG_NB 3          /* bodies */
 #define KG_NQ 36          /* free generalized coordinates */
@@ -92,11 +92,13 @@ enum {
 };
 
 /* tree arrays: parent body (-1 = ground), first coordinate and count per body, and the
-   coordinate tree used to factorise the mass matrix (-1 = none) */
+   coordinate tree used to factorise the mass matrix (-1 = none), and the first coordinate
+   of the run of consecutive ones (each the parent of the next) that ends at each */
 static const int KG_PARENT[KG_NB] = {-1, 0, 1};
 static const int KG_DOF_START[KG_NB] = {0, 12, 24};
 static const int KG_DOF_COUNT[KG_NB] = {12, 12, 12};
 static const int KG_DOF_PARENT[KG_NQ] = {-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34};
+static const int KG_DOF_RUN[KG_NQ] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 
 /* input channels from the model's time laws: F */
 static void kg_inputs(double t, const double *p, double *inputs)

@@ -300,6 +300,16 @@ def render_rigid(eqs) -> dict:
     return files
 
 
+def dof_runs(dof_parent) -> list:
+    """For each coordinate, the first of the run of consecutive coordinates (each the parent
+    of the next) that ends at it: the L^T D L walks a coordinate's ancestors a run at a time
+    (kg_tree.h)."""
+    runs = []
+    for i, parent in enumerate(dof_parent):
+        runs.append(runs[parent] if i > 0 and parent == i - 1 else i)
+    return runs
+
+
 def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadata,
                        listing_text) -> dict:
     """The files every model has besides its own ``<model>_model.h``: ``<model>.h`` (sizes,
@@ -321,7 +331,8 @@ def driver_and_package(eqs, subs, header, inputs, single_pass, includes, metadat
         parent=", ".join(str(p - 1) for p in topo.lower_body),
         dof_start=", ".join(map(str, topo.dof_start)),
         dof_count=", ".join(map(str, topo.dof_count)),
-        dof_parent=", ".join(map(str, topo.dof_parent)), tables=tables,
+        dof_parent=", ".join(map(str, topo.dof_parent)),
+        dof_run=", ".join(map(str, dof_runs(topo.dof_parent))), tables=tables,
         input_names=", ".join(model.inputs) or "none", input_laws=input_laws,
         n_breakpoints=max(n_break, 1), breakpoint_lines=bp_lines, sources_hash="",
         parameter_indices=index_constants(

@@ -7,6 +7,7 @@ from kanegen.measure.diagnose.fit import (
     MAX_DECIMATION,
     coarse_record,
     content_frequency,
+    response_window,
 )
 from kanegen.measure.files import Measurement
 
@@ -33,7 +34,7 @@ def test_the_band_of_a_free_decay_is_its_modes_not_the_records_ends():
 
 def test_a_free_decay_is_decimated_and_keeps_its_start():
     data = free_decay()
-    coarse, D = coarse_record(data)
+    coarse, D, _ = coarse_record(data)
     assert D == MAX_DECIMATION and len(coarse.x) >= COARSE_MIN_SAMPLES
     assert coarse.x[0] == data.x[0] and np.allclose(np.diff(coarse.x), D / RATE)
     assert np.array_equal(coarse.channels["x"], data.channels["x"][::D])
@@ -42,13 +43,13 @@ def test_a_free_decay_is_decimated_and_keeps_its_start():
 def test_a_record_with_content_near_its_nyquist_rate_is_kept_whole():
     t = np.arange(20_000) / RATE
     x = np.sin(2 * np.pi * 3.0 * t) + 0.3 * np.sin(2 * np.pi * 300.0 * t)   # 4 % of the energy
-    coarse, D = coarse_record(Measurement("time", t, {"x": x}, {}, "fast.csv"))
+    coarse, D, _ = coarse_record(Measurement("time", t, {"x": x}, {}, "fast.csv"))
     assert D == 1 and coarse.x is t
 
 
 def test_no_coarse_record_is_shorter_than_its_minimum():
     data = free_decay(seconds=3.0)     # 12,000 samples: a band that would allow D = 8
-    coarse, D = coarse_record(data)
+    coarse, D, _ = coarse_record(data)
     assert D == len(data.x) // COARSE_MIN_SAMPLES == 3
 
 
@@ -59,7 +60,25 @@ def test_a_measured_input_is_low_passed_before_it_is_decimated():
     base = np.sin(2 * np.pi * 5.0 * t)
     ripple = 0.01 * np.sin(2 * np.pi * 600.0 * t)
     data = Measurement("time", t, {"x": base}, {"ground_acceleration": base + ripple}, "in.csv")
-    coarse, D = coarse_record(data)
+    coarse, D, _ = coarse_record(data)
     assert D == MAX_DECIMATION
     kept = coarse.inputs["ground_acceleration"][200:-200]   # away from the filter's ends
     assert np.max(np.abs(kept - base[::D][200:-200])) < 1e-3
+
+
+def test_a_free_decay_is_windowed_where_its_energy_is():
+    # a decay at 0.2 /s over 60 s: 95 % of its energy above the noise within 7.5 s; the
+    # window keeps at least the coarse record's minimum, and a forced record is never windowed
+    data = free_decay(seconds=60.0)
+    coarse, D, W = coarse_record(data, free=True)
+    assert D == MAX_DECIMATION and W == COARSE_MIN_SAMPLES * D < len(data.x)
+    assert len(coarse.x) == COARSE_MIN_SAMPLES and coarse.x[0] == data.x[0]
+    assert coarse_record(data)[2] == len(data.x)
+
+
+def test_a_sustained_response_is_not_windowed():
+    t = np.arange(120_000) / RATE
+    x = np.sin(2 * np.pi * 2.0 * t) * (1 + 0.2 * np.sin(2 * np.pi * 0.05 * t))
+    data = Measurement("time", t, {"x": x}, {}, "steady.csv")
+    assert response_window(data) > 0.9 * len(t)
+    assert coarse_record(data, free=True)[2] == len(t)

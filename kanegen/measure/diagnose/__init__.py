@@ -97,14 +97,13 @@ from .discover import Discoverer
 from .features import frf_peaks, spectral_peaks, spin_rates
 from .fit import Fitter
 from .locate import MAX_LOCAL, frf_noise_level, noise_level
+from .refit import physical_parameters, uncertain_parameters
 from .report import Diagnosis, write_report
 from .search import (
     MAX_SIMULATION_SECONDS,
     Search,
     first_builds,
     identifiable_candidates,
-    physical_parameters,
-    uncertain_parameters,
 )
 from .sensors import SENSOR, applicable_sensors, channel_groups
 from .verdict import NEGLIGIBLE, REFIT_SHIFT, judge
@@ -176,7 +175,9 @@ def _diagnose(model_file, data_file, candidates, uncertain, pairs, max_nfev, cac
                                               model.outputs)
     new_params.update(sensor_params)
     uncertain = uncertain_parameters(model, original, uncertain, model_file)
-    fitter = Fitter(data, max_nfev, x0, fit_x0)
+    # a free response (no measured input, no load or base motion of the model's own) is
+    # scanned on its first part, where its energy is
+    fitter = Fitter(data, max_nfev, x0, fit_x0, free=not data.inputs and not model.inputs)
     for kind in {fitter.kind, fitter.full}:   # the channels' groups, for delays by group
         kind.groups = channel_groups(data.channels, model.outputs)
     opened.callback(fitter.close)

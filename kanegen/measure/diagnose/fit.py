@@ -38,6 +38,11 @@ MAX_DECIMATION = 8
 COARSE_MIN_SAMPLES = 4000    # shorter records are fitted as they are, and no coarse record
                              # is shorter
 POLISH_NFEV = 4              # evaluations of the whole-record least squares after a coarse fit
+# A free response is scanned and fitted on its first part holding this share of every
+# channel's energy above the noise (see response_window), when that part is under
+# WINDOW_MAX of the record
+WINDOW_SHARE = 0.95
+WINDOW_MAX = 0.8
 
 
 def content_frequency(data, share=0.999) -> float:
@@ -61,33 +66,63 @@ def content_frequency(data, share=0.999) -> float:
     return top
 
 
-def coarse_record(data):
-    """(record, D): the measurement on every D-th sample when it is sampled at least
-    SAMPLES_PER_CYCLE x D times faster than its content (:func:`content_frequency`), else
-    (data, 1). Channels are taken at the kept samples (the model is simulated exactly there);
-    measured inputs are low-passed below the new Nyquist frequency first (zero-phase), since the
-    integrators hold them linear between samples. What a scan and the least-squares iterations
-    need, at a fraction of the cost: the step count of an adaptive integrator that ends every
-    step on a sample halves with the samples (3-DOF chain: 2.4x cheaper at D = 2)."""
+def response_window(data) -> int:
+    """The number of samples from the start that hold WINDOW_SHARE of every channel's energy
+    about its rest value (the mean of the record's last quarter) above the noise (per sample,
+    the cosine spectrum's median line over its upper half, as a chi-square median): where a
+    free response has decayed into the noise, the record tells little more."""
+    from scipy.fft import dct
+    n = len(data.x)
+    end = 1
+    for v in data.channels.values():
+        v = np.real(np.asarray(v, dtype=float))
+        P = dct(v - np.mean(v), type=2, norm="ortho") ** 2
+        noise = float(np.median(P[n // 2:])) / 0.4549     # the median of chi-square(1)
+        e = np.cumsum((v - np.mean(v[-max(n // 4, 1):])) ** 2 - noise)
+        if not e[-1] > 0:
+            return n
+        end = max(end, int(np.argmax(e >= WINDOW_SHARE * e[-1])) + 1)
+    return end
+
+
+def coarse_record(data, free=False):
+    """(record, D, W): the measurement's first W samples on every D-th sample. D > 1 when it
+    is sampled at least SAMPLES_PER_CYCLE x D times faster than its content
+    (:func:`content_frequency`); W < len(record) only for a ``free`` response (no measured
+    input, no load or base motion of the model's own) whose first WINDOW_SHARE of energy above
+    the noise ends before WINDOW_MAX of the record (:func:`response_window`) -- a forced
+    record's energy is spread over it, and a sweep's end holds its highest frequencies. No
+    coarse record has fewer than COARSE_MIN_SAMPLES samples. Channels are taken at the kept
+    samples (the model is simulated exactly there); measured inputs are low-passed below the
+    new Nyquist frequency first (zero-phase), since the integrators hold them linear between
+    samples. What a scan and the least-squares iterations need, at a fraction of the cost: the
+    step count of an adaptive integrator that ends every step on a sample halves with the
+    samples (3-DOF chain: 2.4x cheaper at D = 2), and the exponential integrator of a model
+    with joint laws, whose steps the laws set, costs in proportion to the time simulated."""
     n = len(data.x)
     if data.kind != "time" or n < COARSE_MIN_SAMPLES:
-        return data, 1
+        return data, 1, n
     dt = float(data.x[1] - data.x[0])
     if np.max(np.abs(np.diff(data.x) - dt)) > 1e-6 * dt:
-        return data, 1
+        return data, 1, n
     f_top = content_frequency(data)
-    if not f_top > 0:
-        return data, 1
     D = int(min(MAX_DECIMATION, n // COARSE_MIN_SAMPLES,
-                np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top))))
-    if D < 2:
-        return data, 1
+                np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top)) if f_top > 0 else 1))
+    D = max(D, 1)
+    W = n
+    if free:
+        W = max(response_window(data), COARSE_MIN_SAMPLES * D)
+        W = W if W < WINDOW_MAX * n else n
+    if D < 2 and W == n:
+        return data, 1, n
     from scipy.signal import butter, sosfiltfilt
-    sos = butter(8, 0.8 / D, output="sos")    # 0.8 of the coarse Nyquist frequency
-    inputs = {k: sosfiltfilt(sos, np.asarray(v, dtype=float))[::D] for k, v in
-              data.inputs.items()}
-    channels = {k: np.asarray(v)[::D] for k, v in data.channels.items()}
-    return type(data)(data.kind, data.x[::D], channels, inputs, data.source), D
+    inputs = {k: np.asarray(v, dtype=float) for k, v in data.inputs.items()}
+    if D > 1:
+        sos = butter(8, 0.8 / D, output="sos")    # 0.8 of the coarse Nyquist frequency
+        inputs = {k: sosfiltfilt(sos, v) for k, v in inputs.items()}
+    inputs = {k: v[:W:D] for k, v in inputs.items()}
+    channels = {k: np.asarray(v)[:W:D] for k, v in data.channels.items()}
+    return type(data)(data.kind, data.x[:W:D], channels, inputs, data.source), D, W
 
 
 def threaded_jacobian(fun, diff_step, lo, hi, pool):
@@ -322,9 +357,9 @@ class Fitter:
     :func:`coarse_record`'s decimation, then a few least-squares steps (``polish``) on the
     whole record at full rate; every fit returns the whole record's residual."""
 
-    def __init__(self, data, max_nfev, x0=None, fit_x0=True):
+    def __init__(self, data, max_nfev, x0=None, fit_x0=True, free=False):
         self.data, self.max_nfev = data, max_nfev
-        self.decimation = 1
+        self.decimation, self.window = 1, len(data.x)
         self.unpolished = 0   # coarse fits not polished: no gain over the null at their optimum
         self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0
         self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
@@ -334,7 +369,7 @@ class Fitter:
                                  "(a transfer function has no initial state)")
             self.full = self.kind = FrequencyResidual(data)
             return
-        coarse, self.decimation = coarse_record(data)
+        coarse, self.decimation, self.window = coarse_record(data, free)
         self.full = TimeResidual(data, x0=x0, fit_x0=fit_x0)
         self.kind = self.full if coarse is data else TimeResidual(coarse, x0=x0, fit_x0=fit_x0)
         self.full.map_ = self.kind.map_ = self.pool.map
@@ -357,14 +392,21 @@ class Fitter:
 
     def describe(self) -> str:
         """How the fits use the record (a note), or "" when they fit it whole."""
-        if self.decimation == 1:
+        if self.decimation == 1 and self.window == len(self.data.x):
             return ""
         skipped = (f" ({self.unpolished} whose coarse optimum did not beat the refit on the "
                    "whole record were not: they are not supported either way)"
                    if self.unpolished else "")
-        return (f"the scans and least-squares iterations ran on every {self.decimation}th "
-                "sample (inputs low-passed), each fit then a few steps on the whole record"
-                f"{skipped}; every error reported is on the whole record at full rate")
+        where = "the scans and least-squares iterations ran on "
+        if self.window < len(self.data.x):
+            t = self.data.x
+            where += (f"the first {t[self.window - 1] - t[0]:.3g} s of the "
+                      f"{t[-1] - t[0]:.3g} s record ({100 * WINDOW_SHARE:.0f} % of the "
+                      "response's energy above the noise), ")
+        where += (f"every {self.decimation}th sample (inputs low-passed)" if self.decimation > 1
+                  else "every sample")
+        return (f"{where}, each fit then a few steps on the whole record{skipped}; every "
+                "error reported is on the whole record at full rate")
 
     def start(self, model, params, linear):
         """Initial states from the data and the baseline (time-domain data), estimated on the

@@ -4,15 +4,11 @@ it tells), then pairs when no single candidate closes the gap; and the evidence 
 what was fitted. Errors are mean NRMSEs over the channels (dimensionless)."""
 from __future__ import annotations
 
-import copy
 import time
 
 import numpy as np
-import sympy as sp
 
-from ...errors import InputError, did_you_mean
 from ...inputs import SampledInputs
-from ...model.reader import model_from_dict
 from ...progress import step
 from ...simulation import integrate
 from ..compare import compare
@@ -33,6 +29,7 @@ from .features import features
 from .fit import FAILURES, content_frequency, mean_error
 from .identify import separating_channels
 from .locate import MAX_LOCAL, probe_scale, screen_coordinates
+from .refit import identifiable_parameters
 from .sensors import is_sensor_parameter, model_parameters
 from .sensors import probe_scale as sensor_scale
 from .uncertainty import confounded_pairs
@@ -53,122 +50,6 @@ MAX_SIMULATION_SECONDS = 2.0   # a candidate whose simulations cost more is left
 # ----------------------------------------------------------------------------------------
 # what is tried
 # ----------------------------------------------------------------------------------------
-MAX_UNCERTAIN = 6      # parameters a refit moves by default, the most telling first
-# a parameter is left out of the default refit when its Jacobian column is spanned by those
-# of the parameters kept to within this fraction of its length (an exactly spanned column came
-# out at 0.003 from its finite differences) ...
-SPANNED = 0.01
-# ... or when a change of it by IDENTIFIABLE_STEP moves the residual (its part off the kept
-# parameters' columns) by less than the noise
-IDENTIFIABLE_STEP = 0.05
-
-
-def physical_parameters(model, data_dict) -> list:
-    """The parameters of the model's physics, nonzero, in the model's order, each with its
-    suspect rank: 0 joint springs, dampers and laws (and a rod's stiffness and damping), 1
-    masses and inertias, 2 geometry (mass-centre positions, joint locations, rod lengths) --
-    not those of its experiment (prescribed motions, loads, ground motion, gravity), which a
-    refit must not move to stand in for a missing effect. {name: rank}."""
-    desc = model_from_dict(copy.deepcopy(data_dict))
-
-    def names(*exprs):
-        out = set()
-        for e in exprs:
-            out |= {str(x) for x in sp.sympify(e).free_symbols}
-        return out
-    laws, inertia, geometry, experiment = set(), set(), set(), set()
-    for b in desc.bodies:
-        inertia |= names(b.mass, *[x for row in b.inertia for x in row])
-        geometry |= names(*b.mass_centre, *b.location)
-        for d in b.dofs:
-            laws |= names(d.stiffness, d.damping, d.cubic_stiffness, d.friction)
-            if d.prescribed is not None:
-                experiment |= names(*d.prescribed.args.values())
-        if b.elastic is not None:
-            r = b.elastic
-            laws |= names(r.young, r.damping, r.transverse_stiffness)
-            inertia |= names(r.density, r.area)
-            geometry |= names(r.length)
-    for load in desc.loads:
-        experiment |= names(*load.law.args.values())
-    if desc.ground_motion is not None:
-        experiment |= names(*desc.ground_motion.law.args.values())
-    experiment |= names(*desc.gravity)
-    rank = {}
-    for k, group in enumerate((laws, inertia, geometry)):
-        for n in group - experiment:
-            rank.setdefault(n, k)
-    return {p: rank[p] for p in model.parameters if p in rank and model.parameters[p] != 0}
-
-
-def uncertain_parameters(model, original, uncertain, model_file):
-    """The parameters the user names refitted with every candidate (``uncertain``, checked),
-    or None for the default (chosen by :func:`identifiable_parameters`)."""
-    if uncertain is None:
-        return None
-    uncertain = list(uncertain)
-    for u in uncertain:
-        if u not in model.parameters:
-            raise InputError(f"uncertain parameter '{u}' is not a parameter of "
-                             f"{model_file}{did_you_mean(u, model.parameters)}")
-    return uncertain
-
-
-def identifiable_parameters(fitter, model, params, linear, names, noise, pool) -> tuple:
-    """Of the physical parameters ``names``, those a refit can identify from the data, by
-    sensitivity and identifiability: each one's Jacobian column (the residual's change with a
-    0.1 % change of it either way, at the baseline), taken in suspect order (``names``:
-    {name: rank}, see :func:`physical_parameters`: springs and dampers, then masses, then
-    geometry; the most
-    telling first within a rank) -- a parameter whose column those already kept span to within
-    SPANNED is left out (one DOF's free decay shows k/m, not k and m: the mass goes), and so is
-    one whose IDENTIFIABLE_STEP change moves the residual, beyond what the parameters kept can
-    do, by less than the noise (a receptance shows the mass: kept); at most
-    MAX_UNCERTAIN. Returns (kept, {left out: why})."""
-    r0 = fitter.residual(model, params, linear)[0]
-
-    def column(n):
-        # central differences: far from the data the residual is strongly curved in a
-        # parameter (a phase drift), and a forward difference's first-order error made an
-        # exactly spanned column look 2 % independent
-        try:
-            with np.errstate(all="ignore"):
-                rp, rm = (fitter.residual(model, {**params, n: params[n] * f}, linear)[0]
-                          for f in (1.001, 1 / 1.001))
-        except FAILURES:
-            return None
-        col = (rp - rm) / (2 * np.log(1.001))
-        return col if np.all(np.isfinite(col)) else None
-    cols = dict(zip(names, pool.map(column, names), strict=True))
-    why = {n: "its change does not move the residual (or fails)" for n, c in cols.items()
-           if c is None}
-    noise_norm = max(noise, 1e-4) * np.sqrt(len(r0))
-    live = [n for n in names if cols[n] is not None]
-    weak = [n for n in live if IDENTIFIABLE_STEP * np.linalg.norm(cols[n]) < noise_norm]
-    why.update({n: f"a {100 * IDENTIFIABLE_STEP:.0f} % change of it moves the residual by less "
-                "than the noise" for n in weak})
-    live = [n for n in live if n not in weak]
-    if not live:
-        return [], why
-    # in suspect order (then the most telling first), each kept unless the columns kept
-    # already span it: its part off their span, relative to its length
-    order = sorted(live, key=lambda n: (names[n], -np.linalg.norm(cols[n])))
-    kept, basis = [], np.zeros((len(r0), 0))
-    for n in order:
-        c = cols[n]
-        off = c - basis @ (basis.T @ c)
-        # spanned: its own part is a rounding of the others', or too small to show over noise
-        spanned = np.linalg.norm(off) < SPANNED * np.linalg.norm(c) or \
-            IDENTIFIABLE_STEP * np.linalg.norm(off) < noise_norm
-        if spanned or len(kept) >= MAX_UNCERTAIN:
-            why[n] = (f"its effect on the channels is that of {', '.join(kept)}"
-                      if spanned else f"beyond the {MAX_UNCERTAIN} most telling parameters")
-            continue
-        kept.append(n)
-        basis = np.column_stack([basis, off / np.linalg.norm(off)])
-    return [n for n in names if n in kept], why
-
-
 def friction_smoothing(model, fitter) -> dict:
     """{vs_<coordinate>: speed}: the starting smoothing speed (m/s or rad/s) of each candidate
     Coulomb friction, SMOOTHING_SHARE of its coordinate's rms speed in the baseline's motion (a
@@ -273,6 +154,7 @@ class Search:
         self.ref_p, self.ref_x = dict(self.base_p), None   # where per-DOF effects are screened
         self.floor = 0.0   # the error the noise allows (set by run)
         self.releases = []  # (body, primitive) a compliant joint may release (.compliant)
+        self.defer_speeds = False   # a single friction's speeds wait for the other singles
 
     def affordable(self, cands, requested, notes) -> list:
         """The candidates without large_motion when its nonlinear equations are too slow: for
@@ -295,7 +177,9 @@ class Search:
         The fit starts from the model's values of the uncertain parameters; a parametric
         candidate (which holds the refit at zero) whose fit ends above the refit is reported at
         that zero, never as a loss (a rotation term is a structural change, not nested)."""
-        cand = self._fit_speeds(self._fit(list(effects)), list(effects))
+        cand = self._fit(list(effects))
+        if not (self.defer_speeds and list(effects) == ["coulomb_friction"]):
+            cand = self._fit_speeds(cand, list(effects))
         nested = not any(e in COMPILED for e in effects)   # a rotation term is structural
         if self.refit and nested and not cand.no_effect and cand.error > self.null()["error"]:
             # the refit is the candidate with its own parameters at zero: a fit from the
@@ -465,6 +349,29 @@ class Search:
                 results.append(self.fit([eff]))
         return sorted(results, key=lambda c: rank_key(c, floor))
 
+    def speeds_after(self, singles, floor, notes) -> list:
+        """A single friction's smoothing speeds (:meth:`_fit_speeds`), fitted once the other
+        singles are known, unless one of them closes the gap with fewer parameters of its own
+        than the friction would have with its speeds: the friction could then not rank above
+        it (:func:`.verdict.rank_key`), and six more columns of whole fits would buy nothing
+        (the free 5-DOF rig at 250,000 samples, its dampers hidden: the speeds' fit cost a
+        fifth of the diagnosis)."""
+        eff = "coulomb_friction"
+        out = []
+        for c in singles:
+            if c.effect == eff:
+                with_speeds = 2 * len(c.parameters)
+                better = [o for o in singles if o is not c and closes_gap(o, floor) and
+                          len(o.parameters) < with_speeds]
+                if better:
+                    notes.append(f"{eff}: its smoothing speeds were not fitted -- "
+                                 f"{better[0].effect} closes the gap with fewer parameters")
+                else:
+                    c = self._fit_speeds(c, [eff])
+                    drop_negligible(c, eff, self.scales)
+            out.append(c)
+        return sorted(out, key=lambda c: rank_key(c, floor))
+
     def fit_pairs(self, results, floor, notes) -> list:
         """Pairs in :func:`pair_order`, stopping at one that closes the gap; all ranked."""
         combos = pair_order([c.effect for c in results])
@@ -494,6 +401,7 @@ class Search:
         gap: the model's physics is suspected first."""
         self.floor = floor
         self.refit_uncertain()
+        self.defer_speeds = True
         singles = self.fit_singles(cands, floor)
         if reserve and not any(closes_gap(c, floor) for c in singles):
             if cands:
@@ -501,6 +409,8 @@ class Search:
                              f"{', '.join(reserve)} were tried as well")
             singles = sorted(singles + self.fit_singles(reserve, floor),
                              key=lambda c: rank_key(c, floor))
+        self.defer_speeds = False
+        singles = self.speeds_after(singles, floor, notes)
         supported, rejected = self.classify(singles, floor, sigma)
         # a pair's second effect may do nothing alone (centrifugal without Coriolis terms):
         # every single that changes the channels pairs, the supported ones first

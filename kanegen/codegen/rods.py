@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from string import Template
 
+import sympy as sp
+
 from ..derive.elastic import RodEquations, rod_metadata
 from ..derive.kinematics import coordinate_symbols
 from ..model.expressions import safe_file_label
@@ -143,6 +145,11 @@ def rod_listing(eqs: RodEquations) -> str:
     from ..derive.modes import FAMILY_DOC
     model = eqs.model
     v_rel, a_rel = section_kinematics()
+
+    def text(e):
+        # the terms in SymPy's own (canonical, deterministic) order: sorting them for print
+        # took half of a 100-DOF chain's generation
+        return sp.sstr(e, order="none")
     out = ["[rods]"]
     for r in eqs.rods:
         rod = r.body.elastic
@@ -158,19 +165,21 @@ def rod_listing(eqs: RodEquations) -> str:
     out += ["", "[section kinematics, rod axes, relative to the base point]",
             f"v_rel = {list(v_rel)}", f"a_rel = {list(a_rel)}"]
     out += ["", "[coordinates]"] + [f"{i}: {c}" for i, c in enumerate(eqs.coordinates)]
-    out += ["", "[named values]"] + [f"{s} = {e}" for s, e in eqs.intermediates.items() if e != 0]
+    out += ["", "[named values]"] + [f"{s} = {text(e)}" for s, e in eqs.intermediates.items()
+                                     if e != 0]
     out += ["", "[parameters]"] + [f"{p} ({model.units.get(p) or 'no unit'})"
                                    for p in model.parameters]
     out += ["", f"[force kinds] {', '.join(eqs.kinds)}", "", "[mass matrix, upper triangle]"]
     for (r, s) in sorted(eqs.mass_matrix):
-        out.append(f"M[{eqs.coordinates[r]}, {eqs.coordinates[s]}] = {eqs.mass_matrix[(r, s)]}")
+        out.append(f"M[{eqs.coordinates[r]}, {eqs.coordinates[s]}] = "
+                   f"{text(eqs.mass_matrix[(r, s)])}")
     out += ["", "[generalized forces]"]
     for i, c in enumerate(eqs.coordinates):
         for kind in eqs.kinds:
             if eqs.forcing[kind][i] != 0:
-                out.append(f"{c} {kind}: {eqs.forcing[kind][i]}")
-    out += ["", "[energy]", f"kinetic = {eqs.energy[0]}", f"gravity = {eqs.energy[1]}",
-            f"strain = {eqs.energy[2]}"]
+                out.append(f"{c} {kind}: {text(eqs.forcing[kind][i])}")
+    out += ["", "[energy]", f"kinetic = {text(eqs.energy[0])}",
+            f"gravity = {text(eqs.energy[1])}", f"strain = {text(eqs.energy[2])}"]
     if model.loads:
         out += ["", "[loads]"]
         for ld in model.loads:

@@ -229,7 +229,10 @@ def _integrate(expr, rod: RodInfo, length, q_of):
     rates or accelerations) and, for Phi/Psi, the tested mode's position ``("mode", a)``.
     """
     fam = rod.family
-    out = sp.S(0)
+    # the terms are summed once at the end: adding them one at a time re-flattens and
+    # re-sorts the growing sum each time (quadratic; 86 of 90 s of a 100-DOF chain's
+    # derivation under the profiler)
+    out = []
     for term in sp.Add.make_args(sp.expand(expr)):
         xpow, facs, coeff = 0, [], sp.S(1)
         for base, e in term.as_powers_dict().items():
@@ -242,17 +245,17 @@ def _integrate(expr, rod: RodInfo, length, q_of):
         if xpow + len(facs) > 2:
             raise AssertionError(f"integrand of degree > 2 in x and fields: {term}")
         if not facs:
-            out += coeff * length ** (xpow + 1) / (xpow + 1)
+            out.append(coeff * length ** (xpow + 1) / (xpow + 1))
         elif len(facs) == 1:
             moment = fam.P if xpow == 0 else fam.X
             for a, c in q_of[facs[0]]:
-                out += coeff * length ** (xpow + 1) * moment[a] * c
+                out.append(coeff * length ** (xpow + 1) * moment[a] * c)
         else:
             for a, ca in q_of[facs[0]]:
                 for b, cb in q_of[facs[1]]:
                     if fam.N[a][b] != 0:
-                        out += coeff * length * fam.N[a][b] * ca * cb
-    return out
+                        out.append(coeff * length * fam.N[a][b] * ca * cb)
+    return sp.Add(*out)
 
 
 def _rod_tree(model: ModelDescription) -> list:

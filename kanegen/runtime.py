@@ -8,6 +8,8 @@ energies, and every kernel entry point the simulation layer uses (nothing else t
 extension). :func:`kanegen.simulation.simulate` integrates it. Units are SI; angles in rad."""
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from .errors import InputError, did_you_mean
@@ -42,6 +44,7 @@ class CompiledModel:
         self.rods = dict(meta.get("rods", {}))   # elastic rods: mode families per rod
         self._rod_lengths = {}                    # (rod, parameters) -> (length, offset), m
         self._per_parameters = {}                 # equilibria and linearisations (LRU)
+        self._per_parameters_lock = threading.Lock()   # fits simulate from two threads
 
     def coordinate_unit(self, coordinate: str) -> str:
         """The unit of a coordinate: m (a translation, a rod's mode) or rad (a rotation); "m
@@ -264,9 +267,12 @@ class CompiledModel:
         what depends on the parameters only (equilibria, linearisations, simulation
         workspaces): a fit simulates many initial states with one parameter vector."""
         key = (kind, np.asarray(pv, dtype=float).tobytes())
-        if key in self._per_parameters:
-            return self._remember(key)
-        return self._remember(key, compute())
+        with self._per_parameters_lock:
+            if key in self._per_parameters:
+                return self._remember(key)
+        value = compute()    # outside the lock: it may ask for another entry (an equilibrium)
+        with self._per_parameters_lock:
+            return self._remember(key, value)
 
     # -- linearisation -----------------------------------------------------------------------
     def linearize(self, q0=None, p=None, t=0.0):
@@ -301,7 +307,9 @@ class CompiledModel:
 
     def _remember(self, key, value=None):
         """A small LRU of what depends on the parameter vector only: a fit simulates many
-        initial states (and Jacobian columns) with one parameter vector."""
+        initial states (and Jacobian columns) with one parameter vector. Called with the
+        lock held: two threads evicting at once broke the dictionary's iteration (a
+        250,000-sample diagnosis)."""
         cache = self._per_parameters
         if value is None:
             value = cache.pop(key)

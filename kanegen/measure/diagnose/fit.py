@@ -395,7 +395,8 @@ class Fitter:
         if self.decimation == 1 and self.window == len(self.data.x):
             return ""
         skipped = (f" ({self.unpolished} whose coarse optimum did not beat the refit on the "
-                   "whole record were not: they are not supported either way)"
+                   "whole record, or came out at more than twice the best candidate's error, "
+                   "were not: their errors are those of their coarse optimum)"
                    if self.unpolished else "")
         where = "the scans and least-squares iterations ran on "
         if self.window < len(self.data.x):

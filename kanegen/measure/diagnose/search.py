@@ -45,6 +45,7 @@ from .verdict import (
 )
 
 MAX_SIMULATION_SECONDS = 2.0   # a candidate whose simulations cost more is left out by default
+POLISH_RANGE = 2.0   # a coarse fit is polished when within this factor of the best error so far
 
 
 # ----------------------------------------------------------------------------------------
@@ -155,6 +156,7 @@ class Search:
         self.floor = 0.0   # the error the noise allows (set by run)
         self.releases = []  # (body, primitive) a compliant joint may release (.compliant)
         self.defer_speeds = False   # a single friction's speeds wait for the other singles
+        self.best_error = np.inf    # the lowest whole-record error of a candidate so far
 
     def affordable(self, cands, requested, notes) -> list:
         """The candidates without large_motion when its nonlinear equations are too slow: for
@@ -227,15 +229,21 @@ class Search:
         linear = self.linear_base and "large_motion" not in effects
         m = self.variants.get(tuple(e for e in effects if e in COMPILED))
         own = [n for e_ in effects for n in active.get(e_, [])] + speeds
+        # polished on the whole record only if it beats the null and could rank first: a
+        # coarse optimum at twice the best error so far will not become the verdict in a few
+        # full-rate steps (a friction beside the viscous damping that explains a free decay:
+        # its polish was a fifth of the diagnosis's CPU time)
+        below = min(self.null()["error"], POLISH_RANGE * self.best_error)
         fitted = self.fitter.run(m, names, start or self.base_p, linear,
                                  self.logs | set(speeds) | set(logs), self.scales,
-                                 polish_below=self.null()["error"])
+                                 polish_below=below)
         if fitted is None:
             # its parameters change no channel (gravity along a slider's free axis measured
             # by accelerometers): what it would fit is the refit, so it is not fitted again
             return self._at_null(effects, no_effect=True)
         p, r, sim, x0, sure = fitted
         e = mean_error(r, self.data)
+        self.best_error = min(self.best_error, e)
         cand = Candidate("+".join(effects), e, self.e0 / max(e, 1e-300), {k: p[k] for k in own},
                          "", channel_errors(sim, self.data), {k: p[k] for k in uncertain},
                          relative_shift(p, self.base_p, uncertain),

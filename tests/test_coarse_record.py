@@ -2,7 +2,7 @@
 Against closed forms: a free decay of known modes, a forced record of known band."""
 import numpy as np
 
-from kanegen.measure.diagnose.fit import (
+from kanegen.measure.diagnose.coarse import (
     COARSE_MIN_SAMPLES,
     MAX_DECIMATION,
     coarse_record,

@@ -24,8 +24,9 @@ from ...model import Model
 from ...model.edits import PRIMITIVES, joint_primitives, release_dof, set_parameters
 from ...model.writer import to_toml
 from .candidates import Candidate, cached_model_file
+from .coarse import content_frequency
 from .features import spectral_peaks
-from .fit import FAILURES, content_frequency, mean_error
+from .fit import FAILURES, mean_error
 from .sensors import model_parameters
 from .verdict import rank_key, relative_shift
 

@@ -37,7 +37,8 @@ from ...model.edits import add_generalized_force, set_parameter, set_parameters
 from ...model.writer import to_toml
 from ..files import Measurement
 from .candidates import PER_DOF, SMOOTHING_SHARE, cached_model_file, free_dofs, located_at
-from .fit import FAILURES, Fitter, content_frequency, mean_error
+from .coarse import content_frequency
+from .fit import FAILURES, Fitter, mean_error
 from .locate import screen_coordinates
 from .sensors import model_parameters
 

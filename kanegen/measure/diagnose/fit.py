@@ -20,6 +20,7 @@ from ..channels import (
 )
 from ..files import RATE_SUFFIX
 from .candidates import parameter_bounds
+from .coarse import WINDOW_SHARE, coarse_record
 from .sensors import DELAY, distort, model_parameters, split, tilted
 from .uncertainty import Uncertainty, parameter_uncertainty
 
@@ -31,98 +32,7 @@ FIT_RTOL = 1e-6
 # Least-squares stopping tolerances: the errors compared are NRMSEs of 1e-3 and more, and with
 # scipy's 1e-8 a refit took 24 Jacobians where 12 reach the same error to 1e-7
 LSQ_TOL = 1e-6
-# A record sampled this much faster than its content is fitted on every D-th sample first
-# (see coarse_record); the fits then end on the whole record at full rate
-SAMPLES_PER_CYCLE = 16
-MAX_DECIMATION = 8
-COARSE_MIN_SAMPLES = 4000    # shorter records are fitted as they are, and no coarse record
-                             # is shorter
 POLISH_NFEV = 4              # evaluations of the whole-record least squares after a coarse fit
-# A free response is scanned and fitted on its first part holding this share of every
-# channel's energy above the noise (see response_window), when that part is under
-# WINDOW_MAX of the record
-WINDOW_SHARE = 0.95
-WINDOW_MAX = 0.8
-
-
-def content_frequency(data, share=0.999) -> float:
-    """The frequency (Hz) below which ``share`` of the energy of every channel and measured
-    input lies, above the noise floor (the median power of the upper half of the spectrum,
-    taken off each line): the band a coarse record must keep. The spectrum is the cosine
-    transform's (the record extended evenly, so its two ends meet): an FFT's periodic
-    extension jumps from the last sample to the first, and that step's 1/f tail put the band
-    of a free decay whose modes all lie below 10 Hz at 197 Hz (4 kHz, 250,000 samples)."""
-    from scipy.fft import dct
-    dt = float(data.x[1] - data.x[0])
-    top = 0.0
-    for v in list(data.channels.values()) + list(data.inputs.values()):
-        v = np.real(v)
-        P = dct(v - np.mean(v), type=2) ** 2
-        P = np.clip(P - np.median(P[len(P) // 2:]), 0.0, None)
-        total = P.sum()
-        if total > 0:
-            k = min(np.searchsorted(np.cumsum(P), share * total), len(P) - 1)
-            top = max(top, float(k / (2 * len(P) * dt)))   # line k of a DCT-II, Hz
-    return top
-
-
-def response_window(data) -> int:
-    """The number of samples from the start that hold WINDOW_SHARE of every channel's energy
-    about its rest value (the mean of the record's last quarter) above the noise (per sample,
-    the cosine spectrum's median line over its upper half, as a chi-square median): where a
-    free response has decayed into the noise, the record tells little more."""
-    from scipy.fft import dct
-    n = len(data.x)
-    end = 1
-    for v in data.channels.values():
-        v = np.real(np.asarray(v, dtype=float))
-        P = dct(v - np.mean(v), type=2, norm="ortho") ** 2
-        noise = float(np.median(P[n // 2:])) / 0.4549     # the median of chi-square(1)
-        e = np.cumsum((v - np.mean(v[-max(n // 4, 1):])) ** 2 - noise)
-        if not e[-1] > 0:
-            return n
-        end = max(end, int(np.argmax(e >= WINDOW_SHARE * e[-1])) + 1)
-    return end
-
-
-def coarse_record(data, free=False):
-    """(record, D, W): the measurement's first W samples on every D-th sample. D > 1 when it
-    is sampled at least SAMPLES_PER_CYCLE x D times faster than its content
-    (:func:`content_frequency`); W < len(record) only for a ``free`` response (no measured
-    input, no load or base motion of the model's own) whose first WINDOW_SHARE of energy above
-    the noise ends before WINDOW_MAX of the record (:func:`response_window`) -- a forced
-    record's energy is spread over it, and a sweep's end holds its highest frequencies. No
-    coarse record has fewer than COARSE_MIN_SAMPLES samples. Channels are taken at the kept
-    samples (the model is simulated exactly there); measured inputs are low-passed below the
-    new Nyquist frequency first (zero-phase), since the integrators hold them linear between
-    samples. What a scan and the least-squares iterations need, at a fraction of the cost: the
-    step count of an adaptive integrator that ends every step on a sample halves with the
-    samples (3-DOF chain: 2.4x cheaper at D = 2), and the exponential integrator of a model
-    with joint laws, whose steps the laws set, costs in proportion to the time simulated."""
-    n = len(data.x)
-    if data.kind != "time" or n < COARSE_MIN_SAMPLES:
-        return data, 1, n
-    dt = float(data.x[1] - data.x[0])
-    if np.max(np.abs(np.diff(data.x) - dt)) > 1e-6 * dt:
-        return data, 1, n
-    f_top = content_frequency(data)
-    D = int(min(MAX_DECIMATION, n // COARSE_MIN_SAMPLES,
-                np.floor(1.0 / (dt * SAMPLES_PER_CYCLE * f_top)) if f_top > 0 else 1))
-    D = max(D, 1)
-    W = n
-    if free:
-        W = max(response_window(data), COARSE_MIN_SAMPLES * D)
-        W = W if W < WINDOW_MAX * n else n
-    if D < 2 and W == n:
-        return data, 1, n
-    from scipy.signal import butter, sosfiltfilt
-    inputs = {k: np.asarray(v, dtype=float) for k, v in data.inputs.items()}
-    if D > 1:
-        sos = butter(8, 0.8 / D, output="sos")    # 0.8 of the coarse Nyquist frequency
-        inputs = {k: sosfiltfilt(sos, v) for k, v in inputs.items()}
-    inputs = {k: v[:W:D] for k, v in inputs.items()}
-    channels = {k: np.asarray(v)[:W:D] for k, v in data.channels.items()}
-    return type(data)(data.kind, data.x[:W:D], channels, inputs, data.source), D, W
 
 
 def threaded_jacobian(fun, diff_step, lo, hi, pool):
@@ -360,7 +270,7 @@ class Fitter:
     def __init__(self, data, max_nfev, x0=None, fit_x0=True, free=False):
         self.data, self.max_nfev = data, max_nfev
         self.decimation, self.window = 1, len(data.x)
-        self.unpolished = 0   # coarse fits not polished: no gain over the null at their optimum
+        self.unpolished = 0   # coarse fits not polished (see run's polish_below)
         self.x0_given, self.fit_x0 = dict(x0 or {}), fit_x0
         self.pool = ThreadPoolExecutor(max_workers=2)   # Jacobian columns, two at a time
         if data.kind == "frequency":
@@ -518,8 +428,8 @@ class Fitter:
         residual, channel samples, x0) -- the residual and samples of the whole record -- or
         None when the new parameters change none of the channels (nothing to fit). A coarse
         fit is polished on the whole record only if its error there is below ``polish_below``
-        (None: always): one that does not beat the null hypothesis at its coarse optimum is
-        not supported, and a few full-rate Jacobians would not change that."""
+        (None: always; the search passes the null's error, or twice the best candidate's when
+        lower): a few full-rate Jacobians would not change what such a fit is judged to be."""
         fixed = dict(fixed)
         fresh = [n for n in names if n not in logs]
         if fresh:
@@ -544,14 +454,18 @@ class Fitter:
         self.last = None
         z = self.least_squares(res, z0, lo, hi) if len(z0) else z0
         p, x0 = unpack(z)
+        whole = None
         if kind is not self.full:
-            p, x0 = self.finish(model, names, p, x0, linear, logs, scales, polish, polish_below)
+            p, x0, whole = self.finish(model, names, p, x0, linear, logs, scales, polish,
+                                       polish_below)
         sure = self.uncertainty(names, p, logs, scales)
         for n in sure.blind or []:
             # no channel sees it, so the least squares had no gradient in it and let it drift
             # (a damper the record cannot see went to 1e304): it keeps its start value
             p[n] = fixed[n]
-        r, sim = self.full.residual(model, p, linear, x0)
+        if whole is None or sure.blind:
+            whole = self.full.residual(model, p, linear, x0)
+        r, sim = whole
         return p, r, sim, x0, sure
 
     def uncertainty(self, names, p, logs, scales) -> Uncertainty:
@@ -569,20 +483,23 @@ class Fitter:
         """A coarse fit's end on the whole record: with ``polish`` (and, given
         ``polish_below``, a whole-record error below it) a few least-squares steps of the
         parameters and the initial state on the whole record at full rate. Returns
-        (params, x0)."""
+        (params, x0, the whole record's (residual, channels) at them when it was computed to
+        decide against the polish, else None)."""
         x0 = self.full.start_state(model, model.param_vector(model_parameters(p)),
                                    x0 if x0 is not None else self.full.x_start)
         if not polish or not (names or self.full.fitted(model)):
-            return p, x0
+            return p, x0, None
         if polish_below is not None:
+            whole, e = None, np.inf
             with np.errstate(all="ignore"):
                 try:
-                    e = mean_error(self.full.residual(model, p, linear, x0)[0], self.data)
+                    whole = self.full.residual(model, p, linear, x0)
+                    e = mean_error(whole[0], self.data)
                 except FAILURES:
-                    e = np.inf
+                    pass
             if not e < polish_below:
                 self.unpolished += 1
-                return p, x0
+                return p, x0, whole
         unpack, z0, lo, hi = self._problem(self.full, model, names, p, logs, scales, x0)
         res = self._residual_of(self.full, model, linear, unpack)
-        return unpack(self.least_squares(res, z0, lo, hi, POLISH_NFEV))
+        return (*unpack(self.least_squares(res, z0, lo, hi, POLISH_NFEV)), None)

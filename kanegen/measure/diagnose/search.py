@@ -23,10 +23,11 @@ from .candidates import (
     Candidate,
     located_at,
 )
+from .coarse import content_frequency
 from .compliant import fit_releases
 from .evidence import evidence, with_location
 from .features import features
-from .fit import FAILURES, content_frequency, mean_error
+from .fit import FAILURES, mean_error
 from .identify import separating_channels
 from .locate import MAX_LOCAL, probe_scale, screen_coordinates
 from .refit import identifiable_parameters
